@@ -1,0 +1,259 @@
+"""The ``mjsat`` command (see DESIGN.md's command-line contract).
+
+Every command takes ``--param NAME=VALUE`` (repeatable) and ``--json``.  Bad
+input exits with status 2 and one line on stderr naming the value.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from typing import Any, Sequence
+
+from mjsat.errors import MjsatError, ParameterError
+from mjsat.params import Params
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr, status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    common = _Parser(add_help=False)
+    common.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter (repeatable), e.g. --param J=800")
+    common.add_argument("--json", action="store_true",
+                        help="print one JSON object on stdout and nothing else")
+    parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
+                     "FE and MuJoCo plants, Lyapunov and DeePC control.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("modes", parents=[common], help="natural frequencies")
+    p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
+    p.add_argument("--count", type=_positive_int, default=4,
+                   help="number of flexible modes (default 4)")
+
+    p = sub.add_parser("run", parents=[common], help="one closed-loop run")
+    p.add_argument("--plant", default="fe", help="fe or mujoco")
+    p.add_argument("--controller", default="none", help="none, pd, lyapunov or deepc")
+    p.add_argument("--scenario", default="nominal", help="nominal, uncertainty or noise")
+    p.add_argument("--reference", type=_finite, default=0.1, help="tip-angle reference [rad]")
+    p.add_argument("--duration", type=_finite, default=150.0, help="run length [s]")
+    p.add_argument("--impulse", type=_finite, default=0.0,
+                   help="hub torque [N·m] during the first control period")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run's randomness")
+    p.add_argument("--save", metavar="F.npz", help="save the trajectory")
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+
+    p = sub.add_parser("validate", parents=[common], help="FE vs MuJoCo vs analytic")
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+
+    p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
+    p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
+    p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+
+    p = sub.add_parser("mjcf", parents=[common], help="write the generated MJCF")
+    p.add_argument("-o", "--output", metavar="PATH", help="output file (default: assets/)")
+
+    p = sub.add_parser("figures", parents=[common], help="PNG figures of the paper's kind")
+    p.add_argument("directory", metavar="DIR", help="folder for the PNG files")
+    return parser
+
+
+def check_writable(path: str, what: str) -> str:
+    """``path`` if a file can be written there, else a ParameterError naming it.
+
+    Checked before a run starts, so a long run never ends in a failed write.
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise ParameterError(f"{what} path {path!r} is a directory")
+    if not os.path.isdir(folder):
+        raise ParameterError(f"{what} path {path!r}: folder {folder!r} does not exist")
+    if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise ParameterError(f"{what} path {path!r} is not writable")
+    return path
+
+
+class Progress:
+    """A one-line progress bar on stderr (only when stderr is a terminal)."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.enabled = sys.stderr.isatty()
+        self._last = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        percent = int(100 * done / max(total, 1))
+        if percent != self._last:
+            self._last = percent
+            bar = "#" * (percent // 4)
+            sys.stderr.write(f"\r{self.label} [{bar:<25}] {percent:3d}%")
+            if done >= total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _cmd_modes(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    if args.plant == "analytic":
+        from mjsat.modal import frequencies
+        omega = frequencies(params, args.count)
+    elif args.plant == "fe":
+        from mjsat.plants.fe import FEModel
+        omega = FEModel.build(params).frequencies(args.count)
+    else:
+        from mjsat.plants.mujoco import frequencies
+        omega = frequencies(params, args.count)
+    return {"plant": args.plant, "omega": [float(w) for w in omega]}
+
+
+def _print_modes(result: dict[str, Any]) -> None:
+    print(f"flexible natural frequencies, plant {result['plant']} (rad/s):")
+    for i, w in enumerate(result["omega"], 1):
+        print(f"  mode {i}: {w:.6g}   (period {2 * math.pi / w:.4g} s)")
+
+
+def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import experiment, metrics
+    if args.save:
+        check_writable(args.save, "--save")
+    if args.rerun:
+        check_writable(args.rerun, "--rerun")
+    traj = experiment.run(plant=args.plant, controller=args.controller,
+                          scenario=args.scenario, params=params,
+                          reference=args.reference, duration=args.duration,
+                          impulse=args.impulse, seed=args.seed,
+                          progress=Progress(f"{args.plant}/{args.controller}"))
+    if args.save:
+        traj.save(args.save)
+    if args.rerun:
+        from mjsat import record
+        record.record_run(traj, args.rerun)
+    result = {"plant": args.plant, "controller": args.controller,
+              "scenario": args.scenario, **metrics.summary(traj)}
+    for key in ("solver_failures",):
+        if key in traj.settings:
+            result[key] = traj.settings[key]
+    return result
+
+
+def _print_mapping(result: dict[str, Any]) -> None:
+    width = max(len(k) for k in result)
+    for key, value in result.items():
+        text = f"{value:.6g}" if isinstance(value, float) else str(value)
+        print(f"{key:<{width}}  {text}")
+
+
+def _cmd_validate(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import validate
+    if args.rerun:
+        check_writable(args.rerun, "--rerun")
+    return validate.validate(params, rerun=args.rerun)
+
+
+def _print_validate(result: dict[str, Any]) -> None:
+    from mjsat import validate
+    print(validate.format_report(result))
+
+
+def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import table
+    from mjsat.plants import PLANTS
+    plants = [p.strip() for p in args.plants.split(",") if p.strip()]
+    for name in plants or [args.plants]:
+        if name not in PLANTS:
+            raise ParameterError(
+                f"unknown plant {name!r} in --plants; valid choices: {', '.join(PLANTS)}")
+    if args.rerun:
+        check_writable(args.rerun, "--rerun")
+    return table.table(plants, params=params, seed=args.seed, rerun=args.rerun,
+                       progress=Progress("table"))
+
+
+def _print_table(result: dict[str, Any]) -> None:
+    from mjsat import table
+    print(table.format_table(result))
+
+
+def _cmd_mjcf(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import mjcf
+    if args.output:
+        check_writable(args.output, "-o")
+    return {"path": mjcf.write_mjcf(params, args.output)}
+
+
+def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import figures
+    if not os.path.isdir(args.directory):
+        raise ParameterError(f"figures folder {args.directory!r} does not exist")
+    check_writable(os.path.join(args.directory, "x.png"), "figures")
+    return {"files": figures.make_figures(args.directory, params=params)}
+
+
+COMMANDS = {
+    "modes": (_cmd_modes, _print_modes),
+    "run": (_cmd_run, _print_mapping),
+    "validate": (_cmd_validate, _print_validate),
+    "table": (_cmd_table, _print_table),
+    "mjcf": (_cmd_mjcf, lambda r: print(f"wrote {r['path']}")),
+    "figures": (_cmd_figures, lambda r: print("\n".join(f"wrote {f}" for f in r["files"]))),
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    command, show = COMMANDS[args.command]
+    try:
+        params = Params.from_strings(args.param)
+        result = command(args, params)
+    except MjsatError as exc:
+        message = " ".join(str(exc).split())
+        print(f"mjsat {args.command}: error: {message}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.startswith("mjsat"):
+            print(f"mjsat {args.command}: error: not available in this version "
+                  f"({exc.name} is missing)", file=sys.stderr)
+            return 2
+        raise
+    if args.json:
+        json.dump(result, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        show(result)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

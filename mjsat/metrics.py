@@ -1,0 +1,64 @@
+"""Scores of a run: the paper's cost, settling time, overshoot, peaks.
+
+Conventions (DESIGN.md): cost Σ_k [Q (y_k − r_k)² + R τ_k²] on the control
+grid with y the tip angle; settling time the last time |y − r| exceeds 2 % of
+the step |r − y_0|, ``None`` where the run ends outside that band.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjsat.trajectory import Trajectory
+
+COST_Q = 1000.0
+COST_R = 0.25e-3
+SETTLING_BAND = 0.02
+
+
+def cost(traj: Trajectory, q: float = COST_Q, r: float = COST_R,
+         output: str = "tip_angle") -> float:
+    """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m]."""
+    e = getattr(traj, output) - traj.reference
+    return float(q * np.sum(e**2) + r * np.sum(traj.torque**2))
+
+
+def settling_time(traj: Trajectory, output: str = "tip_angle",
+                  band: float = SETTLING_BAND) -> float | None:
+    """The last time [s] at which |y − r| exceeds ``band`` · |r − y_0|, i.e.
+    the time after which y stays in the band; 0 if it never leaves it and
+    ``None`` if it is outside the band at the end of the run."""
+    y, ref, t = getattr(traj, output), traj.reference, traj.time
+    step = abs(ref[-1] - y[0])
+    if step == 0.0:
+        return 0.0
+    outside = np.flatnonzero(np.abs(y - ref) > band * step)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == len(y) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def overshoot(traj: Trajectory, output: str = "tip_angle") -> float:
+    """Largest excursion past the final reference, as a fraction of the step
+    [-] (0 when y never passes the reference)."""
+    y, ref = getattr(traj, output), traj.reference[-1]
+    step = ref - y[0]
+    if step == 0.0:
+        return 0.0
+    return float(max(0.0, np.max((y - ref) / step)))
+
+
+def summary(traj: Trajectory) -> dict[str, float | None]:
+    """The metrics of DESIGN.md's ``mjsat run --json`` and a few more."""
+    return {
+        "cost": cost(traj),
+        "settling_time": settling_time(traj),
+        "overshoot": overshoot(traj),
+        "max_torque": float(np.max(np.abs(traj.torque))),
+        "max_tip_deflection": float(np.max(np.abs(traj.tip_deflection))),
+        "final_error": float(traj.tip_angle[-1] - traj.reference[-1]),
+        "hub_settling_time": settling_time(traj, output="hub_angle"),
+        "hub_overshoot": overshoot(traj, output="hub_angle"),
+    }

@@ -1,0 +1,73 @@
+"""Analytic natural frequencies of the hub-beam system.
+
+The total deflection w(x, t) = x θ(t) + y(x, t) of the appendage obeys
+ρ w_tt + EI w_xxxx = 0 with W(0) = 0, the hub balance −J ω² W'(0) = EI W''(0)
+and a free tip, W''(L) = W'''(L) = 0.  With W'''' = β⁴ W and
+ω² = EI β⁴ / ρ, the non-trivial solutions satisfy det C(βL) = 0 for the
+3 × 3 matrix of :func:`characteristic`.  Its limits are the clamped-free
+cantilever (J → ∞) and the pinned-free beam (J → 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+
+
+def characteristic(b: float, mu: float) -> float:
+    """The characteristic function of the hub-beam, zero at its modes.
+
+    Args:
+        b: Dimensionless wavenumber βL [-].
+        mu: Inertia ratio J / (ρ L³) [-].
+
+    Returns:
+        det of the boundary-condition matrix, scaled to stay O(1) (the scaling
+        is positive, so the roots and sign changes are those of the det).
+    """
+    s, c = np.sin(b), np.cos(b)
+    # Scale the hyperbolic functions by 1/cosh(b), the hub row by its size.
+    ch = 1.0
+    sh = np.tanh(b)
+    e = 1.0 / np.cosh(b)
+    g = mu * b**3 / 2.0
+    scale = 1.0 + g
+    matrix = np.array([
+        [g / scale, g / scale, 1.0 / scale],
+        [-s * e, sh, c * e + ch],
+        [-c * e, ch, sh - s * e],
+    ])
+    return float(np.linalg.det(matrix))
+
+
+def wavenumbers(params: Params, count: int = 4) -> np.ndarray:
+    """The first ``count`` flexible-mode wavenumbers βL [-], ascending."""
+    _check_count(count)
+    mu = params.J / (params.rho * params.L**3)
+    roots: list[float] = []
+    # The n-th root lies below (n + 1) π; scan finely enough to separate roots.
+    grid = np.linspace(1e-3, (count + 2) * np.pi, 200 * (count + 2))
+    values = np.array([characteristic(b, mu) for b in grid])
+    for lo, hi, flo, fhi in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+        if flo == 0.0:
+            roots.append(float(lo))
+        elif flo * fhi < 0.0:
+            roots.append(brentq(characteristic, lo, hi, args=(mu,), xtol=1e-14))
+        if len(roots) == count:
+            break
+    return np.array(roots)
+
+
+def frequencies(params: Params, count: int = 4) -> np.ndarray:
+    """The first ``count`` flexible natural frequencies ω in [rad/s],
+    ascending; the rigid-body mode (ω = 0) is excluded."""
+    b = wavenumbers(params, count)
+    return b**2 * np.sqrt(params.EI / (params.rho * params.L**4))
+
+
+def _check_count(count: int) -> None:
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise ParameterError(f"count={count!r} must be a positive integer")

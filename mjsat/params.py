@@ -1,0 +1,167 @@
+"""Physical and numerical parameters of the flexible spacecraft, validated.
+
+The defaults are the paper's (Section IV): EI = 120 N·m², J = 400 kg·m²,
+rho = 20 kg/m, L = 5 m, 20 finite elements of 0.25 m and a control period of
+0.05 s.  A :class:`Params` is frozen; build variants with :meth:`Params.replace`
+or from ``NAME=VALUE`` strings with :meth:`Params.from_strings`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from typing import Any, Iterable
+
+from mjsat.errors import ParameterError
+
+MUJOCO_MODELS = ("links", "flexcomp")
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+    """Parameters of the hub-beam system and of its simulators.
+
+    Attributes:
+        EI: Bending stiffness of the appendage in [N·m²].
+        J: Moment of inertia of the rigid hub about its axis in [kg·m²].
+        rho: Mass per unit length of the appendage in [kg/m].
+        L: Length of the appendage in [m].
+        segments: Number of finite elements (FE plant) or links (MuJoCo
+            plant) along the appendage [-].
+        control_dt: Control period: the torque is held constant over it and
+            every plant's ``step`` advances by it, in [s].
+        fe_substeps: Generalized-alpha steps per control period [-].  The
+            paper integrates with the control period itself (1).
+        rho_inf: Spectral radius at infinite frequency of the
+            generalized-alpha integrator [-], in [0, 1].  1 is the
+            energy-conserving trapezoidal rule; smaller values damp the
+            high, poorly resolved modes.  Default 0.9: it removes the
+            highest FE modes' numerical noise while leaving the first mode's
+            amplitude unchanged to < 0.1 % over 100 s (tests/test_fe.py).
+        mujoco_timestep: Physics time step of the MuJoCo plant in [s]; it
+            must divide ``control_dt`` into a whole number of sub-steps.
+        mujoco_model: Which MuJoCo appendage model to build: ``links`` (rigid
+            finite elements joined by elastic hinges) or ``flexcomp`` (a
+            MuJoCo 1D flexcomp rod with ``<elasticity>``).
+    """
+
+    EI: float = 120.0
+    J: float = 400.0
+    rho: float = 20.0
+    L: float = 5.0
+    segments: int = 20
+    control_dt: float = 0.05
+    fe_substeps: int = 1
+    rho_inf: float = 0.9
+    mujoco_timestep: float = 0.005
+    mujoco_model: str = "links"
+
+    def __post_init__(self) -> None:
+        for name in ("EI", "J", "rho", "L", "control_dt", "mujoco_timestep"):
+            _check_positive_float(name, getattr(self, name))
+        for name in ("segments", "fe_substeps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParameterError(f"{name}={value!r} must be an integer")
+            if value < 1:
+                raise ParameterError(f"{name}={value!r} must be >= 1")
+        value = self.rho_inf
+        _check_float("rho_inf", value)
+        if not 0.0 <= value <= 1.0:
+            raise ParameterError(f"rho_inf={value!r} must lie in [0, 1]")
+        if self.mujoco_model not in MUJOCO_MODELS:
+            raise ParameterError(
+                f"mujoco_model={self.mujoco_model!r} is not one of "
+                f"{', '.join(MUJOCO_MODELS)}")
+        ratio = self.control_dt / self.mujoco_timestep
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ParameterError(
+                f"mujoco_timestep={self.mujoco_timestep!r} must divide "
+                f"control_dt={self.control_dt!r} into a whole number of steps")
+
+    # ------------------------------------------------------------------
+    @property
+    def total_inertia(self) -> float:
+        """Inertia of hub and undeformed beam about the hub axis, J + rho L³/3,
+        in [kg·m²]."""
+        return self.J + self.rho * self.L**3 / 3.0
+
+    @property
+    def element_length(self) -> float:
+        """Length of one finite element or link, L / segments, in [m]."""
+        return self.L / self.segments
+
+    def replace(self, **changes: Any) -> "Params":
+        """A copy with ``changes`` applied (validated); unknown names raise."""
+        unknown = set(changes) - set(field_names())
+        if unknown:
+            raise ParameterError(_unknown_message(sorted(unknown)[0]))
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_strings(cls, items: Iterable[str], base: "Params | None" = None) -> "Params":
+        """Parameters from ``NAME=VALUE`` strings (the CLI's ``--param``)."""
+        changes: dict[str, Any] = {}
+        for item in items:
+            name, sep, text = item.partition("=")
+            name, text = name.strip(), text.strip()
+            if not sep or not name or not text:
+                raise ParameterError(
+                    f"--param {item!r} is not of the form NAME=VALUE")
+            changes[name] = _parse_value(name, text)
+        return (base or cls()).replace(**changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a plain dict (JSON-serializable)."""
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        """The parameters as a JSON string."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "Params":
+        """Parameters from :meth:`to_dict` output; unknown names raise."""
+        return cls().replace(**data)
+
+
+def field_names() -> tuple[str, ...]:
+    """Names of all parameters, in declaration order."""
+    return tuple(f.name for f in dataclasses.fields(Params))
+
+
+def _unknown_message(name: str) -> str:
+    return (f"unknown parameter {name!r}; valid names: "
+            f"{', '.join(field_names())}")
+
+
+def _parse_value(name: str, text: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(Params)}
+    if name not in fields:
+        raise ParameterError(_unknown_message(name))
+    kind = fields[name].type
+    if kind == "str":
+        return text
+    if kind == "int":
+        try:
+            return int(text)
+        except ValueError:
+            raise ParameterError(f"{name}={text!r} must be an integer") from None
+    try:
+        return float(text)
+    except ValueError:
+        raise ParameterError(f"{name}={text!r} must be a number") from None
+
+
+def _check_float(name: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{name}={value!r} must be a number")
+    if not math.isfinite(value):
+        raise ParameterError(f"{name}={value!r} must be finite")
+
+
+def _check_positive_float(name: str, value: Any) -> None:
+    _check_float(name, value)
+    if value <= 0:
+        raise ParameterError(f"{name}={value!r} must be > 0")

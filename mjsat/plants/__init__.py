@@ -1,0 +1,24 @@
+"""The simulators of the hub-beam system, behind one interface."""
+
+from __future__ import annotations
+
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+from mjsat.plants.base import Disturbance, Measurement, Plant
+
+PLANTS = ("fe", "mujoco")
+
+__all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "make_plant"]
+
+
+def make_plant(name: str, params: Params | None = None) -> Plant:
+    """A fresh plant by name (``fe`` or ``mujoco``); MuJoCo is imported only
+    when asked for."""
+    params = params or Params()
+    if name == "fe":
+        from mjsat.plants.fe import FEPlant
+        return FEPlant(params)
+    if name == "mujoco":
+        from mjsat.plants.mujoco import MujocoPlant
+        return MujocoPlant(params)
+    raise ParameterError(f"unknown plant {name!r}; valid choices: {', '.join(PLANTS)}")

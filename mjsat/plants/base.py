@@ -1,0 +1,129 @@
+"""What every plant shares: the measurement, the disturbance, the interface.
+
+A controller only ever sees a :class:`Measurement`; a plant never imports a
+controller.  All quantities are SI: angles in [rad], lengths in [m], time in
+[s], torques in [N·m].
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import math
+
+import numpy as np
+
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    """What the sensors give at one control step.
+
+    Attributes:
+        time: Simulation time in [s].
+        hub_angle: Hub angle θ in [rad].
+        hub_rate: Hub angular rate θ_t in [rad/s].
+        tip_deflection: Elastic tip deflection y(L) in the hub (body) frame,
+            in [m].
+        tip_angle: Angle of the hub-to-tip line in the inertial frame,
+            θ + atan2(y(L), L) for a linear beam, in [rad].
+        root_curvature: Curvature at the root y_xx(0) in [1/m].
+        root_curvature_rate: Its rate y_xxt(0) in [1/(m·s)].
+    """
+
+    time: float
+    hub_angle: float
+    hub_rate: float
+    tip_deflection: float
+    tip_angle: float
+    root_curvature: float
+    root_curvature_rate: float
+
+
+MEASUREMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Measurement))
+
+
+@dataclasses.dataclass(frozen=True)
+class Disturbance:
+    """An external load held over one control period (process noise).
+
+    Attributes:
+        hub_torque: Torque on the hub about its axis in [N·m].
+        beam_load: Uniform transverse load on the appendage, per unit length,
+            perpendicular to the undeformed beam (positive in the direction
+            of positive θ) in [N/m].
+    """
+
+    hub_torque: float = 0.0
+    beam_load: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("hub_torque", "beam_load"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ParameterError(f"disturbance {name}={value!r} must be finite")
+
+
+class Plant(abc.ABC):
+    """A simulator of the hub-beam system, stepped once per control period."""
+
+    #: Short name used in paths, tables and the CLI (``fe``, ``mujoco``).
+    name: str = "plant"
+
+    def __init__(self, params: Params) -> None:
+        self.params = params
+
+    @abc.abstractmethod
+    def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
+              tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
+        """Restart at time 0 from the given state and return the measurement.
+
+        The beam starts in the static shape of a tip-loaded cantilever,
+        y(x) = δ x² (3L − x) / (2 L³), scaled to ``tip_deflection`` [m] and
+        moving in the same shape with tip velocity ``tip_rate`` [m/s]; the hub
+        at ``hub_angle`` [rad] turning at ``hub_rate`` [rad/s].
+        """
+
+    @abc.abstractmethod
+    def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
+        """Advance one control period with ``torque`` [N·m] held constant."""
+
+    @abc.abstractmethod
+    def measure(self) -> Measurement:
+        """The current measurement."""
+
+    @abc.abstractmethod
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        """(n, 3) positions [m] of points equally spaced along the appendage,
+        root first, in the inertial frame (hub axis at the origin, z up)."""
+
+    @abc.abstractmethod
+    def energy(self) -> float:
+        """Kinetic plus elastic energy of hub and appendage in [J]."""
+
+    @property
+    def time(self) -> float:
+        """Current simulation time in [s]."""
+        return self.measure().time
+
+
+def check_torque(torque: float) -> float:
+    """``torque`` as a float, or a ParameterError if it is not finite."""
+    value = float(torque)
+    if not math.isfinite(value):
+        raise ParameterError(f"torque={torque!r} must be finite")
+    return value
+
+
+def cantilever_shape(x: np.ndarray, L: float) -> np.ndarray:
+    """Static tip-load cantilever shape x² (3L − x) / (2L³), 1 at the tip [-]."""
+    return x**2 * (3.0 * L - x) / (2.0 * L**3)
+
+
+def check_points(n: int) -> int:
+    """``n`` as an int >= 2, or a ParameterError."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ParameterError(f"beam point count n={n!r} must be an integer >= 2")
+    return int(n)

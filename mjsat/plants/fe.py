@@ -1,0 +1,293 @@
+"""The paper's finite-element plant (Appendix A), in NumPy.
+
+The appendage is discretized by Hermite cubic Euler-Bernoulli elements (nodal
+deflection and slope), clamped to the hub at x = 0.  With the coupling vector
+m = ∫ρ x φ dx and the total inertia J̃ = J + ρL³/3 the model is eq. (fe:4):
+
+    [M  m ] [a_tt]   [K 0] [a]   [0]
+    [mᵀ J̃ ] [θ_tt] + [0 0] [θ] = [τ]
+
+It is integrated with the generalized-α method of Chung & Hulbert (1993).
+Since the model is linear and the torque is held over each control period,
+one control period is a fixed affine map of the state (d, v, a), which is
+precomputed: a step costs one matrix-vector product.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import scipy.linalg
+
+from mjsat.errors import SimulationError
+from mjsat.params import Params
+from mjsat.plants.base import (
+    Disturbance, Measurement, Plant, cantilever_shape, check_points, check_torque)
+
+# 5-point Gauss-Legendre on [0, 1]: exact for the degree-7 products used here.
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
+_GAUSS_X = 0.5 * (_GAUSS_X + 1.0)
+_GAUSS_W = 0.5 * _GAUSS_W
+
+
+def hermite(xi: np.ndarray, l: float) -> tuple[np.ndarray, np.ndarray]:
+    """Hermite cubic shape functions on one element and their second
+    derivatives in x.
+
+    Args:
+        xi: Local coordinates in [0, 1], shape (k,).
+        l: Element length in [m].
+
+    Returns:
+        (N, N_xx), each of shape (k, 4), for the element DOFs
+        (w_left, w'_left, w_right, w'_right); N_xx in [1/m²] per unit DOF.
+    """
+    xi = np.asarray(xi, dtype=float)
+    N = np.stack([1 - 3 * xi**2 + 2 * xi**3,
+                  l * (xi - 2 * xi**2 + xi**3),
+                  3 * xi**2 - 2 * xi**3,
+                  l * (-xi**2 + xi**3)], axis=-1)
+    Nxx = np.stack([(-6 + 12 * xi) / l**2,
+                    (-4 + 6 * xi) / l,
+                    (6 - 12 * xi) / l**2,
+                    (-2 + 6 * xi) / l], axis=-1)
+    return N, Nxx
+
+
+@dataclasses.dataclass(frozen=True)
+class FEModel:
+    """The assembled matrices of eq. (fe:4) for given parameters.
+
+    Generalized coordinates q = (w_1, w'_1, …, w_n, w'_n, θ): nodal
+    deflections [m] and slopes [-] of the n = segments free nodes, then the
+    hub angle [rad].
+
+    Attributes:
+        params: The parameters the model was built from.
+        mass: Augmented mass matrix, (2n+1) × (2n+1), in SI units.
+        stiffness: Augmented stiffness matrix (zero hub row and column).
+        load: Generalized force of a uniform unit transverse load [N/m]
+            (beam rows ∫φ dx, hub row ∫x dx = L²/2).
+        root_curvature_row: Row r with y_xx(0) = r · q [1/m].
+    """
+
+    params: Params
+    mass: np.ndarray
+    stiffness: np.ndarray
+    load: np.ndarray
+    root_curvature_row: np.ndarray
+
+    @classmethod
+    def build(cls, params: Params) -> "FEModel":
+        """Assemble the FE matrices for ``params``."""
+        ne, l = params.segments, params.element_length
+        nfull = 2 * (ne + 1)
+        M = np.zeros((nfull, nfull))
+        K = np.zeros((nfull, nfull))
+        m = np.zeros(nfull)
+        f = np.zeros(nfull)
+        N, Nxx = hermite(_GAUSS_X, l)
+        w = _GAUSS_W * l
+        Me = params.rho * (N.T * w) @ N
+        Ke = params.EI * (Nxx.T * w) @ Nxx
+        fe = N.T @ w
+        for e in range(ne):
+            idx = slice(2 * e, 2 * e + 4)
+            x = (e + _GAUSS_X) * l
+            M[idx, idx] += Me
+            K[idx, idx] += Ke
+            m[idx] += params.rho * N.T @ (w * x)
+            f[idx] += fe
+        n = nfull - 2  # drop the clamped root node (w_0 = w'_0 = 0)
+        mass = np.zeros((n + 1, n + 1))
+        mass[:n, :n] = M[2:, 2:]
+        mass[:n, n] = mass[n, :n] = m[2:]
+        mass[n, n] = params.total_inertia
+        stiffness = np.zeros((n + 1, n + 1))
+        stiffness[:n, :n] = K[2:, 2:]
+        load = np.append(f[2:], params.L**2 / 2.0)
+        root = np.zeros(n + 1)
+        root[:2] = hermite(np.array([0.0]), l)[1][0, 2:]
+        return cls(params, mass, stiffness, load, root)
+
+    @property
+    def size(self) -> int:
+        """Number of generalized coordinates, 2·segments + 1."""
+        return self.mass.shape[0]
+
+    def frequencies(self, count: int | None = None) -> np.ndarray:
+        """Flexible natural frequencies ω in [rad/s], ascending, rigid mode
+        excluded (the ``count`` lowest, or all)."""
+        omega2 = scipy.linalg.eigh(self.stiffness, self.mass, eigvals_only=True)
+        omega = np.sqrt(np.clip(omega2[1:], 0.0, None))
+        return omega if count is None else omega[:count]
+
+    def hub_input(self) -> np.ndarray:
+        """Generalized force of a unit hub torque, e_θ."""
+        e = np.zeros(self.size)
+        e[-1] = 1.0
+        return e
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous-time (A, B) for the state (q, q_t) and input τ."""
+        n = self.size
+        Minv_K = scipy.linalg.solve(self.mass, self.stiffness, assume_a="pos")
+        Minv_b = scipy.linalg.solve(self.mass, self.hub_input(), assume_a="pos")
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -Minv_K
+        B = np.concatenate([np.zeros(n), Minv_b])[:, None]
+        return A, B
+
+    def interpolation(self, x: np.ndarray) -> np.ndarray:
+        """Matrix P with y(x) = P @ q at the points x in [0, L] [m]."""
+        l, ne = self.params.element_length, self.params.segments
+        x = np.asarray(x, dtype=float)
+        e = np.minimum((x / l).astype(int), ne - 1)
+        N, _ = hermite(x / l - e, l)
+        P = np.zeros((x.size, self.size + 2))
+        for j in range(x.size):
+            P[j, 2 * e[j]:2 * e[j] + 4] = N[j]
+        return P[:, 2:]  # the root DOFs are zero; the hub column stays 0
+
+
+def generalized_alpha(rho_inf: float) -> tuple[float, float, float, float]:
+    """Chung-Hulbert coefficients (α_m, α_f, γ, β) for spectral radius
+    ``rho_inf`` [-]: second-order accurate and unconditionally stable."""
+    alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+    alpha_f = rho_inf / (rho_inf + 1.0)
+    gamma = 0.5 - alpha_m + alpha_f
+    beta = 0.25 * (1.0 - alpha_m + alpha_f) ** 2
+    return alpha_m, alpha_f, gamma, beta
+
+
+def step_map(model: FEModel, h: float, rho_inf: float) -> tuple[np.ndarray, np.ndarray]:
+    """One generalized-α step of length ``h`` [s] as x' = A x + B F for the
+    state x = (d, v, a) and a generalized force F held over the step."""
+    M, K, n = model.mass, model.stiffness, model.size
+    am, af, gamma, beta = generalized_alpha(rho_inf)
+    S = (1.0 - am) * M + (1.0 - af) * beta * h**2 * K
+    I = np.eye(n)
+    # a1 = S⁻¹ [F − α_m M a0 − K((1−α_f)(d0 + h v0 + h²(½−β) a0) + α_f d0)]
+    rhs_d = -K
+    rhs_v = -(1.0 - af) * h * K
+    rhs_a = -am * M - (1.0 - af) * h**2 * (0.5 - beta) * K
+    solve = functools.partial(scipy.linalg.solve, S, assume_a="pos")
+    a_d, a_v, a_a, a_f = solve(rhs_d), solve(rhs_v), solve(rhs_a), solve(I)
+    A = np.zeros((3 * n, 3 * n))
+    B = np.zeros((3 * n, n))
+    A[2 * n:, :n], A[2 * n:, n:2 * n], A[2 * n:, 2 * n:] = a_d, a_v, a_a
+    B[2 * n:] = a_f
+    # d1 = d0 + h v0 + h²((½−β) a0 + β a1);  v1 = v0 + h((1−γ) a0 + γ a1)
+    A[:n, :n] = I + beta * h**2 * a_d
+    A[:n, n:2 * n] = h * I + beta * h**2 * a_v
+    A[:n, 2 * n:] = h**2 * ((0.5 - beta) * I + beta * a_a)
+    B[:n] = beta * h**2 * a_f
+    A[n:2 * n, :n] = gamma * h * a_d
+    A[n:2 * n, n:2 * n] = I + gamma * h * a_v
+    A[n:2 * n, 2 * n:] = h * ((1.0 - gamma) * I + gamma * a_a)
+    B[n:2 * n] = gamma * h * a_f
+    return A, B
+
+
+class FEPlant(Plant):
+    """The FE plant: generalized-α, ``fe_substeps`` steps per control period."""
+
+    name = "fe"
+
+    def __init__(self, params: Params | None = None) -> None:
+        super().__init__(params or Params())
+        p = self.params
+        self.model = FEModel.build(p)
+        n = self.model.size
+        A, B = step_map(self.model, p.control_dt / p.fe_substeps, p.rho_inf)
+        # Compose the sub-steps: x' = Φ x + Γ F over one control period.
+        phi, gamma = np.eye(3 * n), np.zeros((3 * n, n))
+        for _ in range(p.fe_substeps):
+            phi, gamma = A @ phi, A @ gamma + B
+        self._phi = phi
+        self._torque_column = gamma @ self.model.hub_input()
+        self._load_column = gamma @ self.model.load
+        self._root = self.model.root_curvature_row
+        self._n = n
+        self._tip = n - 3  # index of w_n, the tip deflection
+        self._points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.reset()
+
+    # -- state ---------------------------------------------------------
+    def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
+              tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
+        n, p = self._n, self.params
+        x_nodes = np.arange(1, p.segments + 1) * p.element_length
+        shape = np.zeros(n)
+        shape[0:n - 1:2] = cantilever_shape(x_nodes, p.L)
+        shape[1:n - 1:2] = x_nodes * (6.0 * p.L - 3.0 * x_nodes) / (2.0 * p.L**3)
+        d = tip_deflection * shape
+        v = tip_rate * shape
+        d[-1], v[-1] = hub_angle, hub_rate
+        # Consistent initial acceleration: M a = −K d with no load.
+        a = scipy.linalg.solve(self.model.mass, -self.model.stiffness @ d, assume_a="pos")
+        self._x = np.concatenate([d, v, a])
+        self._k = 0
+        return self.measure()
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the state (q, q_t, q_tt), each of length 2·segments + 1."""
+        return self._x.copy()
+
+    def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
+        tau = check_torque(torque)
+        x = self._phi @ self._x
+        if disturbance is not None:
+            tau += disturbance.hub_torque
+            if disturbance.beam_load:
+                x += disturbance.beam_load * self._load_column
+        x += tau * self._torque_column
+        if not math.isfinite(x[self._n - 1]):
+            raise SimulationError(
+                f"FE plant state is not finite at t={self.time + self.params.control_dt:.3f} s")
+        self._x = x
+        self._k += 1
+        return self.measure()
+
+    def measure(self) -> Measurement:
+        x, n = self._x, self._n
+        theta, tip = float(x[n - 1]), float(x[self._tip])
+        r0, r1 = self._root[0], self._root[1]
+        return Measurement(
+            time=self._k * self.params.control_dt,
+            hub_angle=theta,
+            hub_rate=float(x[2 * n - 1]),
+            tip_deflection=tip,
+            tip_angle=theta + math.atan2(tip, self.params.L),
+            root_curvature=float(r0 * x[0] + r1 * x[1]),
+            root_curvature_rate=float(r0 * x[n] + r1 * x[n + 1]),
+        )
+
+    @property
+    def time(self) -> float:
+        return self._k * self.params.control_dt
+
+    def deflection(self, x: np.ndarray) -> np.ndarray:
+        """Elastic deflection y(x) [m] in the hub frame at points x [m]."""
+        return self.model.interpolation(x) @ self._x[:self._n]
+
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        n = check_points(n)
+        if n not in self._points:
+            xs = np.linspace(0.0, self.params.L, n)
+            self._points[n] = (xs, self.model.interpolation(xs))
+        xs, P = self._points[n]
+        y = P @ self._x[:self._n]
+        theta = self._x[self._n - 1]
+        c, s = math.cos(theta), math.sin(theta)
+        return np.stack([xs * c - y * s, xs * s + y * c, np.zeros(n)], axis=1)
+
+    def energy(self) -> float:
+        n = self._n
+        d, v = self._x[:n], self._x[n:2 * n]
+        return float(0.5 * v @ self.model.mass @ v + 0.5 * d @ self.model.stiffness @ d)
