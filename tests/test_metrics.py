@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from mjsat import metrics
+from mjsat.params import Params
+from mjsat.trajectory import Trajectory
+
+
+def make(y, torque=None, ref=0.1, dt=0.05):
+    y = np.asarray(y, dtype=float)
+    k = y.size
+    zeros = np.zeros(k)
+    return Trajectory(time=np.arange(k) * dt, hub_angle=y, hub_rate=zeros, tip_deflection=zeros,
+                      tip_angle=y, root_curvature=zeros, root_curvature_rate=zeros,
+                      torque=zeros if torque is None else np.asarray(torque, float),
+                      reference=np.full(k, ref), beam_points=np.zeros((k, 2, 3)), params=Params())
+
+
+def test_cost_is_the_papers_sum():
+    traj = make([0.0, 0.05, 0.1], torque=[2.0, -1.0, 0.0])
+    expected = 1000 * (0.1**2 + 0.05**2 + 0) + 0.25e-3 * (4 + 1)
+    assert metrics.cost(traj) == pytest.approx(expected, rel=1e-12)
+
+
+def test_settling_time_is_last_exit_from_band():
+    # band is 2 % of the 0.1 step: |e| <= 0.002
+    y = [0.0, 0.05, 0.099, 0.1025, 0.0999, 0.1001, 0.1]
+    assert metrics.settling_time(make(y)) == pytest.approx(4 * 0.05)
+    assert metrics.settling_time(make([0.0, 0.05, 0.09])) is None
+    assert metrics.settling_time(make([0.1, 0.1], ref=0.1)) == 0.0
+
+
+def test_overshoot():
+    assert metrics.overshoot(make([0.0, 0.12, 0.1])) == pytest.approx(0.2)
+    assert metrics.overshoot(make([0.0, 0.05, 0.1])) == 0.0
+
+
+def test_exponential_approach_settles_at_analytic_time():
+    # y = r (1 − e^{−t/τ}) leaves the 2 % band at t = τ ln 50.
+    t = np.arange(0, 100, 0.05)
+    y = 0.1 * (1 - np.exp(-t / 5.0))
+    s = metrics.settling_time(make(y))
+    assert s == pytest.approx(5.0 * np.log(50), abs=0.05)
