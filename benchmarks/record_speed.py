@@ -1,0 +1,56 @@
+"""Time logging a 150 s run (3000 control steps, 21 beam points) to rerun.
+
+Usage: ``python benchmarks/record_speed.py [--repeats N]``; prints one JSON
+object.  The run is simulated once on the FE plant (5 N·m impulse, no
+control); only :func:`mjsat.record.record_run` is timed, writing to a
+temporary ``.rrd`` file, including the flush to disk.  Target: < 0.2 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+from mjsat import experiment, record
+
+TARGET_S = 0.2
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="timed repetitions")
+    args = parser.parse_args(argv)
+    traj = experiment.run(plant="fe", controller="none", duration=150.0, impulse=5.0)
+    times = []
+    with tempfile.TemporaryDirectory() as folder:
+        path = os.path.join(folder, "run.rrd")
+        record.record_run(traj, path)   # warm-up: imports, first-call setup
+        for _ in range(args.repeats):
+            start = time.perf_counter()
+            record.record_run(traj, path)
+            times.append(time.perf_counter() - start)
+        size = os.path.getsize(path)
+    result = {
+        "benchmark": "record_run",
+        "steps": len(traj),
+        "beam_points": int(traj.beam_points.shape[1]),
+        "repeats": args.repeats,
+        "min_s": min(times),
+        "median_s": statistics.median(times),
+        "max_s": max(times),
+        "file_bytes": size,
+        "target_s": TARGET_S,
+        "pass": statistics.median(times) < TARGET_S,
+    }
+    json.dump(result, sys.stdout)
+    sys.stdout.write("\n")
+    return 0 if result["pass"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,238 @@
+"""mjsat.record: rerun files read back with rerun.chunk.RrdReader.
+
+Every value is compared with the Trajectory it came from, every row count
+with the number of control steps, and the blueprints are read back from the
+file's blueprint store.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from mjsat import experiment, metrics, record
+from mjsat.errors import DataError, ParameterError
+from mjsat.params import Params
+from mjsat.trajectory import Trajectory
+
+SCALARS = ("hub_angle", "tip_angle", "tip_deflection", "torque", "reference")
+TABS, HORIZONTAL, VERTICAL, GRID = 1, 2, 3, 4   # ContainerBlueprint:container_kind
+
+
+@pytest.fixture(autouse=True)
+def strict_mode():
+    """Logging mistakes raise instead of warning."""
+    previous = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(previous)
+
+
+def make_traj(K=37, n=7, seed=0, **settings) -> Trajectory:
+    """A hand-made trajectory with distinct random values in every field."""
+    rng = np.random.default_rng(seed)
+    time = 0.05 * np.arange(K)
+    fields = {name: rng.normal(size=K) for name in (
+        "hub_angle", "hub_rate", "tip_deflection", "tip_angle", "root_curvature",
+        "root_curvature_rate", "torque")}
+    beam = rng.normal(size=(K, n, 3))
+    base = {"plant": "fe", "controller": "deepc", "scenario": "nominal"}
+    return Trajectory(time=time, **fields, reference=np.full(K, 0.1), beam_points=beam,
+                      params=Params(), settings={**base, **settings})
+
+
+def read_columns(path) -> dict[str, dict[str, np.ndarray]]:
+    """{entity: {column: values}} of the temporal data in ``path``, the chunks
+    of an entity concatenated and sorted by sim_time [ns]."""
+    rows: dict[str, dict[str, list]] = collections.defaultdict(lambda: collections.defaultdict(list))
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name == "sim_time":
+                rows[chunk.entity_path][name] += batch.column(name).cast("int64").to_pylist()
+            elif ":" in name:
+                rows[chunk.entity_path][name] += batch.column(name).to_pylist()
+    result = {}
+    for entity, columns in rows.items():
+        order = np.argsort(columns["sim_time"], kind="stable")
+        result[entity] = {name: [values[i] for i in order] for name, values in columns.items()}
+    return result
+
+
+def read_static(path) -> dict[str, dict[str, list]]:
+    """{entity: {column: first row}} of the static data in ``path``."""
+    result: dict[str, dict[str, list]] = collections.defaultdict(dict)
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.is_static:
+            batch = chunk.to_record_batch()
+            for name in batch.schema.names:
+                if ":" in name:
+                    result[chunk.entity_path][name] = batch.column(name).to_pylist()[0]
+    return result
+
+
+def read_blueprint(path) -> tuple[list[dict], list[dict]]:
+    """(views, containers) of the file's one blueprint, as dicts of columns."""
+    reader = RrdReader(path)
+    stores = reader.blueprints()
+    assert len(stores) == 1
+    entities: dict[str, dict] = collections.defaultdict(dict)
+    for chunk in reader.stream(store=stores[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if ":" in name:
+                entities[chunk.entity_path][name.split(":")[1]] = batch.column(name).to_pylist()[-1]
+    views = []
+    for entity, columns in entities.items():
+        if entity.startswith("/view/") and entity.count("/") == 2:
+            views.append({**columns, "query": entities[entity + "/ViewContents"]["query"]})
+    containers = [dict(c, id=e.lstrip("/")) for e, c in entities.items()
+                  if e.startswith("/container/")]
+    return views, containers
+
+
+def one(values):
+    """The single element of a one-element list (a row holding one instance)."""
+    assert len(values) == 1
+    return values[0]
+
+
+def check_run(columns: dict, root: str, traj: Trajectory) -> None:
+    """Rows = control steps and values = the trajectory's, under ``root``."""
+    K = len(traj)
+    for name in SCALARS:
+        entity = columns[f"{root}/{name}"]
+        assert len(entity["sim_time"]) == K
+        np.testing.assert_array_equal(entity["sim_time"], np.round(traj.time * 1e9))
+        np.testing.assert_array_equal([one(v) for v in entity["Scalars:scalars"]],
+                                      getattr(traj, name))
+    strips = np.array([one(v) for v in columns[f"{root}/beam"]["LineStrips3D:strips"]])
+    assert strips.shape == traj.beam_points.shape
+    np.testing.assert_allclose(strips, traj.beam_points, rtol=1e-6, atol=1e-6)  # float32
+    quaternion = np.array([one(v) for v in columns[f"{root}/hub"]["Transform3D:quaternion"]])
+    assert quaternion.shape == (K, 4)
+    np.testing.assert_allclose(quaternion[:, :2], 0.0)             # about z only
+    np.testing.assert_allclose(2 * np.arctan2(quaternion[:, 2], quaternion[:, 3]),
+                               traj.hub_angle, atol=1e-6)
+
+
+def test_record_run_paths_rows_and_values(tmp_path):
+    traj = make_traj()
+    path = tmp_path / "run.rrd"
+    record.record_run(traj, path)
+    root = "/fe/deepc/nominal"
+    paths = set(RrdReader(path).stream().collect().schema().entity_paths())
+    expected = {f"{root}/{n}" for n in SCALARS + ("beam", "hub", "info")}
+    assert expected <= paths
+    assert all(p.startswith(root) for p in paths)
+    assert len(RrdReader(path).recordings()) == 1
+    check_run(read_columns(path), root, traj)
+
+
+def test_record_run_info_document_and_blueprint(tmp_path):
+    traj = make_traj(K=20)
+    path = tmp_path / "run.rrd"
+    record.record_run(traj, path)
+    info = read_static(path)["/fe/deepc/nominal/info"]
+    assert one(info["TextDocument:media_type"]) == "text/markdown"
+    text = one(info["TextDocument:text"])
+    assert f"| cost | {metrics.cost(traj):.6g} |" in text
+    assert "| EI | 120 |" in text and "| controller | \"deepc\" |" in text
+    views, _ = read_blueprint(path)
+    classes = collections.Counter(v["class_identifier"][0] for v in views)
+    assert classes["TimeSeries"] == 3 and classes["3D"] == 1 and classes["TextDocument"] == 1
+
+
+def test_record_run_of_a_simulated_run(tmp_path):
+    """A real FE free response (default settings: controller none)."""
+    traj = experiment.run(plant="fe", duration=2.0, impulse=5.0)
+    path = tmp_path / "fe.rrd"
+    record.record_run(traj, path)
+    columns = read_columns(path)
+    check_run(columns, "/fe/none/nominal", traj)
+    assert len(traj) == 40
+
+
+def test_record_validation_one_recording_overlaid(tmp_path):
+    trajs = {"fe": make_traj(seed=1, plant="fe", controller="none"),
+             "mujoco": make_traj(seed=2, plant="mujoco", controller="none"),
+             "flexcomp": make_traj(seed=3, plant="mujoco", controller="none")}
+    path = tmp_path / "validate.rrd"
+    record.record_validation(trajs, path)
+    assert len(RrdReader(path).recordings()) == 1
+    columns = read_columns(path)
+    for label, traj in trajs.items():
+        check_run(columns, f"/{label}/none/nominal", traj)
+    views, _ = read_blueprint(path)
+    queries = [set(v["query"]) for v in views]
+    for name in ("hub_angle", "tip_deflection", "torque"):   # overlaid in one plot
+        assert {f"/{label}/none/nominal/{name}" for label in trajs} in queries
+    origins = sorted(v["space_origin"][0] for v in views if v["class_identifier"][0] == "3D")
+    assert origins == sorted(f"/{label}/none/nominal" for label in trajs)  # side by side
+
+
+def test_record_table_grid_tabs_and_overlays(tmp_path):
+    trajs = [make_traj(K=11, seed=i, plant=p, controller=c, scenario=s)
+             for i, (p, c, s) in enumerate(
+                 (p, c, s) for s in ("nominal", "uncertainty", "noise")
+                 for p in ("fe", "mujoco") for c in ("lyapunov", "deepc"))]
+    path = tmp_path / "table.rrd"
+    record.record_table(trajs, path)
+    assert len(RrdReader(path).recordings()) == 1
+    columns = read_columns(path)
+    for traj in trajs:
+        check_run(columns, record.run_root(traj.settings), traj)
+    views, containers = read_blueprint(path)
+    by_id = {c["id"]: c for c in containers}
+    tabs = [c for c in containers if c["container_kind"] == [TABS]]
+    assert len(tabs) == 1
+    names = [by_id[child]["display_name"][0] for child in tabs[0]["contents"]]
+    assert names == ["nominal", "uncertainty", "noise"]
+    grids = [c for c in containers if c["container_kind"] == [GRID]]
+    assert len(grids) == 3 and all(g["grid_columns"] == [2] and len(g["contents"]) == 4
+                                   for g in grids)
+    queries = [set(v["query"]) for v in views]
+    for plant in ("fe", "mujoco"):
+        for scenario in ("nominal", "uncertainty", "noise"):
+            overlay = {f"/{plant}/{c}/{scenario}/tip_deflection" for c in ("lyapunov", "deepc")}
+            assert overlay in queries
+
+
+def test_recordings_do_not_interfere(tmp_path):
+    """Each call writes its own stream: no global recording, no leaks."""
+    a, b = tmp_path / "a.rrd", tmp_path / "b.rrd"
+    record.record_run(make_traj(seed=1, plant="fe"), a)
+    record.record_run(make_traj(seed=2, plant="mujoco"), b)
+    assert rr.get_global_data_recording() is None
+    paths_a = RrdReader(a).stream().collect().schema().entity_paths()
+    paths_b = RrdReader(b).stream().collect().schema().entity_paths()
+    assert all(p.startswith("/fe/") for p in paths_a)
+    assert all(p.startswith("/mujoco/") for p in paths_b)
+
+
+@pytest.mark.parametrize("call, error, words", [
+    (lambda p: record.record_table([make_traj(), make_traj()], p), ParameterError,
+     "/fe/deepc/nominal"),
+    (lambda p: record.record_table([make_traj(scenario=None)], p), ParameterError, "None"),
+    (lambda p: record.record_validation({"a/b": make_traj()}, p), ParameterError, "a/b"),
+    (lambda p: record.record_validation({}, p), ParameterError, "at least one"),
+    (lambda p: record.record_run(make_traj(K=0), p), DataError, "0 control steps"),
+])
+def test_bad_input_names_the_value_and_writes_nothing(tmp_path, call, error, words):
+    path = tmp_path / "bad.rrd"
+    with pytest.raises(error, match=words):
+        call(path)
+    assert not path.exists()
+
+
+def test_table_settings_must_name_plant_controller_scenario(tmp_path):
+    traj = make_traj()
+    del traj.settings["scenario"]
+    with pytest.raises(ParameterError, match="scenario"):
+        record.record_table([traj], tmp_path / "t.rrd")
