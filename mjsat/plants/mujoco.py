@@ -1,0 +1,387 @@
+"""The MuJoCo plant: the generated model (mjsat.mjcf) behind the Plant interface.
+
+One :meth:`MujocoPlant.step` is one control period: ``control_dt /
+mujoco_timestep`` physics steps of MuJoCo's explicit (semi-implicit) Euler
+integrator with the torque held.  Semi-implicit Euler is stable for
+ω·dt < 2 on every mode; the 20-link model's highest mode is ω_max = 347.5
+rad/s (the half link at the tip), so the limit is 5.76 ms, 5.18 ms with the
+safety factor ``mjcf.STABILITY_MARGIN``, and the default time step 0.005 s
+(10 sub-steps per 0.05 s control period) is below it.
+:func:`mjsat.mjcf.check_timestep` rejects larger steps; the flexcomp model
+(ω_max = 155.9 rad/s) allows up to 11.5 ms.  Energy of the free
+20-link model from a 0.1 m tip deflection, sampled every 10 s over 600 s at
+0.005 s, stays within 0.16 % (tests/test_mujoco_plant.py asserts < 1 %).
+
+The pure helpers :func:`measurement` and :func:`beam_points` take any
+(``MjModel``, ``MjData``) of a generated model, e.g. a dm_control Physics's,
+so the suite reads the same quantities as the plant.
+
+Measurement choices (accuracy: tests/test_mujoco_plant.py, ``mjsat validate``):
+
+- tip deflection: the ``tip`` site in the hub frame, its y coordinate [m];
+- tip angle: θ + atan2(y, x) of the tip in the hub frame, so it does not wrap;
+- root curvature: from the first elastic joint.  Links: the bending moment
+  carried by ``hinge_1`` is (EI/ℓ)·φ₁, so y_xx ≈ φ₁/ℓ, the mean curvature
+  over the first segment, i.e. the curvature at x = ℓ/2, not at 0; flexcomp:
+  the first bending vertex sits at the root and carries 2EI/(ℓ+ε)·φ₁, so
+  y_xx ≈ 2φ₁/(ℓ + ε).  The rate is the exact time derivative of the same
+  expression, from qvel (φ̇₁/ℓ for links).  Accuracy in the 5 N·m impulse
+  response (60 s, paper's parameters) against an FE reference with 160
+  elements: links NRMSE 4.9 % with peaks 4.1 % low (the curvature falls off
+  from x = 0 to ℓ/2), rate 14 %; the 20-element FE plant's own: 0.15 % and
+  1.9 %.  Extrapolating from the first two hinges, (3φ₁ − φ₂)/(2ℓ), was
+  worse (5.3 %, 17 %), so it is not used.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from mjsat import mjcf
+from mjsat.errors import SimulationError
+from mjsat.params import Params
+from mjsat.plants.base import (
+    Disturbance, Measurement, Plant, cantilever_shape, check_points, check_torque)
+
+#: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
+#: this system are below 10).
+VELOCITY_LIMIT = 1e4
+#: MuJoCo warnings that mean the integration went bad.
+_BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                 mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_INERTIA)
+
+
+def _raw(obj):
+    """The raw mujoco object behind a dm_control wrapper (or ``obj``)."""
+    return getattr(obj, "ptr", obj)
+
+
+# ---------------------------------------------------------------- modes
+def linear_matrices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Mass and stiffness matrices (M, K) at the straight reference pose,
+    reduced to the motions the equality constraints allow (inextensible
+    flexcomp edges).  K = −∂qfrc_passive/∂qpos by central differences
+    (exact for the links model's joint springs)."""
+    model = _raw(model)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    K = np.zeros((model.nv, model.nv))
+    h = 1e-7
+    for i in range(model.nv):
+        forces = []
+        for sign in (1.0, -1.0):
+            data.qpos[:] = model.qpos0
+            data.qpos[i] += sign * h
+            mujoco.mj_forward(model, data)
+            forces.append(data.qfrc_passive.copy())
+        K[:, i] = -(forces[0] - forces[1]) / (2.0 * h)
+    K = 0.5 * (K + K.T)
+    G = _equality_jacobian(model)
+    if G.shape[0]:
+        Z = scipy.linalg.null_space(G, rcond=1e-9)
+        M, K = Z.T @ M @ Z, Z.T @ K @ Z
+    return M, K
+
+
+def _equality_jacobian(model: mujoco.MjModel) -> np.ndarray:
+    """Rows of the equality constraints' Jacobian at qpos0 (dense)."""
+    if model.neq == 0:
+        return np.zeros((0, model.nv))
+    saved = model.opt.jacobian
+    model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+    try:
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        J = data.efc_J.reshape(data.nefc, model.nv)
+        rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        return J[rows].copy()
+    finally:
+        model.opt.jacobian = saved
+
+
+def linear_modes(model: mujoco.MjModel) -> np.ndarray:
+    """All flexible natural frequencies [rad/s] of ``model``, ascending,
+    the rigid mode (ω = 0) excluded."""
+    M, K = linear_matrices(model)
+    omega2 = scipy.linalg.eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.clip(omega2[1:], 0.0, None))
+
+
+def frequencies(params: Params, count: int = 4) -> np.ndarray:
+    """The first ``count`` flexible natural frequencies [rad/s] of the MuJoCo
+    model for ``params``, from its mass matrix and stiffness (no time-step
+    check: the modes do not depend on it)."""
+    from mjsat.modal import _check_count
+    _check_count(count)
+    omega = linear_modes(mjcf.build_spec(params).compile())
+    return omega[:count]
+
+
+# ----------------------------------------------------------- geometry
+def _hub_frame(model, data) -> tuple[float, np.ndarray, np.ndarray]:
+    """(θ, origin, R) of the hub: its angle [rad], position and rotation."""
+    hub = model.body("hub").id
+    theta = float(data.qpos[model.jnt_qposadr[model.joint("hub").id]])
+    return theta, data.xpos[hub], data.xmat[hub].reshape(3, 3)
+
+
+def _root_curvature(model, data, params: Params) -> tuple[float, float]:
+    """(y_xx(0) [1/m], y_xxt(0) [1/(m·s)]) from the first elastic joint."""
+    l = params.element_length
+    if params.mujoco_model == "links":
+        j = model.joint("hinge_1").id
+        phi = data.qpos[model.jnt_qposadr[j]]
+        rate = data.qvel[model.jnt_dofadr[j]]
+        return float(phi / l), float(rate / l)
+    body = model.body(f"{mjcf.FLEX_NAME}_2").id
+    adr = model.jnt_qposadr[model.body_jntadr[body]]
+    dof = model.jnt_dofadr[model.body_jntadr[body]]
+    x = model.body_pos[body][0] + data.qpos[adr]
+    y = model.body_pos[body][1] + data.qpos[adr + 1]
+    vx, vy = data.qvel[dof], data.qvel[dof + 1]
+    phi = math.atan2(y, x)
+    rate = (x * vy - y * vx) / (x * x + y * y)
+    scale = 2.0 / (l * (1.0 + mjcf.FLEX_ROOT_EDGE))
+    return float(phi * scale), float(rate * scale)
+
+
+def measurement(model, data, params: Params, time: float | None = None) -> Measurement:
+    """The :class:`Measurement` of a generated model's state.
+
+    Runs ``mj_kinematics`` first (idempotent), so stale positions after
+    ``mj_step`` are never read.  ``time`` [s] defaults to ``data.time``.
+    """
+    model, data = _raw(model), _raw(data)
+    mujoco.mj_kinematics(model, data)
+    theta, origin, R = _hub_frame(model, data)
+    tip = R.T @ (data.site_xpos[model.site("tip").id] - origin)
+    kappa, kappa_rate = _root_curvature(model, data, params)
+    return Measurement(
+        time=float(data.time if time is None else time),
+        hub_angle=theta,
+        hub_rate=float(data.qvel[model.jnt_dofadr[model.joint("hub").id]]),
+        tip_deflection=float(tip[1]),
+        tip_angle=theta + math.atan2(tip[1], tip[0]),
+        root_curvature=kappa,
+        root_curvature_rate=kappa_rate,
+    )
+
+
+def chain(model, data, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    """The appendage as a polyline: (s, P) with arc lengths s [m] of its
+    nodes (root, elastic joints, tip) and their positions P (k, 3) [m] in
+    the inertial frame.  Assumes current kinematics."""
+    l, n = params.element_length, params.segments
+    root = data.site_xpos[model.site("root").id]
+    tip = data.site_xpos[model.site("tip").id]
+    if params.mujoco_model == "links":
+        s = np.concatenate([[0.0], (np.arange(1, n + 1) - 0.5) * l, [params.L]])
+        ids = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
+        inner = data.xanchor[ids]
+    else:
+        s = np.concatenate([[0.0], l * np.arange(1, n + 1)])
+        ids = [model.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, n + 1)]
+        inner = data.xpos[ids]
+    return s, np.vstack([root, inner, tip])
+
+
+def beam_points(model, data, params: Params, n: int = 21) -> np.ndarray:
+    """(n, 3) inertial positions [m] of points equally spaced in arc length
+    along the appendage, root first (linear along the model's polyline)."""
+    n = check_points(n)
+    model, data = _raw(model), _raw(data)
+    mujoco.mj_kinematics(model, data)
+    s, P = chain(model, data, params)
+    q = np.linspace(0.0, params.L, n)
+    return np.stack([np.interp(q, s, P[:, k]) for k in range(3)], axis=1)
+
+
+# --------------------------------------------------------------- plant
+class MujocoPlant(Plant):
+    """The hub-beam system simulated by MuJoCo from the generated model."""
+
+    name = "mujoco"
+
+    def __init__(self, params: Params | None = None) -> None:
+        super().__init__(params or Params())
+        p = self.params
+        self.model = mjcf.build_model(p)
+        self.data = mujoco.MjData(self.model)
+        self.nstep = int(round(p.control_dt / p.mujoco_timestep))
+        self._hub_dof = int(self.model.jnt_dofadr[self.model.joint("hub").id])
+        self._loads = self._load_points()
+        self.reset()
+
+    # -- loads -----------------------------------------------------------
+    def _load_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """(body ids, length [m] of beam each carries) for a uniform load."""
+        m, p, l = self.model, self.params, self.params.element_length
+        if p.mujoco_model == "links":
+            ids = [m.body("hub").id] + [m.body(f"link_{j}").id for j in range(1, p.segments + 1)]
+            lengths = [l / 2.0] + [l] * (p.segments - 1) + [l / 2.0]
+        else:  # lumped: the root's half segment acts on the hub axis (no moment)
+            ids = [m.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, p.segments + 2)]
+            lengths = [l] * (p.segments - 1) + [l / 2.0]
+        return np.array(ids), np.array(lengths)
+
+    def _apply(self, torque: float, disturbance: Disturbance | None) -> None:
+        d = self.data
+        d.ctrl[0] = torque
+        d.qfrc_applied[:] = 0.0
+        d.xfrc_applied[:] = 0.0
+        if disturbance is None:
+            return
+        d.qfrc_applied[self._hub_dof] = disturbance.hub_torque
+        if disturbance.beam_load:
+            # Perpendicular to the undeformed beam in the hub frame, at the
+            # start of the control period, held over it (at each body's CoM).
+            theta = d.qpos[self.model.jnt_qposadr[self.model.joint("hub").id]]
+            ids, lengths = self._loads
+            d.xfrc_applied[ids, 0] = -math.sin(theta) * disturbance.beam_load * lengths
+            d.xfrc_applied[ids, 1] = math.cos(theta) * disturbance.beam_load * lengths
+
+    # -- state -----------------------------------------------------------
+    def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
+              tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
+        m, d, p = self.model, self.data, self.params
+        mujoco.mj_resetData(m, d)
+        hub = m.joint("hub")
+        d.qpos[m.jnt_qposadr[hub.id]] = hub_angle
+        d.qvel[m.jnt_dofadr[hub.id]] = hub_rate
+        if p.mujoco_model == "links":
+            self._bend_links(tip_deflection, tip_rate)
+        else:
+            self._bend_flex(tip_deflection, tip_rate)
+        mujoco.mj_forward(m, d)
+        self._k = 0
+        return self.measure()
+
+    def _bend_links(self, delta: float, rate: float) -> None:
+        """Hinge angles putting each link along the cantilever curve's
+        tangent at its midpoint, scaled so the tip deflection is ``delta``."""
+        m, d, p, l = self.model, self.data, self.params, self.params.element_length
+        starts = (np.arange(1, p.segments + 1) - 0.5) * l
+        lengths = np.diff(np.concatenate([starts, [p.L]]))
+        mids = starts + lengths / 2.0
+        slope = mids * (6.0 * p.L - 3.0 * mids) / (2.0 * p.L**3)  # c'(x)
+        scale = delta / (lengths @ slope)
+        for _ in range(3):  # fixed point: the tip's y equals delta
+            alpha = np.arctan(scale * slope)
+            tip = lengths @ np.sin(alpha)
+            if tip != 0.0:
+                scale *= delta / tip
+        alpha = np.arctan(scale * slope)
+        # d alpha/d scale, and d tip/d scale, for a tip moving at ``rate``
+        dalpha = slope * np.cos(alpha) ** 2
+        alpha_rate = rate * dalpha / (lengths @ (np.cos(alpha) * dalpha))
+        phi = np.diff(np.concatenate([[0.0], alpha]))
+        phi_rate = np.diff(np.concatenate([[0.0], alpha_rate]))
+        for j in range(p.segments):
+            joint = m.joint(f"hinge_{j + 1}").id
+            d.qpos[m.jnt_qposadr[joint]] = phi[j]
+            d.qvel[m.jnt_dofadr[joint]] = phi_rate[j]
+
+    def _bend_flex(self, delta: float, rate: float) -> None:
+        """Point positions on the cantilever curve with edge lengths kept."""
+        m, d, p, l = self.model, self.data, self.params, self.params.element_length
+        x0 = l * np.arange(0, p.segments + 1)
+        y = delta * cantilever_shape(x0, p.L)
+        v = rate * cantilever_shape(x0, p.L)
+        dy, dv = np.diff(y), np.diff(v)
+        dx = np.sqrt(np.clip(l**2 - dy**2, 1e-12 * l**2, None))
+        x = np.concatenate([[0.0], np.cumsum(dx)])
+        vx = np.concatenate([[0.0], np.cumsum(-dy * dv / dx)])
+        for i in range(2, p.segments + 2):
+            body = m.body(f"{mjcf.FLEX_NAME}_{i}").id
+            adr = m.jnt_qposadr[m.body_jntadr[body]]
+            dof = m.jnt_dofadr[m.body_jntadr[body]]
+            d.qpos[adr] = x[i - 1] - x0[i - 1]
+            d.qpos[adr + 1] = y[i - 1]
+            d.qvel[dof] = vx[i - 1]
+            d.qvel[dof + 1] = v[i - 1]
+
+    def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
+        self._apply(check_torque(torque), disturbance)
+        mujoco.mj_step(self.model, self.data, self.nstep)
+        self._k += 1
+        self._check()
+        return self.measure()
+
+    def _check(self) -> None:
+        """SimulationError if the state is non-finite or exploding, or MuJoCo
+        warned about its integration."""
+        d = self.data
+        problem = None
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            problem = "the state is not finite"
+        elif np.max(np.abs(d.qvel)) > VELOCITY_LIMIT:
+            problem = f"|qvel| reached {np.max(np.abs(d.qvel)):.3g} (> {VELOCITY_LIMIT:g})"
+        else:
+            for w in _BAD_WARNINGS:
+                if d.warning[w].number > 0:
+                    problem = f"MuJoCo warned {w.name}"
+                    break
+        if problem is None:
+            return
+        p = self.params
+        raise SimulationError(
+            f"MuJoCo plant diverged by t={self.time:.3f} s: {problem}; the physics "
+            f"time step {self.model.opt.timestep:g} s is likely too large for "
+            f"segments={p.segments} (explicit Euler needs < "
+            f"{mjcf.max_stable_timestep(self.model):.3g} s): reduce mujoco_timestep "
+            f"or segments")
+
+    # -- outputs ---------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self._k * self.params.control_dt
+
+    def measure(self) -> Measurement:
+        return measurement(self.model, self.data, self.params, time=self.time)
+
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        return beam_points(self.model, self.data, self.params, n)
+
+    def energy(self) -> float:
+        """Kinetic ½ q̇ᵀM(q)q̇ plus elastic energy [J]: MuJoCo's
+        ``mj_energyVel`` and ``mj_energyPos`` (joint springs); for the
+        flexcomp rod, whose bending MuJoCo does not count there,
+        :func:`flex_bending_energy`."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
+        energy = float(d.energy[0] + d.energy[1])
+        if self.params.mujoco_model == "flexcomp":
+            energy += flex_bending_energy(m, d)
+        return energy
+
+
+def flex_bending_energy(model, data) -> float:
+    """Bending energy [J] of the 1D flex rods, Σ k |κb|² over the bending
+    records of ``mjModel.flex_bending`` (MuJoCo's discrete elastic rod with
+    a straight reference: k = EI/(ℓ₀ + ℓ₁), |κb| = 2 tan(φ/2) for the
+    turning angle φ).  Needs current ``flexvert_xpos``."""
+    model, data = _raw(model), _raw(data)
+    total = 0.0
+    for f in range(model.nflex):
+        if model.flex_dim[f] != 1:
+            continue
+        adr = model.flex_bendingadr[f]
+        count = int(model.flex_bending[adr])
+        records = model.flex_bending[adr + 1:adr + 1 + 10 * count].reshape(count, 10)
+        base = model.flex_vertadr[f]
+        P = data.flexvert_xpos
+        a, b, c = (base + records[:, i].astype(int) for i in range(3))
+        e0, e1 = P[b] - P[a], P[c] - P[b]
+        n0, n1 = np.linalg.norm(e0, axis=1), np.linalg.norm(e1, axis=1)
+        cross = np.linalg.norm(np.cross(e0, e1), axis=1)
+        kb = 2.0 * cross / (n0 * n1 + np.sum(e0 * e1, axis=1))
+        total += float(np.sum(records[:, 4] * kb**2))
+    return total
