@@ -6,6 +6,9 @@
   </option>
 
   <worldbody>
+    <camera name="top" pos="2.5 0 11"/>
+    <camera name="oblique" quat="0.894427 0.447214 0 0" pos="2.5 -8 6"/>
+    <light name="sun" pos="2.5 0 15"/>
     <body name="hub">
       <inertial pos="0 0 0" mass="1e-06" diaginertia="240 240 400"/>
       <joint name="hub"/>

@@ -174,6 +174,7 @@ def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
                  size=[_HUB_RADIUS, 0.05, 0], contype=0, conaffinity=0,
                  rgba=[0.6, 0.6, 0.7, 1])
     hub.add_site(name="root", pos=[0, 0, 0])
+    _add_cameras(spec, params)
     act = spec.add_actuator(name="hub_torque", target="hub",
                             trntype=mujoco.mjtTrn.mjTRN_JOINT)
     act.set_to_motor()
@@ -184,6 +185,18 @@ def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
         spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_JOINT,
                         objname="hub")
     return spec, hub
+
+
+def _add_cameras(spec: mujoco.MjSpec, params: Params) -> None:
+    """Two fixed cameras (dm_control's suite expects at least two), ``top``
+    looking down the hub axis at the appendage and ``oblique`` from the side,
+    and a light, for offscreen pictures."""
+    L = params.L
+    spec.worldbody.add_camera(name="top", pos=[L / 2, 0.0, 2.2 * L])
+    side = spec.worldbody.add_camera(name="oblique", pos=[L / 2, -1.6 * L, 1.2 * L])
+    side.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    side.alt.xyaxes = [1, 0, 0, 0, 0.6, 0.8]
+    spec.worldbody.add_light(name="sun", pos=[L / 2, 0.0, 3.0 * L], dir=[0, 0, -1])
 
 
 def _add_tip_sensor(spec: mujoco.MjSpec) -> None:

@@ -230,7 +230,10 @@ class MujocoPlant(Plant):
             lengths = [l] * (p.segments - 1) + [l / 2.0]
         return np.array(ids), np.array(lengths)
 
-    def _apply(self, torque: float, disturbance: Disturbance | None) -> None:
+    def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
+        """Set the hub torque [N·m] and the disturbance loads on ``data``
+        without stepping (``step`` uses it; so does the dm_control suite,
+        which steps the same ``data`` itself)."""
         d = self.data
         d.ctrl[0] = torque
         d.qfrc_applied[:] = 0.0
@@ -307,7 +310,7 @@ class MujocoPlant(Plant):
             d.qvel[dof + 1] = v[i - 1]
 
     def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
-        self._apply(check_torque(torque), disturbance)
+        self.apply(check_torque(torque), disturbance)
         mujoco.mj_step(self.model, self.data, self.nstep)
         self._k += 1
         self._check()
