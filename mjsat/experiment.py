@@ -8,7 +8,7 @@ from typing import Callable
 import numpy as np
 
 from mjsat.control.base import Controller
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.plants.base import Disturbance, Plant
 from mjsat.trajectory import Trajectory
 
@@ -78,30 +78,170 @@ def simulate(plant: Plant, controller: Controller, duration: float,
 def run(plant: str = "fe", controller: str = "none", scenario: str = "nominal",
         params=None, reference: float = 0.1, duration: float = 150.0,
         impulse: float = 0.0, seed: int = 0,
-        progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        progress: Callable[[int, int], None] | None = None,
+        preset: str | None = None, options: dict | None = None,
+        data_from: str = "own", data_options: dict | None = None,
+        cache: dict | None = None) -> Trajectory:
     """One closed-loop run by names, as ``mjsat run`` does it.
 
     Args:
         plant: ``fe`` or ``mujoco``.
-        controller: ``none`` (zero torque); more come with mjsat.control.
-        scenario: ``nominal``.
-        params: The plant's nominal parameters (default: the paper's).
+        controller: ``none`` (zero torque), ``pd``, ``lyapunov`` or ``deepc``.
+        scenario: ``nominal``, ``uncertainty`` or ``noise`` (mjsat.scenarios).
+        params: The nominal parameters (default: the paper's); the plant's
+            are derived from them by the scenario.
         reference: Tip-angle reference [rad].
         duration: Length of the run [s].
         impulse: Hub torque [N·m] during the first control period.
-        seed: Seed of everything random in the run.
+        seed: Seed of everything random in the run (process noise, DeePC's
+            data).
+        preset: Controller settings (mjsat.control.PRESETS; default
+            ``reproduce``); ``options`` override single ones, e.g.
+            ``{"curvature": "sensor"}`` or ``{"sample_period": 0.05}``.
+        data_from: DeePC's data: ``own`` (collected on the plant it
+            controls, in the scenario's environment) or ``nominal`` (on the
+            nominal plant, without noise).
+        data_options: Keyword arguments of mjsat.datacollect.collect
+            (samples, dither, angles, dwell, kp, kd), and ``pulse_duration``
+            [s] of the pulse response behind ``sample_period="auto"``.
+        cache: A dict shared by several runs to reuse collected data.
     """
+    from mjsat.control import DEFAULT_PRESET, check_controller, controller_options
     from mjsat.params import Params
-    from mjsat.plants import make_plant
+    from mjsat.plants import PLANTS, make_plant
+    from mjsat.scenarios import make_scenario, process_noise
 
     params = params or Params()
-    if controller != "none":
-        raise ParameterError(f"unknown controller {controller!r}; valid choices: none")
-    if scenario != "nominal":
-        raise ParameterError(f"unknown scenario {scenario!r}; valid choices: nominal")
-    steps_for(duration, params.control_dt)
-    sim = make_plant(plant, params)
+    if plant not in PLANTS:
+        raise ParameterError(f"unknown plant {plant!r}; valid choices: {', '.join(PLANTS)}")
+    check_controller(controller)
+    scen = make_scenario(scenario, params)
+    if data_from not in ("own", "nominal"):
+        raise ParameterError(f"unknown data_from {data_from!r}; valid choices: own, nominal")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParameterError(f"seed={seed!r} must be an integer >= 0")
+    preset = preset or DEFAULT_PRESET
+    opts = controller_options(controller, preset, options)
+    K = steps_for(duration, params.control_dt)
+    sim = make_plant(plant, scen.plant_params)
+    ctrl = _make_controller(controller, plant, scen, opts, seed, data_from,
+                            data_options or {}, cache)
     sim.reset()
+    disturbances = process_noise(K, seed) if scen.noisy else None
+    traj = simulate(sim, ctrl, duration, reference=reference, impulse=impulse,
+                    disturbances=disturbances, progress=progress,
+                    settings={"plant": plant, "scenario": scenario, "seed": seed,
+                              "preset": preset, "options": opts,
+                              "plant_params": scen.plant_params.to_dict(),
+                              "assumed_params": scen.assumed_params.to_dict(),
+                              **({"data_from": data_from} if controller == "deepc" else {})})
+    check_bounded(traj)
+    return traj
+
+
+#: A run whose tip angle leaves ±DIVERGED [rad] has diverged.
+DIVERGED = 1e3
+
+
+def check_bounded(traj: Trajectory) -> None:
+    """A SimulationError naming the time if the run diverged (the tip
+    angle left ±DIVERGED rad or any recorded value is not finite)."""
+    bad = ~np.isfinite(traj.tip_angle) | (np.abs(traj.tip_angle) > DIVERGED)
+    bad |= ~np.isfinite(traj.torque)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SimulationError(f"the closed loop diverged: |tip angle| > {DIVERGED:g} rad or "
+                              f"not finite at t={traj.time[k]:.2f} s")
+
+
+def _make_controller(name: str, plant: str, scen, opts: dict, seed: int, data_from: str,
+                     data_options: dict, cache: dict | None) -> Controller:
+    """The controller ``name`` for scenario ``scen`` (see :func:`run`)."""
     from mjsat.control.base import ZeroTorque
-    return simulate(sim, ZeroTorque(), duration, reference=reference, impulse=impulse,
-                    progress=progress, settings={"scenario": scenario, "seed": seed})
+    if name == "none":
+        return ZeroTorque()
+    if name == "pd":
+        from mjsat.control.pd import PD
+        return PD(**opts)
+    if name == "lyapunov":
+        from mjsat.control.lyapunov import Lyapunov
+        return Lyapunov(scen.assumed_params, **opts)
+    from mjsat.control.deepc import DeePC
+    opts = dict(opts)
+    period = opts.pop("sample_period", scen.plant_params.control_dt)
+    data = deepc_data(plant, scen, period, seed, data_from, data_options, cache)
+    return DeePC(data, scen.plant_params.control_dt, **opts)
+
+
+def deepc_data(plant: str, scen, sample_period: float, seed: int, data_from: str = "own",
+               data_options: dict | None = None, cache: dict | None = None):
+    """DeePC's data for scenario ``scen``: the PD collection run on the plant
+    DeePC controls (``own``, with the scenario's noise) or on the nominal
+    plant (``nominal``), sampled every ``sample_period`` [s]; reused from
+    ``cache`` when the same data were collected before."""
+    from mjsat import datacollect
+    from mjsat.plants import make_plant
+    from mjsat.scenarios import STREAM_DATA_NOISE, process_noise
+    import json
+
+    params = scen.plant_params if data_from == "own" else scen.assumed_params
+    noisy = scen.noisy and data_from == "own"
+    dt = params.control_dt
+    data_options = dict(data_options or {})
+    pulse = data_options.pop("pulse_duration", PULSE_DURATION)
+    if sample_period == "auto":
+        sample_period = auto_sample_period(plant, params, noisy, seed, cache, pulse)
+    ratio = sample_period / dt
+    hold = int(round(ratio))
+    if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
+        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
+                             f"multiple of control_dt={dt!r} s")
+    samples = data_options.pop("samples", datacollect.SAMPLES)
+    key = (plant, params.to_json(), noisy, hold, seed, samples,
+           json.dumps(data_options, sort_keys=True, default=str))
+    if cache is not None and key in cache:
+        return cache[key]
+    dist = process_noise(samples * hold, seed, STREAM_DATA_NOISE) if noisy else None
+    data = datacollect.collect(make_plant(plant, params), samples, hold=hold,
+                               seed=_data_seed(seed), disturbances=dist, **data_options)
+    if cache is not None:
+        cache[key] = data
+    return data
+
+
+#: Samples of the DeePC horizon that span one period of the first mode
+#: under ``sample_period="auto"``.
+AUTO_HORIZON = 20
+
+
+#: Length [s] of the pulse response behind ``sample_period="auto"``.
+PULSE_DURATION = 300.0
+
+
+def auto_sample_period(plant: str, params, noisy: bool, seed: int,
+                       cache: dict | None = None, duration: float = PULSE_DURATION) -> float:
+    """DeePC's sampling period [s] by a data-driven rule: the dominant
+    oscillation period of a pulse response (mjsat.datacollect.dominant_period,
+    measured on the plant, with the scenario's noise) divided by
+    AUTO_HORIZON, rounded to a whole number (>= 1) of control periods."""
+    from mjsat import datacollect
+    from mjsat.plants import make_plant
+    from mjsat.scenarios import STREAM_PERIOD_NOISE, process_noise
+    key = ("period", plant, params.to_json(), noisy, seed, duration)
+    if cache is not None and key in cache:
+        return cache[key]
+    steps = steps_for(duration, params.control_dt)
+    dist = process_noise(steps, seed, STREAM_PERIOD_NOISE) if noisy else None
+    period = datacollect.dominant_period(make_plant(plant, params), duration,
+                                         disturbances=dist)
+    hold = max(1, int(round(period / AUTO_HORIZON / params.control_dt)))
+    value = hold * params.control_dt
+    if cache is not None:
+        cache[key] = value
+    return value
+
+
+def _data_seed(seed: int) -> int:
+    """The data collection's own seed, derived from the run's (stream 2)."""
+    from mjsat.scenarios import STREAM_DATA
+    return int(np.random.default_rng([seed, STREAM_DATA]).integers(2**31))

@@ -1,0 +1,47 @@
+"""A PD law on the hub angle, used to collect DeePC's data (paper, Sec. IV-A).
+
+τ = −kp (θ − θ_d) − kd θ_t.  Feedback of the hub's own angle and rate is
+collocated with the torque, so the loop is stable for any kp, kd > 0 in
+continuous time; it damps the flexible modes only weakly, which the paper
+notes ("the flexible beam vibrating around the desired location").
+"""
+
+from __future__ import annotations
+
+import math
+
+from mjsat.control.base import Controller
+from mjsat.errors import ParameterError
+from mjsat.plants.base import Measurement
+
+#: Default gains: kp [N·m/rad], kd [N·m·s/rad].  For the paper's plant
+#: (J + ρL³/3 = 1233 kg·m²) the rigid-body loop has ω = 0.13 rad/s, ζ = 0.63.
+KP = 20.0
+KD = 200.0
+
+
+class PD(Controller):
+    """τ = −kp (θ − θ_d) − kd θ_t with θ_d the reference [rad].
+
+    Args:
+        kp: Proportional gain [N·m/rad], > 0.
+        kd: Derivative gain [N·m·s/rad], > 0.
+        output: Angle fed back: ``hub`` (default, collocated) or ``tip``.
+    """
+
+    name = "pd"
+
+    def __init__(self, kp: float = KP, kd: float = KD, output: str = "hub") -> None:
+        for label, value in (("kp", kp), ("kd", kd)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ParameterError(f"PD gain {label}={value!r} must be finite and > 0")
+        if output not in ("hub", "tip"):
+            raise ParameterError(f"unknown PD output {output!r}; valid choices: hub, tip")
+        self.kp, self.kd, self.output = float(kp), float(kd), output
+
+    def __call__(self, measurement: Measurement, reference: float) -> float:
+        angle = measurement.hub_angle if self.output == "hub" else measurement.tip_angle
+        return -self.kp * (angle - reference) - self.kd * measurement.hub_rate
+
+    def settings(self) -> dict:
+        return {"controller": self.name, "kp": self.kp, "kd": self.kd, "output": self.output}

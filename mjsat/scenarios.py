@@ -1,0 +1,95 @@
+"""The paper's three scenarios (Sec. IV-C): nominal, uncertainty, noise.
+
+- ``nominal``: the plant has the nominal parameters; the model-based
+  controller (Lyapunov) assumes them too.
+- ``uncertainty``: the plant's ρ and J are twice the nominal ones ("the
+  actual weight and material density are twice those assumed"); the
+  Lyapunov law keeps the nominal values.  DeePC collects its data on the
+  plant it controls (the doubled one) unless told to use nominal-plant data.
+- ``noise``: process noise, the one model used everywhere in mjsat
+  (:func:`process_noise`): every control period an independent Gaussian
+  hub torque (std :data:`NOISE_HUB_TORQUE` N·m) and an independent
+  Gaussian uniform beam load (std :data:`NOISE_BEAM_LOAD` N/m), held over
+  the period.  The realization is a function of the seed only, so every
+  controller meets the same one.  DeePC's data collection runs in the same
+  noisy environment (an independent stream of the same model).
+
+The paper gives no noise model or size.  The sizes here are our choice: the
+hub torque's std is about 4 % of the Lyapunov law's peak torque (1.28 N·m)
+and the beam load's std puts a root moment ρ-independent of order
+q L²/2 = 0.125 N·m on the hub; docs/REPRODUCTION.md gives their measured
+effect on the cost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+
+SCENARIOS = ("nominal", "uncertainty", "noise")
+
+#: Process noise: std of the hub torque [N·m] and of the uniform beam load
+#: [N/m], white, independent per control period.
+NOISE_HUB_TORQUE = 0.05
+NOISE_BEAM_LOAD = 0.01
+#: Factor on ρ and J of the plant in the uncertainty scenario [-].
+UNCERTAINTY_FACTOR = 2.0
+
+#: Streams of numpy.random.default_rng([seed, stream]) used by a run.
+STREAM_RUN_NOISE = 1
+STREAM_DATA = 2
+STREAM_DATA_NOISE = 3
+STREAM_PERIOD_NOISE = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """What a scenario means for one run.
+
+    Attributes:
+        name: One of :data:`SCENARIOS`.
+        plant_params: The parameters of the simulated plant.
+        assumed_params: The parameters a model-based controller assumes.
+        noisy: Whether process noise acts (in the run and in DeePC's data).
+    """
+
+    name: str
+    plant_params: Params
+    assumed_params: Params
+    noisy: bool
+
+
+def check_scenario(name: str) -> str:
+    """``name`` if it is a scenario, else a ParameterError listing them."""
+    if name not in SCENARIOS:
+        raise ParameterError(f"unknown scenario {name!r}; valid choices: {', '.join(SCENARIOS)}")
+    return name
+
+
+def make_scenario(name: str, params: Params | None = None) -> Scenario:
+    """The scenario ``name`` around the nominal ``params`` (default: the paper's)."""
+    check_scenario(name)
+    nominal = params or Params()
+    plant = nominal
+    if name == "uncertainty":
+        plant = nominal.replace(rho=UNCERTAINTY_FACTOR * nominal.rho,
+                                J=UNCERTAINTY_FACTOR * nominal.J)
+    return Scenario(name, plant, nominal, noisy=name == "noise")
+
+
+def process_noise(steps: int, seed: int, stream: int = STREAM_RUN_NOISE,
+                  hub_torque: float = NOISE_HUB_TORQUE,
+                  beam_load: float = NOISE_BEAM_LOAD) -> np.ndarray:
+    """(steps, 2) disturbances (hub torque [N·m], beam load [N/m]) of the
+    noise model, from ``numpy.random.default_rng([seed, stream])``."""
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise ParameterError(f"steps={steps!r} must be an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed={seed!r} must be an integer >= 0")
+    rng = np.random.default_rng([int(seed), int(stream)])
+    noise = rng.standard_normal((steps, 2))
+    return noise * np.array([hub_torque, beam_load])

@@ -1,0 +1,184 @@
+import time
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from mjsat.control.deepc import DeePC, turning_point
+from mjsat.datacollect import Dataset, hankel, numerical_rank
+from mjsat.errors import DataError, ParameterError
+from mjsat.params import Params
+from mjsat.plants.base import Measurement
+from mjsat.plants.fe import FEModel
+
+DT = 0.5
+
+
+def lti(segments=2, dt=DT):
+    """An exactly (ZOH) discretized FE hub-beam model with output
+    θ + y(L)/L (the linearized tip angle): (Ad, Bd, C), state size n."""
+    params = Params(segments=segments)
+    model = FEModel.build(params)
+    A, B = model.state_space()
+    n = model.size
+    C = np.zeros((1, 2 * n))
+    C[0, n - 1] = 1.0
+    C[0, n - 3] = 1.0 / params.L  # tip deflection w_n
+    Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, C, np.zeros((1, 1))), dt, method="zoh")
+    return Ad, Bd, C
+
+
+def simulate_lti(sys, u, x0=None):
+    Ad, Bd, C = sys
+    x = np.zeros(Ad.shape[0]) if x0 is None else x0.copy()
+    y = np.empty(u.size)
+    for k, uk in enumerate(u):
+        x = Ad @ x + Bd[:, 0] * uk
+        y[k] = C[0] @ x  # output at the end of the sample (datacollect convention)
+    return y, x
+
+
+def lti_data(T=400, seed=0, segments=2):
+    sys = lti(segments)
+    u = np.random.default_rng(seed).standard_normal(T)
+    y, _ = simulate_lti(sys, u)
+    return sys, Dataset(u, y, DT, {})
+
+
+def test_hankel_entries():
+    H = hankel(np.arange(6.0), 3)
+    assert H.tolist() == [[0, 1, 2, 3], [1, 2, 3, 4], [2, 3, 4, 5]]
+    with pytest.raises(DataError):
+        hankel(np.arange(3.0), 5)
+
+
+def test_fundamental_lemma():
+    # n = 2 (2 segments + 1) = 10 states; L = 20: rank [U; Y] = L + n = 30 < 40
+    # rows, and a fresh trajectory of length L lies in the range of H.
+    sys, data = lti_data(T=400)
+    n, L = sys[0].shape[0], 20
+    H = np.vstack([hankel(data.u, L), hankel(data.y, L)])
+    assert numerical_rank(H, 1e-10) == L + n
+    rng = np.random.default_rng(5)
+    x0 = rng.standard_normal(n) * 0.1
+    u = rng.standard_normal(L)
+    y, _ = simulate_lti(sys, u, x0)
+    w = np.concatenate([u, y])
+    g, *_ = np.linalg.lstsq(H, w, rcond=None)
+    assert np.linalg.norm(H @ g - w) < 1e-8 * np.linalg.norm(w)
+    # ... and a sequence that is not a trajectory does not.
+    w_bad = w.copy()
+    w_bad[L + 5] += 0.1
+    g, *_ = np.linalg.lstsq(H, w_bad, rcond=None)
+    assert np.linalg.norm(H @ g - w_bad) > 1e-3 * np.linalg.norm(w_bad)
+
+
+def _kkt_plan(ctrl, u_ini, y_ini, reference):
+    """The equality-constrained QP solved in closed form (no OSQP)."""
+    P = ctrl.P
+    q = -2 * (ctrl.q * ctrl.Yf.T @ np.full(ctrl.horizon, reference)
+              + ctrl.lambda_y * ctrl.Yp.T @ y_ini)
+    A = ctrl.Up
+    m, n = A.shape
+    K = np.block([[P, A.T], [A, np.zeros((m, m))]])
+    g = np.linalg.solve(K, np.concatenate([-q, u_ini]))[:n]
+    return ctrl.Uf @ g
+
+
+def test_reduced_and_full_deepc_agree():
+    sys, data = lti_data(T=300)
+    tight = {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True}
+    reduced = DeePC(data, DT, t_ini=10, horizon=10, rank="full", osqp_settings=tight)
+    full = DeePC(data, DT, t_ini=10, horizon=10, rank="none", osqp_settings=tight)
+    assert reduced.r_kept == numerical_rank(np.vstack([hankel(data.u, 20), hankel(data.y, 20)]), 1e-13)
+    assert full.r_kept == 300 - 20 + 1
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal(60)
+    y, _ = simulate_lti(sys, u, rng.standard_normal(sys[0].shape[0]) * 0.05)
+    for k in (10, 30, 50):
+        u_ini, y_ini = u[k - 10:k], y[k - 10:k]
+        a = reduced.plan(u_ini, y_ini, 0.1)
+        b = full.plan(u_ini, y_ini, 0.1)
+        c = _kkt_plan(full, u_ini, y_ini, 0.1)
+        assert np.abs(a - b).max() < 1e-6
+        assert np.abs(b - c).max() < 1e-6
+    assert reduced.solver_failures == full.solver_failures == 0
+
+
+def test_deepc_tracks_on_lti_model():
+    # Closed loop on the exact LTI model: the tip angle reaches the reference.
+    sys, data = lti_data(T=400)
+    # (lambda_g small against this data's scale: the l2 penalty biases the
+    # steady state in proportion to lambda_g.)
+    ctrl = DeePC(data, DT, t_ini=20, horizon=20, start="rest", lambda_g=1.0)
+    Ad, Bd, C = sys
+    x = np.zeros(Ad.shape[0])
+    y = 0.0
+    for k in range(200):
+        m = Measurement(k * DT, 0.0, 0.0, 0.0, y, 0.0, 0.0)
+        tau = ctrl(m, 0.1)
+        x = Ad @ x + Bd[:, 0] * tau
+        y = float(C[0] @ x)
+    assert y == pytest.approx(0.1, abs=2e-3)
+    assert ctrl.solver_failures == 0
+
+
+def test_not_persistently_exciting_data_raise():
+    data = Dataset(np.ones(400), np.linspace(0, 1, 400), DT, {})
+    with pytest.raises(DataError, match=r"rank H_40\(u\) = 1, needed 40"):
+        DeePC(data, DT)
+    with pytest.raises(DataError, match="too few"):
+        DeePC(Dataset(np.random.default_rng(0).standard_normal(100), np.zeros(100), DT, {}), DT)
+
+
+def test_solver_failure_falls_back_and_is_counted():
+    sys, data = lti_data(T=300)
+    ctrl = DeePC(data, DT, t_ini=10, horizon=10, start="rest",
+                 osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
+    torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
+    assert all(np.isfinite(torques))
+    assert ctrl.solver_failures == 5 and torques == [0.0] * 5
+    assert ctrl.settings()["solver_failures"] == 5
+
+
+def test_torque_bounds_hold():
+    sys, data = lti_data(T=300)
+    free = DeePC(data, DT, t_ini=10, horizon=10, start="rest")
+    u0 = free.plan(np.zeros(10), np.zeros(10), 0.1)
+    bound = 0.5 * np.abs(u0).max()
+    ctrl = DeePC(data, DT, t_ini=10, horizon=10, start="rest", torque_bounds=(-bound, bound))
+    plan = ctrl.plan(np.zeros(10), np.zeros(10), 0.1)
+    assert np.abs(plan).max() <= bound * (1 + 1e-4)
+    assert np.abs(plan).max() == pytest.approx(bound, rel=1e-3)
+    with pytest.raises(ParameterError):
+        DeePC(data, DT, torque_bounds=(1.0, -1.0))
+
+
+def test_turning_point():
+    assert turning_point(np.array([10.0, 9.0, 8.0, 7.5, 1e-5, 1e-6, 5e-7])) == 4
+    assert turning_point(np.array([3.0, 2.0])) == 2
+
+
+def test_bad_settings():
+    sys, data = lti_data(T=300)
+    for kw in (dict(rank="half"), dict(rank=10**6), dict(start="later"), dict(t_ini=0),
+               dict(lambda_g=-1.0)):
+        with pytest.raises(ParameterError):
+            DeePC(data, DT, **{"t_ini": 10, "horizon": 10, **kw})
+    with pytest.raises(ParameterError, match="multiple"):
+        DeePC(data, 0.3, t_ini=10, horizon=10)
+
+
+def test_paper_size_problem_and_solve_time():
+    # The paper's size: T = 4000, L = 40 -> H is 80 x 3961, reduced to 80 x 80.
+    rng = np.random.default_rng(0)
+    sys = lti(segments=20)
+    u = rng.standard_normal(4000)
+    y, _ = simulate_lti(sys, u)
+    ctrl = DeePC(Dataset(u, y, DT, {}), DT)
+    assert ctrl.hankel_shape == (80, 3961) and ctrl.r_kept == 80
+    t0 = time.perf_counter()
+    for k in range(50):
+        ctrl.plan(u[k:k + 20], y[k:k + 20], 0.1)
+    per_solve = (time.perf_counter() - t0) / 50
+    assert ctrl.solver_failures == 0 and per_solve < 0.02

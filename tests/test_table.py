@@ -1,0 +1,76 @@
+import json
+import math
+import pathlib
+
+import pytest
+
+from mjsat import table as tbl
+from mjsat.errors import ParameterError
+
+PAPER = json.loads((pathlib.Path(__file__).parent / "data" / "paper_table.json").read_text())
+
+
+def test_paper_figures_match_the_reference_file():
+    for (controller, scenario), (cost, settling) in tbl.PAPER.items():
+        assert cost == PAPER["cost"][controller][scenario]
+        assert settling == PAPER["settling_time"][controller][scenario]
+
+
+def test_same_seed_same_table_bit_for_bit():
+    quick = {"duration": 10.0, "data_options": {"samples": 300, "pulse_duration": 60.0}}
+    a = tbl.table(["fe", "mujoco"], seed=4, **quick)
+    b = tbl.table(["fe", "mujoco"], seed=4, **quick)
+    c = tbl.table(["fe"], seed=5, **quick)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    noisy = [r["cost"] for r in a["rows"] if r["plant"] == "fe" and r["scenario"] == "noise"]
+    other = [r["cost"] for r in c["rows"] if r["scenario"] == "noise"]
+    assert noisy != other  # the seed moves the noise and the data
+    assert len(a["rows"]) == 12
+    text = tbl.format_table(a)
+    assert "2741" in text and "2287" in text and "mujoco" in text
+
+
+def test_progress_and_errors():
+    seen = []
+    tbl.table(["fe"], duration=1.0, progress=lambda d, t: seen.append((d, t)),
+              data_options={"samples": 300, "pulse_duration": 60.0})
+    assert seen[-1] == (120, 120) and all(t == 120 for _, t in seen)
+    with pytest.raises(ParameterError, match="fe, mujoco"):
+        tbl.table(["ode"])
+    with pytest.raises(ParameterError):
+        tbl.table([])
+
+
+def test_diverged_cells_are_reported_not_raised():
+    result = tbl.table(["fe"], duration=60.0, preset="as_written",
+                       data_options={"samples": 300, "pulse_duration": 60.0})
+    rows = {(r["controller"], r["scenario"]): r for r in result["rows"]}
+    assert rows[("lyapunov", "nominal")]["diverged"] and rows[("lyapunov", "nominal")]["cost"] is None
+    json.dumps(result, allow_nan=False)
+    assert "diverged" in tbl.format_table(result)
+
+
+def test_rerun_recording(tmp_path):
+    path = tmp_path / "table.rrd"
+    tbl.table(["fe"], duration=2.0, rerun=str(path), data_options={"samples": 300, "pulse_duration": 60.0})
+    assert path.stat().st_size > 0
+
+
+def test_papers_claim_on_both_plants():
+    # The full-size study with the defaults: DeePC settles (2 % band) in every
+    # scenario and costs less than the Lyapunov law, on both plants.
+    result = tbl.table(["fe", "mujoco"])
+    rows = {(r["plant"], r["controller"], r["scenario"]): r for r in result["rows"]}
+    for plant in ("fe", "mujoco"):
+        for scenario in ("nominal", "uncertainty", "noise"):
+            deepc, lyap = rows[(plant, "deepc", scenario)], rows[(plant, "lyapunov", scenario)]
+            assert deepc["settling_time"] is not None and deepc["solver_failures"] == 0
+            assert deepc["cost"] < lyap["cost"]
+        # The Lyapunov law without its root terms gives the paper's nominal
+        # settling time on the hub angle (58.6 s) to 1 %.
+        assert rows[(plant, "lyapunov", "nominal")]["hub_settling_time"] == pytest.approx(58.6, rel=0.01)
+    # The two plants agree to 1 % in every cell.
+    for (plant, controller, scenario), row in rows.items():
+        if plant == "fe":
+            other = rows[("mujoco", controller, scenario)]
+            assert other["cost"] == pytest.approx(row["cost"], rel=0.01)
