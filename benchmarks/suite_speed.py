@@ -1,0 +1,60 @@
+"""Time one full episode of the MuJoCo-backed ``flexsat/slew`` task.
+
+Usage: ``python benchmarks/suite_speed.py [--repeats N] [--plant mujoco|fe]``;
+prints one JSON object.  An episode is 150 s, 3000 control steps of 0.05 s
+(30,000 MuJoCo steps of 0.005 s), driven by a fixed policy: the PD law
+(kp = 20 N·m/rad, kd = 200 N·m·s/rad) through ``ControllerPolicy``.  Timed:
+``env.reset()`` and every ``env.step`` (observations, reward, policy
+included); environment construction is not.  Single-threaded (MuJoCo's
+stepping is).  Target: < 2 s per episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+from mjsat import suite
+from mjsat.control.pd import PD
+from mjsat.suite import policies
+
+TARGET_S = 2.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3, help="timed episodes")
+    parser.add_argument("--plant", default="mujoco", choices=suite.PLANTS)
+    args = parser.parse_args(argv)
+    env = suite.load("flexsat", "slew", environment_kwargs={"plant": args.plant})
+    policy = policies.ControllerPolicy.for_environment(PD(), env)
+    times, returns, steps = [], [], 0
+    for _ in range(args.repeats):
+        start = time.perf_counter()
+        total, steps = policies.run_episode(env, policy)
+        times.append(time.perf_counter() - start)
+        returns.append(total)
+    result = {
+        "benchmark": "suite_slew_episode",
+        "plant": args.plant,
+        "policy": "pd(kp=20, kd=200)",
+        "steps": steps,
+        "episode_seconds": 150.0,
+        "repeats": args.repeats,
+        "min_s": min(times),
+        "median_s": statistics.median(times),
+        "max_s": max(times),
+        "return": returns[0],
+        "target_s": TARGET_S,
+        "pass": statistics.median(times) < TARGET_S,
+    }
+    json.dump(result, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

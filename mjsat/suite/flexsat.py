@@ -1,0 +1,485 @@
+"""Domain ``flexsat``: the flexible spacecraft as dm_control tasks.
+
+Modelled on ``dm_control/suite/cartpole.py``: a :class:`Physics` with named
+accessors built on the generated MuJoCo model (:mod:`mjsat.mjcf`), tasks
+(:class:`Slew`, :class:`Stabilize`, :class:`Track`), factories registered in
+``SUITE``, each returning a ``control.Environment``.  The same tasks run on
+the FE plant (:mod:`mjsat.suite.fe_env`) when ``environment_kwargs`` holds
+``plant="fe"``: the task logic only talks to the physics through the small
+backend interface below, which both physics classes implement.
+
+Backend interface (what a task needs of a physics):
+
+- ``params``: the :class:`~mjsat.params.Params` the physics was built from;
+- ``measurement() -> Measurement``: what the sensors give now;
+- ``reset_state(hub_angle, hub_rate, tip_deflection, tip_rate)``: the
+  plant's initial state (called inside ``reset_context``);
+- ``apply(torque, disturbance)``: hold ``torque`` [N·m] and an optional
+  :class:`~mjsat.plants.base.Disturbance` over the next control period.
+
+Tasks (all tagged ``benchmarking``; time limit 150 s = 3000 control steps of
+0.05 s unless ``time_limit`` is given):
+
+============  =================================================  ============
+task          what                                               random
+============  =================================================  ============
+slew          tip angle from rest at 0 to 0.1 rad (the paper's)  nothing
+slew_heavy    slew with ρ and J doubled (the uncertainty plant)  nothing
+slew_noisy    slew under the study's process noise               noise
+stabilize     damp a random vibration, hold the tip at 0 rad     initial state
+track         slew from rest to a random reference               reference
+============  =================================================  ============
+
+Conventions, the same in every task:
+
+- Action: one number a in [−1, 1]; the hub torque is τ = a · ``MAX_TORQUE``
+  (10 N·m), clipped outside [−1, 1].  Chosen from the peak torques the
+  study's controllers ask for over full episodes of every task on both
+  plants (``python -m mjsat.suite.policies --task TASK --controllers
+  pd,lyapunov,deepc``, preset ``reproduce``, seed 0; its ``peak_torque``):
+  Lyapunov ≤ 1.59 N·m, DeePC ≤ 3.69 N·m, PD ≤ 2.1 N·m, so none saturates
+  (``saturated_steps`` 0); 10 N·m leaves a margin of about 3 without making
+  uniform random actions needlessly violent.  (The ``as_written`` Lyapunov
+  law diverges and then saturates at any bound.)
+- Observations (an OrderedDict of float64 arrays of shape (1,)): the
+  measurement's ``tip_angle``, ``hub_angle``, ``hub_rate``,
+  ``tip_deflection``, ``root_curvature``, ``root_curvature_rate`` and the
+  ``reference`` tip angle; SI units ([rad], [rad/s], [m], [1/m], [1/(m·s)]).
+- Reward for the step from state s_k under torque τ_k, with e_k the tip
+  angle error in s_k and c_k = Q e_k² + R τ_k² the paper's stage cost
+  (Q = 1000, R = 0.25e-3, :mod:`mjsat.metrics`):
+
+      r_k = 1 − c_k / C   (0 once c_k ≥ C),   C = Q · ERROR_MARGIN²,
+
+  built with ``rewards.tolerance(√c_k, margin=√C, sigmoid="quadratic",
+  value_at_margin=0)``.  So an episode of K steps that keeps c_k < C (tip
+  angle error below ERROR_MARGIN) returns exactly K − J / C, J the paper's
+  cost of that episode (``metrics.cost`` of its trajectory): a lower paper
+  cost is a higher return.  Only steps with c_k ≥ C (far off the reference)
+  are clipped at 0.
+- Control timestep ``params.control_dt`` (0.05 s); discount 1.
+- Randomness comes only from the task's ``random`` (a seed, a RandomState
+  or a Generator); the MuJoCo and FE environments draw the same numbers.
+- The ``reference`` observation is constant within an episode (so
+  dm_control's "no constant observation" check does not apply to it).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from typing import Any
+
+from dm_control import mujoco
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers, rewards
+from dm_env import specs
+import numpy as np
+
+from mjsat import metrics
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+from mjsat.plants.base import Disturbance, Measurement, check_torque
+
+DOMAIN = "flexsat"
+PLANTS = ("mujoco", "fe")
+
+#: Episode length of every task [s].
+DEFAULT_TIME_LIMIT = 150.0
+#: Torque at action ±1 [N·m] (how it was chosen: the module docstring).
+MAX_TORQUE = 10.0
+#: Tip-angle error at which the reward reaches 0 with zero torque [rad].
+ERROR_MARGIN = 0.2
+#: Stage cost at which the reward reaches 0, Q · ERROR_MARGIN² [-].
+COST_MARGIN = metrics.COST_Q * ERROR_MARGIN**2
+
+#: The paper's tracking step: the tip angle goes from 0 to this [rad].
+SLEW_REFERENCE = 0.1
+#: Stabilize: initial tip deflection and tip rate are uniform in ±these
+#: ([m], [m/s]); the held angle is the initial hub angle, 0.
+STABILIZE_TIP_DEFLECTION = 0.25
+STABILIZE_TIP_RATE = 0.15
+#: Track: |reference| is uniform in this range [rad], its sign is random.
+TRACK_REFERENCE_RANGE = (0.05, 0.15)
+
+OBSERVATIONS = ("tip_angle", "hub_angle", "hub_rate", "tip_deflection",
+                "root_curvature", "root_curvature_rate", "reference")
+
+SUITE = containers.TaggedTasks()
+
+
+# -- the reward ---------------------------------------------------------------
+def stage_cost(error: float, torque: float) -> float:
+    """The paper's stage cost Q e² + R τ² for tip-angle error e [rad] and
+    torque τ [N·m]."""
+    return metrics.COST_Q * error**2 + metrics.COST_R * torque**2
+
+
+def reward_from_cost(cost: float) -> float:
+    """1 − cost / COST_MARGIN, clipped at 0, via ``rewards.tolerance``."""
+    return float(rewards.tolerance(math.sqrt(cost), bounds=(0.0, 0.0),
+                                   margin=math.sqrt(COST_MARGIN),
+                                   sigmoid="quadratic", value_at_margin=0.0))
+
+
+# -- the physics --------------------------------------------------------------
+class Accessors:
+    """Named accessors shared by the MuJoCo and FE physics, read from
+    ``measurement()`` so that both report the same quantities the same way."""
+
+    def hub_angle(self) -> float:
+        """Hub angle θ [rad]."""
+        return self.measurement().hub_angle
+
+    def hub_rate(self) -> float:
+        """Hub rate θ_t [rad/s]."""
+        return self.measurement().hub_rate
+
+    def tip_angle(self) -> float:
+        """Angle of the hub-to-tip line in the inertial frame [rad]."""
+        return self.measurement().tip_angle
+
+    def tip_deflection(self) -> float:
+        """Elastic tip deflection y(L) in the hub frame [m]."""
+        return self.measurement().tip_deflection
+
+    def root_curvature(self) -> float:
+        """Root curvature y_xx(0) [1/m]."""
+        return self.measurement().root_curvature
+
+    def root_curvature_rate(self) -> float:
+        """Root curvature rate y_xxt(0) [1/(m·s)]."""
+        return self.measurement().root_curvature_rate
+
+
+class Physics(Accessors, mujoco.Physics):
+    """The generated MuJoCo model with the flexsat accessors.
+
+    Build it with :meth:`from_params`.  It runs on the ``MjData`` of a
+    :class:`~mjsat.plants.mujoco.MujocoPlant` (shared, not copied), and takes
+    from that plant its initial states (``MujocoPlant.reset``), its loads
+    (how a torque and a :class:`Disturbance` are applied) and its measurement
+    and beam points (the pure helpers ``measurement``/``beam_points`` on
+    ``model.ptr``/``data.ptr``), so the suite and the plant agree by
+    construction.  Stepping is dm_control's (``mj_step`` with the model's
+    ``timestep``, ``control_dt / mujoco_timestep`` sub-steps per action).
+    """
+
+    _plant = None
+
+    @classmethod
+    def from_params(cls, params: Params | None = None) -> "Physics":
+        """The physics of the model :func:`mjsat.mjcf.build_model` makes."""
+        from dm_control.mujoco import wrapper
+        from mjsat.plants.mujoco import MujocoPlant
+
+        plant = MujocoPlant(params or Params())
+        physics = cls(wrapper.MjData(plant.data))
+        physics._plant = plant
+        return physics
+
+    @property
+    def plant(self):
+        """The MujocoPlant whose MjData this physics runs on."""
+        if self._plant is None:
+            raise ParameterError("flexsat Physics has no plant; build it with "
+                                 "Physics.from_params(params)")
+        return self._plant
+
+    @property
+    def params(self) -> Params:
+        """The parameters the model was generated from."""
+        return self.plant.params
+
+    def copy(self, share_model: bool = False) -> "Physics":
+        """An independent physics (own plant and data) in the same state."""
+        import mujoco as mj
+
+        new = type(self).from_params(self.params)
+        mj.mj_copyData(new.data.ptr, new.model.ptr, self.data.ptr)
+        return new
+
+    def measurement(self) -> Measurement:
+        """The plant's measurement of the current state."""
+        from mjsat.plants.mujoco import measurement
+        return measurement(self.model.ptr, self.data.ptr, self.params)
+
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        """(n, 3) inertial positions [m] along the appendage, root first."""
+        from mjsat.plants.mujoco import beam_points
+        return beam_points(self.model.ptr, self.data.ptr, self.params, n)
+
+    def reset_state(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
+                    tip_deflection: float = 0.0, tip_rate: float = 0.0) -> None:
+        """Set the plant's initial state (``MujocoPlant.reset``)."""
+        self.plant.reset(hub_angle=hub_angle, hub_rate=hub_rate,
+                         tip_deflection=tip_deflection, tip_rate=tip_rate)
+
+    def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
+        """Hold ``torque`` [N·m] and ``disturbance`` over the next period,
+        applied as the MuJoCo plant applies them."""
+        self.plant.apply(check_torque(torque), disturbance)
+
+
+# -- tasks --------------------------------------------------------------------
+def _random_state(random: Any) -> np.random.RandomState:
+    """A RandomState from a seed, None, a RandomState or a Generator (which
+    then shares its bit generator)."""
+    if isinstance(random, np.random.Generator):
+        return np.random.RandomState(random.bit_generator)
+    if isinstance(random, np.random.RandomState):
+        return random
+    if random is None or (isinstance(random, (int, np.integer)) and not isinstance(random, bool)):
+        return np.random.RandomState(random)
+    raise ParameterError(f"random={random!r} must be None, an integer seed, a "
+                         "numpy RandomState or a numpy Generator")
+
+
+def _action_value(action: Any) -> float:
+    """The single action entry as a float in [−1, 1] (clipped), or a
+    ParameterError for a wrong shape or a non-finite value."""
+    action = getattr(action, "continuous_actions", action)
+    value = np.asarray(action, dtype=float)
+    if value.size != 1:
+        raise ParameterError(f"action {action!r} must hold exactly one value "
+                             "(the normalized hub torque)")
+    a = float(value.reshape(-1)[0])
+    if not math.isfinite(a):
+        raise ParameterError(f"action {action!r} must be finite")
+    return min(1.0, max(-1.0, a))
+
+
+class Slew(base.Task):
+    """Turn the tip angle from rest at 0 to ``reference`` [rad] and hold it.
+
+    Args:
+        reference: Tip-angle reference [rad] (the paper's 0.1).
+        noise: Optional process noise with ``start(random, params)`` returning
+            an iterator of :class:`Disturbance`, one per control step (see
+            :class:`ScenarioNoise`); None for none.
+        max_torque: Torque at action ±1 [N·m].
+        random: Seed, RandomState or Generator: the only source of randomness.
+    """
+
+    def __init__(self, reference: float = SLEW_REFERENCE, noise=None,
+                 max_torque: float = MAX_TORQUE, random: Any = None) -> None:
+        for name, value in (("reference", reference), ("max_torque", max_torque)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ParameterError(f"{name}={value!r} must be a finite number")
+        if max_torque <= 0:
+            raise ParameterError(f"max_torque={max_torque!r} must be > 0 (N·m)")
+        super().__init__(random=_random_state(random))
+        self._base_reference = float(reference)
+        self._reference = float(reference)
+        self._max_torque = float(max_torque)
+        self._noise = noise
+        #: What a model-based controller is told the plant is (set by the
+        #: factory; the plant's own parameters unless the task says otherwise).
+        self.nominal_params: Params | None = None
+        self._disturbances = None
+        self._last_cost: float | None = None
+        self._torque = 0.0
+
+    @property
+    def reference(self) -> float:
+        """The tip-angle reference of the current episode [rad]."""
+        return self._reference
+
+    @property
+    def max_torque(self) -> float:
+        """Torque at action ±1 [N·m]."""
+        return self._max_torque
+
+    # Hooks for the other tasks.
+    def episode_reference(self) -> float:
+        """The reference [rad] for a new episode."""
+        return self._base_reference
+
+    def initial_state(self) -> dict[str, float]:
+        """Keyword arguments of ``reset_state`` for a new episode."""
+        return {}
+
+    def initialize_episode(self, physics) -> None:
+        self._reference = self.episode_reference()
+        physics.reset_state(**self.initial_state())
+        self._disturbances = (None if self._noise is None
+                              else self._noise.start(self.random, physics.params))
+        self._last_cost = None
+        self._torque = 0.0
+        super().initialize_episode(physics)
+
+    def action_spec(self, physics) -> specs.BoundedArray:
+        """One normalized hub torque in [−1, 1] (× ``max_torque`` N·m)."""
+        return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="torque")
+
+    def before_step(self, action, physics) -> None:
+        self._torque = _action_value(action) * self._max_torque
+        error = physics.measurement().tip_angle - self._reference
+        self._last_cost = stage_cost(error, self._torque)
+        disturbance = None if self._disturbances is None else next(self._disturbances)
+        physics.apply(self._torque, disturbance)
+
+    @property
+    def noisy(self) -> bool:
+        """Whether process noise acts in this task."""
+        return self._noise is not None
+
+    @property
+    def torque(self) -> float:
+        """The torque [N·m] applied over the last step."""
+        return self._torque
+
+    def get_observation(self, physics) -> collections.OrderedDict:
+        """OBSERVATIONS as fresh (1,) float64 arrays (the environment infers
+        the observation spec from them, flat or not)."""
+        m = physics.measurement()
+        values = {"tip_angle": m.tip_angle, "hub_angle": m.hub_angle,
+                  "hub_rate": m.hub_rate, "tip_deflection": m.tip_deflection,
+                  "root_curvature": m.root_curvature,
+                  "root_curvature_rate": m.root_curvature_rate,
+                  "reference": self._reference}
+        return collections.OrderedDict(
+            (name, np.array([values[name]], dtype=np.float64)) for name in OBSERVATIONS)
+
+    def get_reward(self, physics) -> float:
+        """Reward of the last step: its state's error and its torque."""
+        cost = self._last_cost
+        if cost is None:  # before any step (reward visualization at reset)
+            cost = stage_cost(physics.measurement().tip_angle - self._reference, 0.0)
+        return reward_from_cost(cost)
+
+
+class Stabilize(Slew):
+    """Start from a random vibration (tip deflection and tip rate uniform in
+    ±STABILIZE_TIP_DEFLECTION [m], ±STABILIZE_TIP_RATE [m/s], hub at rest at
+    0) and bring the appendage to rest with the tip at the held angle 0."""
+
+    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
+        super().__init__(reference=0.0, max_torque=max_torque, random=random)
+
+    def initial_state(self) -> dict[str, float]:
+        return {"tip_deflection": self.random.uniform(-STABILIZE_TIP_DEFLECTION,
+                                                      STABILIZE_TIP_DEFLECTION),
+                "tip_rate": self.random.uniform(-STABILIZE_TIP_RATE, STABILIZE_TIP_RATE)}
+
+
+class Track(Slew):
+    """Slew from rest to a reference drawn per episode: |r| uniform in
+    TRACK_REFERENCE_RANGE [rad], random sign."""
+
+    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
+        super().__init__(reference=SLEW_REFERENCE, max_torque=max_torque, random=random)
+
+    def episode_reference(self) -> float:
+        low, high = TRACK_REFERENCE_RANGE
+        magnitude = self.random.uniform(low, high)
+        return float(magnitude if self.random.rand() < 0.5 else -magnitude)
+
+
+class ScenarioNoise:
+    """Process noise of the study's ``noise`` scenario: the sequence
+    :func:`mjsat.scenarios.process_noise` gives (white Gaussian hub torque and
+    uniform beam load, held per control period; sizes documented there), one
+    :class:`Disturbance` per control step.
+
+    Each episode draws the realization's seed from the task's ``random``
+    (an integer in [0, 2³¹)), so the realization changes from episode to
+    episode and is fixed by the task's seed.
+
+    Args:
+        duration: Episode length [s] the sequence is generated for at once;
+            past it (an infinite time limit) further stretches of the same
+            length follow, each with a freshly drawn seed.
+    """
+
+    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
+        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
+
+    def start(self, random: np.random.RandomState, params: Params):
+        """An endless iterator of Disturbances for one episode."""
+        from mjsat.scenarios import process_noise
+
+        steps = max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
+        while True:
+            seed = int(random.randint(0, 2**31 - 1))
+            for hub_torque, beam_load in process_noise(steps, seed):
+                yield Disturbance(float(hub_torque), float(beam_load))
+
+
+# -- factories ----------------------------------------------------------------
+def _check_time_limit(time_limit: Any) -> float:
+    if not (isinstance(time_limit, (int, float)) and not isinstance(time_limit, bool)
+            and time_limit > 0 and not math.isnan(time_limit)):
+        raise ParameterError(f"time_limit={time_limit!r} must be a number > 0 (seconds)")
+    return float(time_limit)
+
+
+def make_physics(plant: str, params: Params):
+    """The physics of ``plant`` (``mujoco`` or ``fe``) for ``params``."""
+    if plant == "mujoco":
+        return Physics.from_params(params)
+    if plant == "fe":
+        from mjsat.suite.fe_env import FEPhysics
+        return FEPhysics(params)
+    raise ParameterError(f"unknown plant {plant!r}; valid choices: {', '.join(PLANTS)}")
+
+
+def make_environment(task: Slew, params: Params | None, time_limit: float,
+                     environment_kwargs: dict | None,
+                     nominal: Params | None = None) -> control.Environment:
+    """A ``control.Environment`` of ``task`` on the plant named by
+    ``environment_kwargs["plant"]`` (default ``mujoco``) with ``params``; the
+    other keys go to ``control.Environment`` (e.g. ``flat_observation``).
+    ``nominal`` (default ``params``) is recorded as ``task.nominal_params``:
+    what a model-based controller is told the plant is."""
+    kwargs = dict(environment_kwargs or {})
+    plant = kwargs.pop("plant", "mujoco")
+    params = params or Params()
+    if not isinstance(params, Params):
+        raise ParameterError(f"params={params!r} must be an mjsat Params")
+    task.nominal_params = nominal or params
+    kwargs.setdefault("control_timestep", params.control_dt)
+    physics = make_physics(plant, params)
+    return control.Environment(physics, task, time_limit=_check_time_limit(time_limit),
+                               **kwargs)
+
+
+@SUITE.add("benchmarking")
+def slew(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
+    """The paper's task: tip angle from rest at 0 to 0.1 rad (deterministic)."""
+    return make_environment(Slew(random=random), params, time_limit, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def slew_heavy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
+               environment_kwargs=None):
+    """``slew`` with the appendage density ρ and the hub inertia J doubled
+    (the plant of the paper's uncertainty scenario)."""
+    from mjsat.scenarios import make_scenario
+
+    scenario = make_scenario("uncertainty", params)
+    return make_environment(Slew(random=random), scenario.plant_params, time_limit,
+                            environment_kwargs, nominal=scenario.assumed_params)
+
+
+@SUITE.add("benchmarking")
+def slew_noisy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
+               environment_kwargs=None):
+    """``slew`` under the ``noise`` scenario's process noise (one random
+    realization per episode, from ``random``)."""
+    task = Slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
+    return make_environment(task, params, time_limit, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def stabilize(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
+              environment_kwargs=None):
+    """Damp a random initial vibration and hold the tip at angle 0."""
+    return make_environment(Stabilize(random=random), params, time_limit, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def track(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
+    """Slew to a random reference per episode (|r| in 0.05–0.15 rad)."""
+    return make_environment(Track(random=random), params, time_limit, environment_kwargs)
