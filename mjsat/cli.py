@@ -1,7 +1,9 @@
 """The ``mjsat`` command (see DESIGN.md's command-line contract).
 
 Every command takes ``--param NAME=VALUE`` (repeatable) and ``--json``.  Bad
-input exits with status 2 and one line on stderr naming the value.
+input exits with status 2 and one line on stderr naming the value; a run that
+fails at run time (a diverging simulation or closed loop, a solver that cannot
+recover) exits with status 1 and one line saying when and why.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import os
 import sys
 from typing import Any, Sequence
 
-from mjsat.errors import MjsatError, ParameterError
+from mjsat.errors import MjsatError, ParameterError, SimulationError, SolverError
 from mjsat.params import Params
 
 
@@ -44,6 +46,14 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _add_preset(parser: argparse.ArgumentParser) -> None:
+    from mjsat.control import DEFAULT_PRESET, PRESETS
+    parser.add_argument("--preset", choices=tuple(PRESETS), default=DEFAULT_PRESET,
+                        help="controller settings: as_written (the paper read literally) "
+                             "or reproduce (documented departures, docs/REPRODUCTION.md); "
+                             f"default {DEFAULT_PRESET}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     common = _Parser(add_help=False)
@@ -69,8 +79,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--impulse", type=_finite, default=0.0,
                    help="hub torque [N·m] during the first control period")
     p.add_argument("--seed", type=int, default=0, help="seed of the run's randomness")
+    _add_preset(p)
+    p.add_argument("--data-from", choices=("own", "nominal"), default="own",
+                   help="DeePC's data: collected on the plant it controls (own) or on "
+                        "the nominal plant")
     p.add_argument("--save", metavar="F.npz", help="save the trajectory")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+
+    p = sub.add_parser("score", parents=[common],
+                       help="metrics of a trajectory saved by 'mjsat run --save'")
+    p.add_argument("trajectory", metavar="F.npz", help="a saved trajectory")
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording of it")
 
     p = sub.add_parser("validate", parents=[common], help="FE vs MuJoCo vs analytic")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
@@ -78,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
     p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
     p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
+    _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
     p = sub.add_parser("mjcf", parents=[common], help="write the generated MJCF")
@@ -152,7 +172,8 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     traj = experiment.run(plant=args.plant, controller=args.controller,
                           scenario=args.scenario, params=params,
                           reference=args.reference, duration=args.duration,
-                          impulse=args.impulse, seed=args.seed,
+                          impulse=args.impulse, seed=args.seed, preset=args.preset,
+                          data_from=args.data_from,
                           progress=Progress(f"{args.plant}/{args.controller}"))
     if args.save:
         traj.save(args.save)
@@ -160,11 +181,25 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
         from mjsat import record
         record.record_run(traj, args.rerun)
     result = {"plant": args.plant, "controller": args.controller,
-              "scenario": args.scenario, **metrics.summary(traj)}
+              "scenario": args.scenario, "preset": args.preset, **metrics.summary(traj)}
     for key in ("solver_failures",):
         if key in traj.settings:
             result[key] = traj.settings[key]
     return result
+
+
+def _cmd_score(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import metrics
+    from mjsat.trajectory import Trajectory
+    if args.rerun:
+        check_writable(args.rerun, "--rerun")
+    traj = Trajectory.load(args.trajectory)
+    if args.rerun:
+        from mjsat import record
+        record.record_run(traj, args.rerun)
+    settings = traj.settings
+    return {key: settings.get(key) for key in ("plant", "controller", "scenario")} | \
+        metrics.summary(traj)
 
 
 def _print_mapping(result: dict[str, Any]) -> None:
@@ -197,7 +232,7 @@ def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     if args.rerun:
         check_writable(args.rerun, "--rerun")
     return table.table(plants, params=params, seed=args.seed, rerun=args.rerun,
-                       progress=Progress("table"))
+                       preset=args.preset, progress=Progress("table"))
 
 
 def _print_table(result: dict[str, Any]) -> None:
@@ -223,6 +258,7 @@ def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 COMMANDS = {
     "modes": (_cmd_modes, _print_modes),
     "run": (_cmd_run, _print_mapping),
+    "score": (_cmd_score, _print_mapping),
     "validate": (_cmd_validate, _print_validate),
     "table": (_cmd_table, _print_table),
     "mjcf": (_cmd_mjcf, lambda r: print(f"wrote {r['path']}")),
@@ -240,7 +276,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MjsatError as exc:
         message = " ".join(str(exc).split())
         print(f"mjsat {args.command}: error: {message}", file=sys.stderr)
-        return 2
+        return 1 if isinstance(exc, (SimulationError, SolverError)) else 2
     except ModuleNotFoundError as exc:
         if exc.name and exc.name.startswith("mjsat"):
             print(f"mjsat {args.command}: error: not available in this version "

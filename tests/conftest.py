@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+
+# mjsat's matrices are small (at most 80 × 3961): OpenBLAS threads only contend, and on
+# two shared cores they made DeePC's tests several times slower. numpy is not imported
+# yet when pytest loads this file, so the setting takes effect.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest
 

@@ -74,3 +74,4 @@ def test_json_output_is_strict_json(run_cli):
     obj = json.loads(out.stdout, parse_constant=lambda c: math.nan)
     assert all(math.isfinite(w) for w in obj["omega"])
     assert out.stdout.count("\n") == 1
+

@@ -334,11 +334,11 @@ class MujocoPlant(Plant):
             return
         p = self.params
         raise SimulationError(
-            f"MuJoCo plant diverged by t={self.time:.3f} s: {problem}; the physics "
-            f"time step {self.model.opt.timestep:g} s is likely too large for "
+            f"MuJoCo plant diverged by t={self.time:.3f} s: {problem}; either the "
+            f"closed loop is unstable (check the controller's torque) or the physics "
+            f"time step {self.model.opt.timestep:g} s is too large for "
             f"segments={p.segments} (explicit Euler needs < "
-            f"{mjcf.max_stable_timestep(self.model):.3g} s): reduce mujoco_timestep "
-            f"or segments")
+            f"{mjcf.max_stable_timestep(self.model):.3g} s; reduce mujoco_timestep)")
 
     # -- outputs ---------------------------------------------------------
     @property
