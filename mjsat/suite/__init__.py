@@ -13,10 +13,28 @@ observations, reward) are documented in :mod:`mjsat.suite.flexsat`.
 
 from __future__ import annotations
 
+import ctypes.util
 import inspect
+import os
 
-from mjsat.errors import ParameterError
-from mjsat.suite import flexsat
+
+def _default_gl_backend() -> None:
+    """Without a display, pick an offscreen OpenGL backend for dm_control
+    before it is imported (it would try GLFW first and warn), or none: the
+    physics needs no renderer.  An explicit MUJOCO_GL always wins."""
+    if "MUJOCO_GL" in os.environ or os.environ.get("DISPLAY"):
+        return
+    for backend, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        if ctypes.util.find_library(library):
+            os.environ["MUJOCO_GL"] = backend
+            return
+    os.environ["MUJOCO_GL"] = "disable"
+
+
+_default_gl_backend()
+
+from mjsat.errors import ParameterError  # noqa: E402  (after the backend choice)
+from mjsat.suite import flexsat  # noqa: E402
 
 _DOMAINS = {flexsat.DOMAIN: flexsat}
 
