@@ -114,13 +114,17 @@ def _diverged_row(plant: str, controller: str, scenario: str, message: str) -> d
 
 
 def _fmt(value: float | None, spec: str) -> str:
-    return "never" if value is None else format(value, spec)
+    """``value`` in ``spec``, "never" for None; huge values (a loop that grew
+    without diverging outright) in 3 significant digits to keep the columns."""
+    if value is None:
+        return "never"
+    return format(value, ".3g") if abs(value) >= 1e6 else format(value, spec)
 
 
 def format_table(result: dict) -> str:
     """The table as text: our cost and settling time beside the paper's."""
     head = (f"{'plant':<7}{'controller':<11}{'scenario':<12}{'cost':>10}{'paper':>8}"
-            f"{'ratio':>7}{'settle[s]':>11}{'paper':>7}{'hub[s]':>8}{'max|tau|':>10}")
+            f"{'ratio':>9}{'settle[s]':>11}{'paper':>7}{'hub[s]':>8}{'max|tau|':>11}")
     lines = [f"Table I (preset {result.get('preset')}, seed {result.get('seed')}, "
              f"{result.get('duration')} s, reference {result.get('reference')} rad)",
              head, "-" * len(head)]
@@ -132,9 +136,9 @@ def format_table(result: dict) -> str:
         paper_ts = "-" if r["paper_settling_time"] is None else f"{r['paper_settling_time']:.1f}"
         lines.append(
             f"{r['plant']:<7}{r['controller']:<11}{r['scenario']:<12}"
-            f"{_fmt(r['cost'], '.1f'):>10}{r['paper_cost']:>8.0f}{r['cost_ratio']:>7.2f}"
+            f"{_fmt(r['cost'], '.1f'):>10}{r['paper_cost']:>8.0f}{_fmt(r['cost_ratio'], '.2f'):>9}"
             f"{_fmt(r['settling_time'], '.2f'):>11}{paper_ts:>7}"
-            f"{_fmt(r['hub_settling_time'], '.2f'):>8}{r['max_torque']:>10.3f}"
+            f"{_fmt(r['hub_settling_time'], '.2f'):>8}{_fmt(r['max_torque'], '.4g'):>11}"
             + (f"  solver failures {r['solver_failures']}" if r.get("solver_failures") else ""))
     return "\n".join(lines)
 
