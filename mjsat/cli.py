@@ -268,6 +268,11 @@ COMMANDS = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    # mjsat's matrices are small (at most 80 × 3961); on a loaded machine extra
+    # OpenBLAS threads only contend (an FE DeePC run took 2.1–2.6 s instead of
+    # 0.8 s, benchmarks/README.md).  numpy is not imported yet; set to override.
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
     args = build_parser().parse_args(argv)
     command, show = COMMANDS[args.command]
     try:

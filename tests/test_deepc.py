@@ -182,3 +182,19 @@ def test_paper_size_problem_and_solve_time():
         ctrl.plan(u[k:k + 20], y[k:k + 20], 0.1)
     per_solve = (time.perf_counter() - t0) / 50
     assert ctrl.solver_failures == 0 and per_solve < 0.02
+
+
+def test_linear_solver_equals_osqp_and_refuses_bounds():
+    """Without inequalities the QP's optimum is a linear map (solver='linear')."""
+    sys, data = lti_data(T=300)
+    kw = dict(t_ini=10, horizon=10, start="rest")
+    a, b = DeePC(data, DT, **kw), DeePC(data, DT, solver="linear", **kw)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        u_ini, y_ini, r = rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1)
+        np.testing.assert_allclose(b.plan(u_ini, y_ini, r), a.plan(u_ini, y_ini, r),
+                                   rtol=1e-5, atol=1e-7)
+    with pytest.raises(ParameterError, match="torque_bounds"):
+        DeePC(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **kw)
+    with pytest.raises(ParameterError, match="valid choices: osqp, linear"):
+        DeePC(data, DT, solver="qpoases", **kw)

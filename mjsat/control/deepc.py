@@ -26,6 +26,12 @@ zero and u_ini, y_ini fill with the zeros and the measured angles
 (``start="paper"``); ``start="rest"`` instead assumes the system was at rest
 before t = 0 and acts from the first sample.
 
+Solvers (``solver``): ``osqp`` (the default) solves the QP with OSQP at every
+step.  Without torque bounds the QP has only the equality U_p g = u_ini, so
+its optimum is a fixed linear map of (u_ini, y_ini, y_r), obtained once from
+the KKT system; ``linear`` applies that map instead (the same inputs to
+~1e-9 N·m, about 100× faster; benchmarks/README.md), and refuses bounds.
+
 Solver failures: the status is checked at every solve; unless OSQP reports
 *solved* (or *solved inaccurate* with a finite solution) the torque is the
 previous plan's next input (zero if there is none), and the step is counted
@@ -39,6 +45,7 @@ import time
 
 import numpy as np
 import osqp
+import scipy.linalg
 import scipy.sparse as sp
 
 from mjsat.control.base import Controller
@@ -54,6 +61,7 @@ R = 0.25e-3
 LAMBDA_G = 1000.0
 LAMBDA_Y = 3e5
 RANK_CHOICES = ("full", "turning", "none")
+SOLVER_CHOICES = ("osqp", "linear")
 START_CHOICES = ("paper", "rest")
 OSQP_SETTINGS = {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000, "polishing": False,
                  "verbose": False, "warm_starting": True}
@@ -95,6 +103,7 @@ class DeePC(Controller):
             ``none`` (no SVD: the variable is g of size T − L + 1).
         torque_bounds: Optional (u_min, u_max) [N·m] on the planned inputs.
         start: ``paper`` or ``rest`` (see the module docstring).
+        solver: ``osqp`` or ``linear`` (see the module docstring).
         osqp_settings: Overrides of :data:`OSQP_SETTINGS`.
     """
 
@@ -104,7 +113,8 @@ class DeePC(Controller):
                  horizon: int = HORIZON, q: float = Q, r: float = R,
                  lambda_g: float = LAMBDA_G, lambda_y: float = LAMBDA_Y,
                  rank: str | int = "full", torque_bounds: tuple[float, float] | None = None,
-                 start: str = "paper", osqp_settings: dict | None = None) -> None:
+                 start: str = "paper", solver: str = "osqp",
+                 osqp_settings: dict | None = None) -> None:
         self.data = data
         self.hold = _hold(data.sample_period, control_dt)
         for label, value in (("t_ini", t_ini), ("horizon", horizon)):
@@ -116,6 +126,12 @@ class DeePC(Controller):
         if start not in START_CHOICES:
             raise ParameterError(f"unknown DeePC start {start!r}; valid choices: "
                                  f"{', '.join(START_CHOICES)}")
+        if solver not in SOLVER_CHOICES:
+            raise ParameterError(f"unknown DeePC solver {solver!r}; valid choices: "
+                                 f"{', '.join(SOLVER_CHOICES)}")
+        if solver == "linear" and torque_bounds is not None:
+            raise ParameterError("DeePC solver='linear' solves the problem without "
+                                 f"inequalities; torque_bounds={torque_bounds!r} need 'osqp'")
         if torque_bounds is not None:
             lo, hi = map(float, torque_bounds)
             if not lo < hi:
@@ -123,11 +139,14 @@ class DeePC(Controller):
             torque_bounds = (lo, hi)
         self.t_ini, self.horizon = t_ini, horizon
         self.q, self.r, self.lambda_g, self.lambda_y = float(q), float(r), lambda_g, lambda_y
-        self.torque_bounds, self.start = torque_bounds, start
+        self.torque_bounds, self.start, self.solver_name = torque_bounds, start, solver
         self.depth = t_ini + horizon
         self._build(rank)
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
-        self._setup_solver()
+        if solver == "osqp":
+            self._setup_solver()
+        else:
+            self._linear_map = self._kkt_map()
         self.reset()
 
     # -- construction ----------------------------------------------------
@@ -179,6 +198,17 @@ class DeePC(Controller):
         self.solver.setup(sp.triu(sp.csc_matrix(self.P), format="csc"), np.zeros(n),
                           sp.csc_matrix(self.A), l, u, **self._settings)
 
+    def _kkt_map(self) -> np.ndarray:
+        """M with U_f g* = M [u_ini; y_ini; r] for the equality-constrained QP
+        (min ½gᵀPg + qᵀg s.t. U_p g = u_ini), from its KKT system."""
+        n, m = self.P.shape[0], self.Up.shape[0]
+        kkt = np.block([[self.P, self.Up.T], [self.Up, np.zeros((m, m))]])
+        inverse = scipy.linalg.solve(kkt, np.eye(n + m), assume_a="sym")[:n]
+        G = self.Uf @ inverse  # planned inputs per unit (−q, u_ini)
+        from_y = G[:, :n] @ (2 * self.lambda_y * self.Yp.T)
+        from_r = (G[:, :n] @ (2 * self.q * self.Yf.T)).sum(axis=1, keepdims=True)
+        return np.hstack([G[:, n:], from_y, from_r])
+
     def _bounds(self, u_ini: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.torque_bounds:
             return u_ini.copy(), u_ini.copy()
@@ -204,6 +234,12 @@ class DeePC(Controller):
     def plan(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray | None:
         """Solve the QP for the past ``u_ini``, ``y_ini`` and a constant
         reference; the planned inputs U_f g (N,), or None if OSQP failed."""
+        if self.solver_name == "linear":
+            t0 = time.perf_counter()
+            planned = self._linear_map @ np.concatenate([u_ini, y_ini, [float(reference)]])
+            self.solve_time += time.perf_counter() - t0
+            self.solves += 1
+            return planned if np.all(np.isfinite(planned)) else None
         y_r = np.full(self.horizon, float(reference))
         qv = -2 * (self.q * self.Yf.T @ y_r + self.lambda_y * self.Yp.T @ y_ini)
         l, u = self._bounds(u_ini)
@@ -264,7 +300,7 @@ class DeePC(Controller):
                "rank": self.rank_choice if isinstance(self.rank_choice, str) else int(self.rank_choice),
                "r_kept": int(self.r_kept), "hankel_shape": list(self.hankel_shape),
                "sample_period": self.data.sample_period, "hold": self.hold,
-               "start": self.start, "torque_bounds": list(self.torque_bounds) if self.torque_bounds else None,
+               "start": self.start, "solver": self.solver_name, "torque_bounds": list(self.torque_bounds) if self.torque_bounds else None,
                "solver_failures": int(self.solver_failures),
                "solver_inaccurate": int(self.solver_inaccurate), "solves": int(self.solves),
                "solve_time_mean": self.solve_time / self.solves if self.solves else 0.0,

@@ -239,6 +239,13 @@ class FEPlant(Plant):
         """A copy of the state (q, q_t, q_tt), each of length 2·segments + 1."""
         return self._x.copy()
 
+    def period_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of (Φ, c_τ, c_w): one control period is
+        x' = Φ x + τ c_τ + w c_w for the state x = :attr:`state`, a hub
+        torque τ [N·m] and a uniform beam load w [N/m] held over it
+        (used by mjsat.batch to step many episodes as matrix products)."""
+        return self._phi.copy(), self._torque_column.copy(), self._load_column.copy()
+
     def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
         tau = check_torque(torque)
         x = self._phi @ self._x

@@ -1,0 +1,341 @@
+"""Many episodes at once: FE episodes as matrix products, MuJoCo episodes
+through ``mujoco.rollout``.
+
+FE: the FE plant is linear and its torque is held over each control period,
+so one period is the affine map x' = Φ x + τ c_τ + w c_w
+(:meth:`mjsat.plants.fe.FEPlant.period_map`).  B episodes with the same
+parameters (e.g. noise seeds) are B columns of one state matrix and a period
+is one matrix-matrix product X Φᵀ, which amortizes Python's per-step cost
+over all episodes.  Episodes with different parameters (same ``segments``
+and ``fe_substeps``, so the same state size) use a stacked Φ of shape
+(B, 3n, 3n) and one batched ``np.matmul``.  A policy sees a
+:class:`~mjsat.plants.base.Measurement` whose fields are (B,) arrays; any
+controller built from arithmetic only (PD, the Lyapunov law with
+``curvature="sensor"``) works unchanged.
+
+MuJoCo: ``mujoco.rollout`` steps open-loop control sequences for many
+episodes (and models of one size signature: parameter perturbations) in C,
+optionally on several threads.  Closed-loop control cannot go through it.
+
+Both paths reproduce the one-at-a-time loop (tests/test_batch.py): the FE
+path to rounding (~1e-12), the rollout path bit for bit (``links`` and
+``flexcomp`` models, across rollout chunks).
+
+Speed (benchmarks/README.md): the FE product is dense, so the gain over the
+loop is bounded by the matrix product's cost, about 0.7 µs per episode and
+period for 20 elements (5.8× the loop at B = 1000).  On a shared machine set
+``OPENBLAS_NUM_THREADS=1``: a second BLAS thread made the B = 100 product
+12× slower there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+
+from mjsat.errors import ParameterError, SimulationError
+from mjsat.params import Params
+from mjsat.plants.base import Measurement
+
+#: Control periods per ``mujoco.rollout`` call: bounds the memory of the
+#: per-physics-step state output (B × chunk·substeps × nstate doubles).
+ROLLOUT_CHUNK = 100
+
+
+def _params_list(params: Params | Sequence[Params], episodes: int | None) -> list[Params]:
+    """One Params per episode, from one Params and a count or a sequence."""
+    if isinstance(params, Params):
+        if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) \
+                or episodes < 1:
+            raise ParameterError(f"episodes={episodes!r} must be an integer >= 1")
+        return [params] * int(episodes)
+    plist = list(params)
+    if not plist or not all(isinstance(p, Params) for p in plist):
+        raise ParameterError("params must be a Params or a non-empty sequence of Params")
+    if episodes is not None and episodes != len(plist):
+        raise ParameterError(f"episodes={episodes!r} does not match {len(plist)} Params")
+    return plist
+
+
+def _per_episode(value, count: int, name: str) -> np.ndarray:
+    """``value`` (scalar or (count,)) as a finite float array of shape (count,)."""
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (count,)) \
+        if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+    if arr.shape != (count,):
+        raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite; episodes {np.flatnonzero(~np.isfinite(arr))[:5].tolist()} are not")
+    return arr
+
+
+# ===================================================================== FE
+class FEBatch:
+    """B FE plants stepped together.
+
+    Args:
+        params: One :class:`Params` (with ``episodes``) or one per episode.
+            All must share ``segments`` (the state size); ``control_dt``
+            must also agree (one time grid).
+        episodes: Number of episodes when ``params`` is a single Params.
+    """
+
+    def __init__(self, params: Params | Sequence[Params], episodes: int | None = None) -> None:
+        from mjsat.plants.fe import FEPlant
+
+        plist = _params_list(params, episodes)
+        for field in ("segments", "control_dt"):
+            values = {getattr(p, field) for p in plist}
+            if len(values) > 1:
+                raise ParameterError(f"batched FE episodes must share {field}; got "
+                                     f"{sorted(values)}")
+        self.params = tuple(plist)
+        self.episodes = len(plist)
+        self.control_dt = plist[0].control_dt
+        # One FE plant per distinct parameter set: its map and its reset.
+        self._plants: dict[Params, FEPlant] = {}
+        for p in plist:
+            if p not in self._plants:
+                self._plants[p] = FEPlant(p)
+        self.shared = len(self._plants) == 1
+        maps = {p: plant.period_map() for p, plant in self._plants.items()}
+        if self.shared:
+            phi, c_tau, c_w = maps[plist[0]]
+            self._phi_t = np.ascontiguousarray(phi.T)   # X Φᵀ: rows are episodes
+            self._c_tau, self._c_w = c_tau, c_w
+        else:
+            self._phi = np.stack([maps[p][0] for p in plist])
+            self._c_tau = np.stack([maps[p][1] for p in plist])
+            self._c_w = np.stack([maps[p][2] for p in plist])
+        first = self._plants[plist[0]]
+        self._n = first.model.size
+        self._root = first.model.root_curvature_row
+        self._length = np.array([p.L for p in plist])
+        self.reset()
+
+    # -- state -----------------------------------------------------------
+    def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
+              tip_rate=0.0) -> Measurement:
+        """Restart every episode (scalars or (B,) arrays, as FEPlant.reset)."""
+        B = self.episodes
+        args = [_per_episode(v, B, name) for v, name in (
+            (hub_angle, "hub_angle"), (hub_rate, "hub_rate"),
+            (tip_deflection, "tip_deflection"), (tip_rate, "tip_rate"))]
+        X = np.empty((B, 3 * self._n))
+        for i, p in enumerate(self.params):
+            plant = self._plants[p]
+            plant.reset(*(float(a[i]) for a in args))
+            X[i] = plant.state
+        self._X = X
+        self._k = 0
+        return self.measure()
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the (B, 3n) states, one row per episode (FEPlant.state)."""
+        return self._X.copy()
+
+    @property
+    def time(self) -> float:
+        """Time of the current state [s]."""
+        return self._k * self.control_dt
+
+    def step(self, torque, hub_torque=None, beam_load=None) -> Measurement:
+        """Advance every episode one control period.
+
+        Args:
+            torque: Control torque [N·m], scalar or (B,).
+            hub_torque: Disturbance torque on the hub [N·m], scalar or (B,).
+            beam_load: Uniform transverse load [N/m], scalar or (B,).
+        """
+        B = self.episodes
+        tau = _per_episode(torque, B, "torque")
+        if hub_torque is not None:
+            tau = tau + _per_episode(hub_torque, B, "hub_torque")
+        if self.shared:
+            X = self._X @ self._phi_t
+            if beam_load is not None:
+                X += _per_episode(beam_load, B, "beam_load")[:, None] * self._c_w
+            X += tau[:, None] * self._c_tau
+        else:
+            X = np.matmul(self._phi, self._X[:, :, None])[:, :, 0]
+            if beam_load is not None:
+                X += _per_episode(beam_load, B, "beam_load")[:, None] * self._c_w
+            X += tau[:, None] * self._c_tau
+        bad = ~np.isfinite(X[:, self._n - 1])
+        if bad.any():
+            raise SimulationError(
+                f"batched FE state is not finite at t={self.time + self.control_dt:.3f} s "
+                f"in episodes {np.flatnonzero(bad)[:5].tolist()}")
+        self._X = X
+        self._k += 1
+        return self.measure()
+
+    def measure(self) -> Measurement:
+        """The current measurements, each field a (B,) array (time a float)."""
+        X, n = self._X, self._n
+        theta, tip = X[:, n - 1], X[:, n - 3]
+        r0, r1 = self._root[0], self._root[1]
+        return Measurement(
+            time=self.time,
+            hub_angle=theta.copy(),
+            hub_rate=X[:, 2 * n - 1].copy(),
+            tip_deflection=tip.copy(),
+            tip_angle=theta + np.arctan2(tip, self._length),
+            root_curvature=r0 * X[:, 0] + r1 * X[:, 1],
+            root_curvature_rate=r0 * X[:, n] + r1 * X[:, n + 1],
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchTrajectory:
+    """Closed-loop results of B episodes on the control grid.
+
+    Attributes:
+        time: (K,) times [s]; every other array is (B, K), rows = episodes,
+            with the fields of :class:`Measurement` and the torque [N·m]
+            applied by the policy (impulse included, disturbances not).
+    """
+
+    time: np.ndarray
+    hub_angle: np.ndarray
+    hub_rate: np.ndarray
+    tip_deflection: np.ndarray
+    tip_angle: np.ndarray
+    root_curvature: np.ndarray
+    root_curvature_rate: np.ndarray
+    torque: np.ndarray
+    reference: float
+
+    def cost(self) -> np.ndarray:
+        """The paper's cost per episode (mjsat.metrics.cost), shape (B,)."""
+        from mjsat.metrics import COST_Q, COST_R
+        e = self.tip_angle - self.reference
+        return COST_Q * np.sum(e**2, axis=1) + COST_R * np.sum(self.torque**2, axis=1)
+
+
+_FIELDS = ("hub_angle", "hub_rate", "tip_deflection", "tip_angle", "root_curvature",
+           "root_curvature_rate")
+
+
+def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarray],
+                duration: float, reference: float = 0.1, impulse: float = 0.0,
+                disturbances: np.ndarray | None = None) -> BatchTrajectory:
+    """:func:`mjsat.experiment.simulate` for B episodes at once (already reset).
+
+    Args:
+        policy: ``policy(measurement, reference) -> torques`` with (B,)
+            array fields in and a scalar or (B,) array out [N·m], e.g. a
+            :class:`mjsat.control.pd.PD`.
+        disturbances: Optional (B, K, 2) process noise (hub torque [N·m],
+            uniform beam load [N/m]) per episode and control step.
+    """
+    from mjsat.experiment import steps_for
+
+    for name, value in (("reference", reference), ("impulse", impulse)):
+        if not math.isfinite(value):
+            raise ParameterError(f"{name}={value!r} must be finite")
+    B, K = batch.episodes, steps_for(duration, batch.control_dt)
+    if disturbances is not None and np.shape(disturbances) != (B, K, 2):
+        raise ParameterError(f"disturbances of shape {np.shape(disturbances)} do not "
+                             f"match ({B}, {K}, 2)")
+    out = {name: np.empty((B, K)) for name in _FIELDS + ("torque",)}
+    time = np.empty(K)
+    meas = batch.measure()
+    for k in range(K):
+        time[k] = meas.time
+        for name in _FIELDS:
+            out[name][:, k] = getattr(meas, name)
+        tau = _per_episode(policy(meas, reference), B, "policy torque")
+        if k == 0 and impulse:
+            tau = tau + impulse
+        out["torque"][:, k] = tau
+        if disturbances is None:
+            meas = batch.step(tau)
+        else:
+            meas = batch.step(tau, disturbances[:, k, 0], disturbances[:, k, 1])
+    return BatchTrajectory(time=time, reference=float(reference), **out)
+
+
+# ================================================================= MuJoCo
+def mujoco_initial_states(params: Params | Sequence[Params], episodes: int | None = None,
+                          **reset) -> tuple[list, np.ndarray]:
+    """(models, (B, nstate) initial states) for :func:`rollout_mujoco`: each
+    episode's model (``mjcf.build_model``) and its full physics state after
+    :meth:`MujocoPlant.reset` (``**reset``: the same keyword arguments,
+    scalars shared by all episodes)."""
+    import mujoco
+
+    from mjsat.plants.mujoco import MujocoPlant
+
+    plist = _params_list(params, episodes)
+    plants: dict[Params, MujocoPlant] = {}
+    models, states = [], []
+    for p in plist:
+        if p not in plants:
+            plants[p] = MujocoPlant(p)
+        plant = plants[p]
+        plant.reset(**reset)
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.empty(mujoco.mj_stateSize(plant.model, spec))
+        mujoco.mj_getState(plant.model, plant.data, state, spec)
+        models.append(plant.model)
+        states.append(state)
+    return models, np.array(states)
+
+
+def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
+                   substeps: int, threads: int = 1,
+                   chunk: int = ROLLOUT_CHUNK) -> np.ndarray:
+    """Open-loop MuJoCo episodes through ``mujoco.rollout``.
+
+    Args:
+        models: One MjModel for all episodes or one per episode (one size
+            signature).
+        initial_states: (B, nstate) full physics states
+            (``mjSTATE_FULLPHYSICS``), e.g. from :func:`mujoco_initial_states`.
+        torques: (B, K) hub torque [N·m] per episode and control period,
+            held over its ``substeps`` physics steps.
+        substeps: Physics steps per control period (control_dt / timestep).
+        threads: Worker threads of the rollout pool (0 or 1: the caller's).
+        chunk: Control periods per rollout call (bounds memory).
+
+    Returns:
+        (B, K, nstate) states at the end of every control period.
+    """
+    import mujoco
+    from mujoco import rollout
+
+    torques = np.asarray(torques, dtype=float)
+    X0 = np.asarray(initial_states, dtype=float)
+    if torques.ndim != 2 or X0.ndim != 2 or X0.shape[0] != torques.shape[0]:
+        raise ParameterError(f"torques {torques.shape} must be (B, K) and initial_states "
+                             f"{X0.shape} (B, nstate) with the same B")
+    if not np.all(np.isfinite(torques)):
+        raise ParameterError("torques must be finite")
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ParameterError(f"substeps={substeps!r} must be an integer >= 1")
+    B, K = torques.shape
+    single = not isinstance(models, (list, tuple))
+    first = models if single else models[0]
+    ndata = max(1, int(threads))
+    datas = [mujoco.MjData(first) for _ in range(ndata)]
+    out = np.empty((B, K, X0.shape[1]))
+    chunk = max(1, int(chunk))
+    buffer = np.empty((B, min(chunk, K) * substeps, X0.shape[1]))
+    state = X0
+    with rollout.Rollout(nthread=ndata if ndata > 1 else 0) as pool:
+        for k0 in range(0, K, chunk):
+            k1 = min(K, k0 + chunk)
+            steps = (k1 - k0) * substeps
+            control = np.ascontiguousarray(np.repeat(torques[:, k0:k1], substeps, axis=1)[:, :, None])
+            buf = buffer if steps == buffer.shape[1] else np.empty((B, steps, X0.shape[1]))
+            pool.rollout(models if single else list(models), datas, state, control,
+                         state=buf)
+            out[:, k0:k1] = buf[:, substeps - 1::substeps]
+            state = np.ascontiguousarray(buf[:, -1])
+    if not np.all(np.isfinite(out)):
+        raise SimulationError("a MuJoCo rollout produced a non-finite state")
+    return out

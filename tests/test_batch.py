@@ -1,0 +1,125 @@
+"""The batched paths reproduce the one-at-a-time loop (mjsat.batch)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjsat import batch, experiment, metrics
+from mjsat.control.pd import PD
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+from mjsat.plants.base import MEASUREMENT_FIELDS
+from mjsat.plants.fe import FEPlant
+from mjsat.plants.mujoco import MujocoPlant
+
+FIELDS = [f for f in MEASUREMENT_FIELDS if f != "time"]
+
+
+def _loop(params: Params, duration: float, disturbances=None, **reset):
+    plant = FEPlant(params)
+    plant.reset(**reset)
+    return experiment.simulate(plant, PD(), duration, reference=0.1, impulse=2.0,
+                               disturbances=disturbances)
+
+
+def _assert_same(bt: batch.BatchTrajectory, i: int, traj) -> None:
+    """Equal to rounding: a matrix-matrix product sums in another order than
+    the loop's matrix-vector product.  The root curvature rate is 6/ℓ² = 96
+    m⁻² times nodal velocities, so its rounding is ~100× larger (seen:
+    3e-12 after 3000 steps; the other fields stay below 3e-13)."""
+    np.testing.assert_allclose(bt.time, traj.time, rtol=0, atol=1e-12)
+    for name in FIELDS + ["torque"]:
+        ref = getattr(traj, name)
+        scale = max(1.0, float(np.max(np.abs(ref))))
+        atol = (1e-11 if name == "root_curvature_rate" else 1e-12) * scale
+        np.testing.assert_allclose(getattr(bt, name)[i], ref, rtol=0, atol=atol,
+                                   err_msg=f"episode {i}, {name}")
+    assert bt.cost()[i] == pytest.approx(metrics.cost(traj), rel=1e-12)
+
+
+def test_fe_batch_noise_seeds_equal_the_loop():
+    """Same parameters, different process noise and initial states: one
+    shared Φ and one matrix product per period."""
+    p, duration, B = Params(), 20.0, 4
+    K = experiment.steps_for(duration, p.control_dt)
+    noise = np.random.default_rng(7).normal(scale=[0.5, 0.05], size=(B, K, 2))
+    tips = np.linspace(0.0, 0.3, B)
+    fb = batch.FEBatch(p, B)
+    assert fb.shared
+    fb.reset(tip_deflection=tips, hub_angle=0.01)
+    bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
+    for i in range(B):
+        _assert_same(bt, i, _loop(p, duration, noise[i], tip_deflection=tips[i],
+                                  hub_angle=0.01))
+
+
+def test_fe_batch_parameter_perturbations_equal_the_loop():
+    """Different J, rho, EI per episode: a stacked Φ."""
+    base, duration = Params(), 20.0
+    plist = [base, base.replace(J=800.0), base.replace(rho=40.0, EI=90.0)]
+    fb = batch.FEBatch(plist)
+    assert not fb.shared
+    fb.reset(tip_deflection=0.1)
+    bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0)
+    for i, p in enumerate(plist):
+        _assert_same(bt, i, _loop(p, duration, tip_deflection=0.1))
+    # The perturbations matter: the episodes differ by far more than rounding.
+    assert np.max(np.abs(bt.tip_angle[1] - bt.tip_angle[0])) > 1e-3
+
+
+def test_fe_batch_rejects_bad_input():
+    with pytest.raises(ParameterError, match="segments"):
+        batch.FEBatch([Params(), Params(segments=10)])
+    with pytest.raises(ParameterError, match="episodes"):
+        batch.FEBatch(Params(), 0)
+    fb = batch.FEBatch(Params(), 3)
+    with pytest.raises(ParameterError, match=r"torque has shape \(2,\)"):
+        fb.step(np.zeros(2))
+    with pytest.raises(ParameterError, match="torque must be finite"):
+        fb.step(np.array([0.0, np.nan, 0.0]))
+
+
+def _sequential_states(params_list, torques, **reset):
+    """Full physics states after every control period, stepping each
+    episode's MujocoPlant one period at a time."""
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    out = []
+    for p, tq in zip(params_list, torques):
+        plant = MujocoPlant(p)
+        plant.reset(**reset)
+        rows = []
+        for tau in tq:
+            plant.step(tau)
+            s = np.empty(mujoco.mj_stateSize(plant.model, spec))
+            mujoco.mj_getState(plant.model, plant.data, s, spec)
+            rows.append(s)
+        out.append(rows)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("kind", ["links", "flexcomp"])
+def test_rollout_equals_sequential_mujoco_stepping(kind):
+    """Perturbed models, random torques, a chunk size that does not divide
+    the episode: bit-identical to MujocoPlant.step one period at a time
+    (flexcomp too, whose equality constraints go through the solver)."""
+    base = Params(mujoco_model=kind)
+    plist = [base, base.replace(J=800.0), base.replace(rho=30.0)]
+    torques = np.random.default_rng(3).normal(scale=5.0, size=(3, 57))
+    models, X0 = batch.mujoco_initial_states(plist, tip_deflection=0.05)
+    nstep = int(round(base.control_dt / base.mujoco_timestep))
+    states = batch.rollout_mujoco(models, X0, torques, nstep, chunk=20)
+    expected = _sequential_states(plist, torques, tip_deflection=0.05)
+    assert states.shape == expected.shape
+    np.testing.assert_array_equal(states, expected)
+    # The models differ: the same torques give different motions.
+    assert np.max(np.abs(states[1, -1] - states[0, -1])) > 1e-3
+
+
+def test_rollout_rejects_bad_input():
+    models, X0 = batch.mujoco_initial_states(Params(), 2)
+    with pytest.raises(ParameterError, match="same B"):
+        batch.rollout_mujoco(models[0], X0, np.zeros((3, 5)), 10)
+    with pytest.raises(ParameterError, match="finite"):
+        batch.rollout_mujoco(models[0], X0, np.full((2, 5), np.inf), 10)
