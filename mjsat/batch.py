@@ -211,9 +211,8 @@ class BatchTrajectory:
 
     def cost(self) -> np.ndarray:
         """The paper's cost per episode (mjsat.metrics.cost), shape (B,)."""
-        from mjsat.metrics import COST_Q, COST_R
-        e = self.tip_angle - self.reference
-        return COST_Q * np.sum(e**2, axis=1) + COST_R * np.sum(self.torque**2, axis=1)
+        from mjsat.metrics import cost
+        return cost(self)
 
 
 _FIELDS = ("hub_angle", "hub_rate", "tip_deflection", "tip_angle", "root_curvature",

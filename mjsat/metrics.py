@@ -16,11 +16,17 @@ COST_R = 0.25e-3
 SETTLING_BAND = 0.02
 
 
-def cost(traj: Trajectory, q: float = COST_Q, r: float = COST_R,
-         output: str = "tip_angle") -> float:
-    """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m]."""
+def cost(traj, q: float = COST_Q, r: float = COST_R,
+         output: str = "tip_angle") -> float | np.ndarray:
+    """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m].
+
+    ``traj`` is a :class:`Trajectory`, or anything with the same fields whose
+    arrays have episodes along the first axis (a float, or one cost per
+    episode, e.g. :class:`mjsat.batch.BatchTrajectory`).
+    """
     e = getattr(traj, output) - traj.reference
-    return float(q * np.sum(e**2) + r * np.sum(traj.torque**2))
+    total = q * np.sum(e**2, axis=-1) + r * np.sum(traj.torque**2, axis=-1)
+    return float(total) if np.ndim(total) == 0 else total
 
 
 def settling_time(traj: Trajectory, output: str = "tip_angle",
