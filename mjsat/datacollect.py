@@ -53,6 +53,17 @@ class Dataset:
     settings: dict
 
 
+def hold_steps(sample_period: float, control_dt: float) -> int:
+    """Control periods per DeePC sample, sample_period / control_dt, or a
+    ParameterError unless it is a whole number >= 1."""
+    ratio = sample_period / control_dt
+    hold = int(round(ratio))
+    if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
+        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
+                             f"multiple of control_dt={control_dt!r} s")
+    return hold
+
+
 def hankel(w: np.ndarray, depth: int) -> np.ndarray:
     """The Hankel matrix H_depth(w) of a scalar signal w of length T:
     (depth, T − depth + 1), entry (i, j) = w[i + j]."""

@@ -191,11 +191,7 @@ def deepc_data(plant: str, scen, sample_period: float, seed: int, data_from: str
     pulse = data_options.pop("pulse_duration", PULSE_DURATION)
     if sample_period == "auto":
         sample_period = auto_sample_period(plant, params, noisy, seed, cache, pulse)
-    ratio = sample_period / dt
-    hold = int(round(ratio))
-    if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
-        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
-                             f"multiple of control_dt={dt!r} s")
+    hold = datacollect.hold_steps(sample_period, dt)
     samples = data_options.pop("samples", datacollect.SAMPLES)
     key = (plant, params.to_json(), noisy, hold, seed, samples,
            json.dumps(data_options, sort_keys=True, default=str))

@@ -64,3 +64,12 @@ def test_noisy_collection_differs_and_is_reproducible():
     c = collect(FEPlant(Params()), 400, seed=1)
     assert np.array_equal(a.y, b.y) and not np.array_equal(a.y, c.y)
     assert a.settings["noisy"] and not c.settings["noisy"]
+
+
+def test_hold_steps():
+    from mjsat.datacollect import hold_steps
+    from mjsat.errors import ParameterError
+    assert hold_steps(0.55, 0.05) == 11 and hold_steps(0.05, 0.05) == 1
+    for bad in (0.07, 0.02):
+        with pytest.raises(ParameterError, match=f"sample_period={bad}"):
+            hold_steps(bad, 0.05)

@@ -49,7 +49,7 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from mjsat.control.base import Controller
-from mjsat.datacollect import Dataset, check_persistent_excitation, hankel
+from mjsat.datacollect import Dataset, check_persistent_excitation, hankel, hold_steps
 from mjsat.errors import DataError, ParameterError
 from mjsat.plants.base import Measurement
 
@@ -116,7 +116,7 @@ class DeePC(Controller):
                  start: str = "paper", solver: str = "osqp",
                  osqp_settings: dict | None = None) -> None:
         self.data = data
-        self.hold = _hold(data.sample_period, control_dt)
+        self.hold = hold_steps(data.sample_period, control_dt)
         for label, value in (("t_ini", t_ini), ("horizon", horizon)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ParameterError(f"DeePC {label}={value!r} must be an integer >= 1")
@@ -306,12 +306,3 @@ class DeePC(Controller):
                "solve_time_mean": self.solve_time / self.solves if self.solves else 0.0,
                "data": self.data.settings}
         return out
-
-
-def _hold(sample_period: float, control_dt: float) -> int:
-    ratio = sample_period / control_dt
-    hold = int(round(ratio))
-    if hold < 1 or abs(ratio - hold) > 1e-9 * ratio:
-        raise ParameterError(f"DeePC sample period {sample_period!r} s must be a whole "
-                             f"multiple of the control period {control_dt!r} s")
-    return hold
