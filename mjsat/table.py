@@ -138,7 +138,7 @@ def format_table(result: dict) -> str:
             f"{r['plant']:<7}{r['controller']:<11}{r['scenario']:<12}"
             f"{_fmt(r['cost'], '.1f'):>10}{r['paper_cost']:>8.0f}{_fmt(r['cost_ratio'], '.2f'):>9}"
             f"{_fmt(r['settling_time'], '.2f'):>11}{paper_ts:>7}"
-            f"{_fmt(r['hub_settling_time'], '.2f'):>8}{_fmt(r['max_torque'], '.4g'):>11}"
+            f"{_fmt(r['hub_settling_time'], '.2f'):>8}{_fmt(r['max_torque'], '.3f'):>11}"
             + (f"  solver failures {r['solver_failures']}" if r.get("solver_failures") else ""))
     return "\n".join(lines)
 
