@@ -6,10 +6,10 @@ controllers of Wang et al., "Data-Enabled Predictive Control for Flexible
 Spacecraft" (PD, a Lyapunov boundary law, DeePC with SVD reduction).
 """
 
-from mjsat.errors import DataError, MjsatError, ParameterError, SimulationError, SolverError
+from mjsat.errors import DataError, MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 
 __version__ = "0.1.0"
 
 __all__ = ["DataError", "MjsatError", "ParameterError", "Params", "SimulationError",
-           "SolverError", "__version__"]
+           "__version__"]

@@ -15,7 +15,7 @@ import os
 import sys
 from typing import Any, Sequence
 
-from mjsat.errors import MjsatError, ParameterError, SimulationError, SolverError
+from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 
 
@@ -223,12 +223,7 @@ def _print_validate(result: dict[str, Any]) -> None:
 
 def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import table
-    from mjsat.plants import PLANTS
     plants = [p.strip() for p in args.plants.split(",") if p.strip()]
-    for name in plants or [args.plants]:
-        if name not in PLANTS:
-            raise ParameterError(
-                f"unknown plant {name!r} in --plants; valid choices: {', '.join(PLANTS)}")
     if args.rerun:
         check_writable(args.rerun, "--rerun")
     return table.table(plants, params=params, seed=args.seed, rerun=args.rerun,
@@ -281,18 +276,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MjsatError as exc:
         message = " ".join(str(exc).split())
         print(f"mjsat {args.command}: error: {message}", file=sys.stderr)
-        return 1 if isinstance(exc, (SimulationError, SolverError)) else 2
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.startswith("mjsat"):
-            print(f"mjsat {args.command}: error: not available in this version "
-                  f"({exc.name} is missing)", file=sys.stderr)
-            return 2
-        raise
-    if args.json:
-        json.dump(result, sys.stdout, allow_nan=False)
-        sys.stdout.write("\n")
-    else:
-        show(result)
+        return 1 if isinstance(exc, SimulationError) else 2
+    try:
+        if args.json:
+            json.dump(result, sys.stdout, allow_nan=False)
+            sys.stdout.write("\n")
+        else:
+            show(result)
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. piped into `head`: the reader has gone
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 

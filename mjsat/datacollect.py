@@ -1,5 +1,7 @@
 """DeePC's offline data: a PD law tracking several desired angles, plus a
-dither, and the persistency-of-excitation checks (paper, Sec. III-A, IV-A).
+dither, and a report of its ranks (paper, Sec. III-A, IV-A).  The data type
+and the Hankel and persistency-of-excitation checks DeePC itself needs live
+in :mod:`mjsat.control.hankel`, which knows nothing of plants.
 
 Conventions:
 
@@ -18,13 +20,13 @@ from ``numpy.random.default_rng(seed)``: same seed, same data, bit for bit.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Callable
 
 import numpy as np
 
+from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, numerical_rank
 from mjsat.control.pd import KD, KP, PD
-from mjsat.errors import DataError, ParameterError
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.plants.base import Disturbance, Plant
 
 #: Default design of the collection run (see the module docstring).
@@ -32,69 +34,6 @@ SAMPLES = 4000
 ANGLES = (-0.1, 0.2)
 DWELL = (15.0, 45.0)
 DITHER = 0.5
-#: Relative singular-value threshold of the numerical rank [-].
-RANK_RTOL = 1e-9
-
-
-@dataclasses.dataclass(frozen=True)
-class Dataset:
-    """Input/output data for DeePC.
-
-    Attributes:
-        u: Inputs (hub torque [N·m]), shape (T,).
-        y: Outputs (tip angle [rad]) at the end of each sample, shape (T,).
-        sample_period: Length of one sample [s].
-        settings: How the data were made (JSON-serializable).
-    """
-
-    u: np.ndarray
-    y: np.ndarray
-    sample_period: float
-    settings: dict
-
-
-def hold_steps(sample_period: float, control_dt: float) -> int:
-    """Control periods per DeePC sample, sample_period / control_dt, or a
-    ParameterError unless it is a whole number >= 1."""
-    ratio = sample_period / control_dt
-    hold = int(round(ratio))
-    if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
-        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
-                             f"multiple of control_dt={control_dt!r} s")
-    return hold
-
-
-def hankel(w: np.ndarray, depth: int) -> np.ndarray:
-    """The Hankel matrix H_depth(w) of a scalar signal w of length T:
-    (depth, T − depth + 1), entry (i, j) = w[i + j]."""
-    w = np.asarray(w, dtype=float).ravel()
-    if not 1 <= depth <= w.size:
-        raise DataError(f"Hankel depth {depth} needs 1 <= depth <= T = {w.size} samples")
-    return np.lib.stride_tricks.sliding_window_view(w, w.size - depth + 1)[:depth].copy()
-
-
-def numerical_rank(M: np.ndarray, rtol: float = RANK_RTOL) -> int:
-    """Number of singular values above ``rtol`` times the largest."""
-    s = np.linalg.svd(M, compute_uv=False)
-    return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
-
-
-def check_persistent_excitation(u: np.ndarray, order: int, rtol: float = RANK_RTOL) -> int:
-    """The rank of H_order(u); a DataError naming the rank found and the
-    rank needed unless it is full row rank (u persistently exciting of
-    ``order``)."""
-    u = np.asarray(u, dtype=float).ravel()
-    if u.size < 2 * order - 1:
-        raise DataError(f"{u.size} samples cannot be persistently exciting of order {order}: "
-                        f"needs at least {2 * order - 1} (the Hankel matrix must have "
-                        f"at least as many columns as rows)")
-    rank = numerical_rank(hankel(u, order), rtol)
-    if rank < order:
-        raise DataError(f"input is not persistently exciting of order {order}: "
-                        f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})")
-    return rank
-
-
 def excitation_report(data: Dataset, depth: int, state_dim: int | None = None,
                       rtol: float = RANK_RTOL) -> dict:
     """Ranks of the data's Hankel matrices for DeePC of depth L = ``depth``.
@@ -192,7 +131,7 @@ def collect(plant: Plant, samples: int = SAMPLES, hold: int = 1, seed: int = 0,
         if progress is not None:
             progress(j + 1, samples)
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
-        raise DataError("collected data are not finite: the PD loop diverged")
+        raise SimulationError("collected data are not finite: the PD loop diverged")
     settings = {"samples": int(samples), "hold": int(hold), "seed": int(seed), "kp": kp,
                 "kd": kd, "angles": list(angles), "dwell": list(dwell), "dither": dither,
                 "noisy": disturbances is not None, "plant": plant.name,

@@ -1,10 +1,10 @@
 """The exception hierarchy of mjsat.
 
 Every error mjsat raises on purpose derives from :class:`MjsatError`, so the
-command line can turn each into exit status 2 and a one-line message.  Errors
-caused by the caller's input are also :class:`ValueError` (as in
-python-control's ``ControlDimension(ValueError)``), so ordinary Python code
-that catches ``ValueError`` keeps working.
+command line can turn each into a one-line message: exit status 2 for bad
+input (the :class:`ValueError` subclasses, as python-control's
+``ControlDimension(ValueError)``, so code that catches ``ValueError`` keeps
+working) and 1 for a run that fails at run time (:class:`SimulationError`).
 """
 
 from __future__ import annotations
@@ -24,8 +24,5 @@ class DataError(MjsatError, ValueError):
 
 
 class SimulationError(MjsatError, RuntimeError):
-    """A simulator diverged or produced a non-finite state."""
-
-
-class SolverError(MjsatError, RuntimeError):
-    """An optimization solver failed in a way that cannot be recovered."""
+    """A simulator or closed loop diverged or produced a non-finite state.
+    (DeePC's solver failures are not errors: they are handled and counted.)"""

@@ -15,12 +15,20 @@ from mjsat.trajectory import Trajectory
 BEAM_POINTS = 21
 
 
+#: Longest run in control steps (the beam points alone take 0.5 GB there).
+MAX_STEPS = 1_000_000
+
+
 def steps_for(duration: float, control_dt: float) -> int:
     """Number of control steps in ``duration`` [s]; a ParameterError unless
-    ``duration`` is finite and positive."""
+    ``duration`` is finite, positive and at most MAX_STEPS steps."""
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ParameterError(f"duration={duration!r} must be a finite number > 0 (seconds)")
-    return max(1, int(round(duration / control_dt)))
+    steps = max(1, int(round(duration / control_dt)))
+    if steps > MAX_STEPS:
+        raise ParameterError(f"duration={duration!r} s is {steps} control steps; at most "
+                             f"{MAX_STEPS} are allowed")
+    return steps
 
 
 def simulate(plant: Plant, controller: Controller, duration: float,
@@ -36,8 +44,9 @@ def simulate(plant: Plant, controller: Controller, duration: float,
 
     Args:
         reference: Tip-angle reference [rad], constant over the run.
-        impulse: Extra hub torque [N·m] added during the first control period
-            (the recorded torque includes it).
+        impulse: Extra hub torque [N·m] added during the first control period:
+            an unmeasured disturbance (the controller is not told of it; the
+            recorded torque includes it).
         disturbances: Optional (K, 2) array of (hub torque [N·m], uniform
             beam load [N/m]) per control step: process noise.
         progress: Called as ``progress(k, K)`` after every step.
@@ -55,20 +64,28 @@ def simulate(plant: Plant, controller: Controller, duration: float,
         "root_curvature", "root_curvature_rate", "torque")}
     points = np.empty((K, beam_point_count, 3))
     controller.reset()
+    limit = DEFLECTION_LIMIT * plant.params.L
     meas = plant.measure()
-    for k in range(K):
-        for name in columns:
-            if name != "torque":
-                columns[name][k] = getattr(meas, name)
-        points[k] = plant.beam_points(beam_point_count)
-        tau = controller(meas, reference)
-        if k == 0:
-            tau += impulse
-        columns["torque"][k] = tau
-        dist = None if disturbances is None else Disturbance(*disturbances[k])
-        meas = plant.step(tau, dist)
-        if progress is not None:
-            progress(k + 1, K)
+    # Overflows end in a non-finite state, detected below and by the plants;
+    # numpy's warnings would only add lines to stderr.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(K):
+            for name in columns:
+                if name != "torque":
+                    columns[name][k] = getattr(meas, name)
+            points[k] = plant.beam_points(beam_point_count)
+            tau = controller(meas, reference)
+            if not math.isfinite(tau):
+                raise SimulationError(f"{controller.name} torque {tau!r} is not finite at "
+                                      f"t={meas.time:.3f} s: the closed loop diverged")
+            if k == 0:
+                tau += impulse
+            columns["torque"][k] = tau
+            dist = None if disturbances is None else Disturbance(*disturbances[k])
+            meas = plant.step(tau, dist)
+            _check_state(meas, limit)
+            if progress is not None:
+                progress(k + 1, K)
     record = {"plant": plant.name, **controller.settings(), "duration": duration,
               "reference": reference, "impulse": impulse, **(settings or {})}
     return Trajectory(**columns, reference=np.full(K, float(reference)),
@@ -124,8 +141,8 @@ def run(plant: str = "fe", controller: str = "none", scenario: str = "nominal",
     opts = controller_options(controller, preset, options)
     K = steps_for(duration, params.control_dt)
     sim = make_plant(plant, scen.plant_params)
-    ctrl = _make_controller(controller, plant, scen, opts, seed, data_from,
-                            data_options or {}, cache)
+    ctrl = make_controller(controller, plant, scen, opts, seed, data_from,
+                           data_options, cache)
     sim.reset()
     disturbances = process_noise(K, seed) if scen.noisy else None
     traj = simulate(sim, ctrl, duration, reference=reference, impulse=impulse,
@@ -135,28 +152,33 @@ def run(plant: str = "fe", controller: str = "none", scenario: str = "nominal",
                               "plant_params": scen.plant_params.to_dict(),
                               "assumed_params": scen.assumed_params.to_dict(),
                               **({"data_from": data_from} if controller == "deepc" else {})})
-    check_bounded(traj)
     return traj
 
 
 #: A run whose tip angle leaves ±DIVERGED [rad] has diverged.
 DIVERGED = 1e3
+#: ... and so has one whose tip deflection exceeds DEFLECTION_LIMIT · L: far
+#: outside the small-deflection beam theory both plants rest on.
+DEFLECTION_LIMIT = 0.5
 
 
-def check_bounded(traj: Trajectory) -> None:
-    """A SimulationError naming the time if the run diverged (the tip
-    angle left ±DIVERGED rad or any recorded value is not finite)."""
-    bad = ~np.isfinite(traj.tip_angle) | (np.abs(traj.tip_angle) > DIVERGED)
-    bad |= ~np.isfinite(traj.torque)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise SimulationError(f"the closed loop diverged: |tip angle| > {DIVERGED:g} rad or "
-                              f"not finite at t={traj.time[k]:.2f} s")
+def _check_state(meas, limit: float) -> None:
+    """A SimulationError naming the time if ``meas`` shows a diverged run
+    (also when a value is NaN: the comparisons are then False)."""
+    if not (abs(meas.tip_angle) <= DIVERGED and abs(meas.tip_deflection) <= limit):
+        raise SimulationError(
+            f"the closed loop diverged at t={meas.time:.2f} s: tip angle "
+            f"{meas.tip_angle:.3g} rad, tip deflection {meas.tip_deflection:.3g} m "
+            f"(limits {DIVERGED:g} rad, {limit:g} m)")
 
 
-def _make_controller(name: str, plant: str, scen, opts: dict, seed: int, data_from: str,
-                     data_options: dict, cache: dict | None) -> Controller:
-    """The controller ``name`` for scenario ``scen`` (see :func:`run`)."""
+def make_controller(name: str, plant: str, scen, opts: dict, seed: int = 0,
+                    data_from: str = "own", data_options: dict | None = None,
+                    cache: dict | None = None) -> Controller:
+    """The controller ``name`` with options ``opts`` for scenario ``scen``
+    (mjsat.scenarios.Scenario) on ``plant`` (``fe`` or ``mujoco``): the
+    Lyapunov law assumes ``scen.assumed_params``; DeePC's data come from
+    :func:`deepc_data` (see :func:`run` for the other arguments)."""
     from mjsat.control.base import ZeroTorque
     if name == "none":
         return ZeroTorque()
@@ -180,6 +202,7 @@ def deepc_data(plant: str, scen, sample_period: float, seed: int, data_from: str
     plant (``nominal``), sampled every ``sample_period`` [s]; reused from
     ``cache`` when the same data were collected before."""
     from mjsat import datacollect
+    from mjsat.control.hankel import hold_steps
     from mjsat.plants import make_plant
     from mjsat.scenarios import STREAM_DATA_NOISE, process_noise
     import json
@@ -191,7 +214,7 @@ def deepc_data(plant: str, scen, sample_period: float, seed: int, data_from: str
     pulse = data_options.pop("pulse_duration", PULSE_DURATION)
     if sample_period == "auto":
         sample_period = auto_sample_period(plant, params, noisy, seed, cache, pulse)
-    hold = datacollect.hold_steps(sample_period, dt)
+    hold = hold_steps(sample_period, dt)
     samples = data_options.pop("samples", datacollect.SAMPLES)
     key = (plant, params.to_json(), noisy, hold, seed, samples,
            json.dumps(data_options, sort_keys=True, default=str))

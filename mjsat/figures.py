@@ -20,8 +20,7 @@ display is ever needed.
 from __future__ import annotations
 
 import os
-import sys
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -210,40 +209,9 @@ def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> "Figure":
 
 # --- all figures ------------------------------------------------------------
 
-def _note(message: str) -> None:
-    print(f"mjsat figures: {message}", file=sys.stderr)
-
-
-def _controlled_runs(scenario: str, plant: str, params, duration: float, seed: int,
-                     note: Callable[[str], None]) -> list[Trajectory] | None:
-    """Lyapunov and DeePC runs of ``scenario``, or None (with a note) if a
-    controller or the scenario is not available in this version."""
-    from mjsat import experiment
-    runs = []
-    for controller in CONTROLLERS:
-        try:
-            runs.append(experiment.run(plant=plant, controller=controller, scenario=scenario,
-                                       params=params, duration=duration, seed=seed))
-        except ParameterError as exc:
-            if not str(exc).startswith(("unknown controller", "unknown scenario")):
-                raise
-            note(f"skipped the {scenario} figures: {exc}")
-            return None
-        except ModuleNotFoundError as exc:
-            if not (exc.name or "").startswith("mjsat"):
-                raise
-            note(f"skipped the {scenario} figures: {exc.name} is not available")
-            return None
-    return runs
-
-
 def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe",
-                 duration: float = 150.0, seed: int = 0,
-                 note: Callable[[str], None] = _note) -> list[str]:
+                 duration: float = 150.0, seed: int = 0) -> list[str]:
     """Simulate and write the figures into ``directory``; returns the paths.
-
-    Figures that need a controller or scenario this version lacks are
-    skipped, each with a ``note`` (by default one line on stderr).
 
     Args:
         params: Nominal parameters (default: the paper's).
@@ -265,9 +233,9 @@ def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe"
                       os.path.join(directory, "fig3_free_deformation.png")))
     nominal: list[Trajectory] = []
     for scenario, (n_cmp, n_def) in SCENARIO_FIGURES.items():
-        runs = _controlled_runs(scenario, plant, params, duration, seed, note)
-        if runs is None:
-            continue
+        runs = [experiment.run(plant=plant, controller=controller, scenario=scenario,
+                               params=params, duration=duration, seed=seed)
+                for controller in CONTROLLERS]
         if scenario == "nominal":
             nominal = runs
         names = [_label(t)[0] for t in runs]

@@ -1,8 +1,9 @@
 """Scores of a run: the paper's cost, settling time, overshoot, peaks.
 
 Conventions (DESIGN.md): cost Σ_k [Q (y_k − r_k)² + R τ_k²] on the control
-grid with y the tip angle; settling time the last time |y − r| exceeds 2 % of
-the step |r − y_0|, ``None`` where the run ends outside that band.
+grid (0.05 s by default) with y the tip angle; settling time after the last
+time |y − r| exceeds 2 % of the step |r − y_0|, ``None`` where the run ends
+outside that band.
 """
 
 from __future__ import annotations
@@ -31,14 +32,20 @@ def cost(traj, q: float = COST_Q, r: float = COST_R,
 
 def settling_time(traj: Trajectory, output: str = "tip_angle",
                   band: float = SETTLING_BAND) -> float | None:
-    """The last time [s] at which |y − r| exceeds ``band`` · |r − y_0|, i.e.
-    the time after which y stays in the band; 0 if it never leaves it and
-    ``None`` if it is outside the band at the end of the run."""
+    """When y entered the band for good [s]: the first grid time after the
+    last sample with |y − r| > ``band`` · |r − y_0| (so it lags the last
+    exit by at most one control period); 0 if y never leaves the band and
+    ``None`` if it is outside the band at the end of the run.
+
+    Where r = y_0 (no step: a regulation run, e.g. after an impulse) the
+    band is ``band`` times the largest excursion max |y − r| instead.
+    """
     y, ref, t = getattr(traj, output), traj.reference, traj.time
-    step = abs(ref[-1] - y[0])
-    if step == 0.0:
+    error = np.abs(y - ref)
+    scale = abs(ref[-1] - y[0]) or float(np.max(error))
+    if scale == 0.0:
         return 0.0
-    outside = np.flatnonzero(np.abs(y - ref) > band * step)
+    outside = np.flatnonzero(error > band * scale)
     if outside.size == 0:
         return 0.0
     if outside[-1] == len(y) - 1:

@@ -9,7 +9,7 @@ moment EI·y_xx lumped over one segment).  The half segment [0, ℓ/2] at the ro
 is rigid with the hub (its mass and inertia are added to the hub body), links
 1 … N−1 are uniform rods of length ℓ spanning [x_j, x_j + ℓ], and link N is a
 half link [L − ℓ/2, L].  Naive layouts (hinges at the nodes) are several
-percent off (NOTES.md); this one is second-order accurate, modes 1–3 at
+percent off (shared/NOTES.md); this one is second-order accurate, modes 1–3 at
 N = 20 being +0.040 / +0.205 / +0.330 % off the analytic values for the
 paper's parameters (``mjsat validate``; tests/test_mujoco_plant.py).
 
@@ -121,9 +121,22 @@ def max_stable_timestep(model: mujoco.MjModel) -> float:
     return STABILITY_MARGIN * 2.0 / float(omega[-1])
 
 
+def substeps(params: Params) -> int:
+    """Physics steps per control period, control_dt / mujoco_timestep, or a
+    ParameterError unless that is a whole number >= 1."""
+    ratio = params.control_dt / params.mujoco_timestep
+    steps = int(round(ratio))
+    if steps < 1 or abs(ratio - steps) > 1e-9 * ratio:
+        raise ParameterError(
+            f"mujoco_timestep={params.mujoco_timestep!r} must divide "
+            f"control_dt={params.control_dt!r} into a whole number of steps")
+    return steps
+
+
 def check_timestep(model: mujoco.MjModel, params: Params) -> None:
-    """ParameterError unless ``params.mujoco_timestep`` is below
-    :func:`max_stable_timestep` of ``model``."""
+    """ParameterError unless ``params.mujoco_timestep`` divides the control
+    period and is below :func:`max_stable_timestep` of ``model``."""
+    substeps(params)
     limit = max_stable_timestep(model)
     if params.mujoco_timestep > limit:
         raise ParameterError(

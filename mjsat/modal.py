@@ -20,32 +20,29 @@ from mjsat.params import Params
 def characteristic(b: float, mu: float) -> float:
     """The characteristic function of the hub-beam, zero at its modes.
 
+    With W = A sin βx + C sinh βx + D (cosh βx − cos βx) (W(0) = 0) the hub
+    balance and the free tip give a 3 × 3 system whose determinant is
+    −μb³(1 + cos b cosh b) + (cos b sinh b − sin b cosh b).  Divided by
+    −cosh b (to stay O(1): no cancellation of exponentially large terms) and
+    by 1 + μb³ (so that both limits stay well scaled), it is
+
+        [μb³ (cos b + sech b) + sin b − cos b tanh b] / (1 + μb³),
+
+    whose limits are cos b cosh b = −1 (clamped-free, μ → ∞) and
+    tan b = tanh b (pinned-free, μ → 0).
+
     Args:
         b: Dimensionless wavenumber βL [-].
         mu: Inertia ratio J / (ρ L³) [-].
-
-    Returns:
-        det of the boundary-condition matrix, scaled to stay O(1) (the scaling
-        is positive, so the roots and sign changes are those of the det).
     """
-    s, c = np.sin(b), np.cos(b)
-    # Scale the hyperbolic functions by 1/cosh(b), the hub row by its size.
-    ch = 1.0
-    sh = np.tanh(b)
-    e = 1.0 / np.cosh(b)
-    g = mu * b**3 / 2.0
-    scale = 1.0 + g
-    matrix = np.array([
-        [g / scale, g / scale, 1.0 / scale],
-        [-s * e, sh, c * e + ch],
-        [-c * e, ch, sh - s * e],
-    ])
-    return float(np.linalg.det(matrix))
+    g = mu * b**3
+    return float((g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b))
+                 / (1.0 + g))
 
 
 def wavenumbers(params: Params, count: int = 4) -> np.ndarray:
     """The first ``count`` flexible-mode wavenumbers βL [-], ascending."""
-    _check_count(count)
+    check_count(count)
     mu = params.J / (params.rho * params.L**3)
     roots: list[float] = []
     # The n-th root lies below (n + 1) π; scan finely enough to separate roots.
@@ -68,6 +65,11 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
     return b**2 * np.sqrt(params.EI / (params.rho * params.L**4))
 
 
-def _check_count(count: int) -> None:
+def check_count(count: int, available: int | None = None) -> None:
+    """A ParameterError unless ``count`` is a positive integer, no larger
+    than the ``available`` modes of a discrete model."""
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ParameterError(f"count={count!r} must be a positive integer")
+    if available is not None and count > available:
+        raise ParameterError(f"count={count!r} exceeds the {available} flexible modes of "
+                             f"this model (raise segments)")

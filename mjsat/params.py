@@ -40,7 +40,8 @@ class Params:
             highest FE modes' numerical noise while leaving the first mode's
             amplitude unchanged to < 0.1 % over 100 s (tests/test_fe.py).
         mujoco_timestep: Physics time step of the MuJoCo plant in [s]; it
-            must divide ``control_dt`` into a whole number of sub-steps.
+            must divide ``control_dt`` into a whole number of sub-steps
+            (checked when a MuJoCo model is built).
         mujoco_model: Which MuJoCo appendage model to build: ``links`` (rigid
             finite elements joined by elastic hinges) or ``flexcomp`` (a
             MuJoCo 1D flexcomp rod with ``<elasticity>``).
@@ -74,11 +75,6 @@ class Params:
             raise ParameterError(
                 f"mujoco_model={self.mujoco_model!r} is not one of "
                 f"{', '.join(MUJOCO_MODELS)}")
-        ratio = self.control_dt / self.mujoco_timestep
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise ParameterError(
-                f"mujoco_timestep={self.mujoco_timestep!r} must divide "
-                f"control_dt={self.control_dt!r} into a whole number of steps")
 
     # ------------------------------------------------------------------
     @property

@@ -60,6 +60,8 @@ def table(plants: Sequence[str], params: Params | None = None, seed: int = 0,
     for name in plants:
         if name not in PLANTS:
             raise ParameterError(f"unknown plant {name!r}; valid choices: {', '.join(PLANTS)}")
+    if len(set(plants)) != len(plants):
+        raise ParameterError(f"plants {','.join(plants)!r} name a plant twice")
     params = params or Params()
     options = options or {}
     cells = [(p, c, s) for p in plants for c in TABLE_CONTROLLERS for s in SCENARIOS]

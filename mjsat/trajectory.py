@@ -61,10 +61,14 @@ class Trajectory:
         """Read a trajectory written by :meth:`save`; a foreign or corrupted
         file raises :class:`DataError` naming the path."""
         try:
-            with np.load(path, allow_pickle=False) as data:
+            foreign = DataError(f"{os.fspath(path)!r} is not an mjsat trajectory "
+                                f"(expected format {FORMAT})")
+            data = np.load(path, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
+                raise foreign
+            with data:
                 if "format" not in data or str(data["format"]) != FORMAT:
-                    raise DataError(f"{os.fspath(path)!r} is not an mjsat trajectory "
-                                    f"(expected format {FORMAT})")
+                    raise foreign
                 missing = [name for name in ARRAYS if name not in data]
                 if missing:
                     raise DataError(f"{os.fspath(path)!r} lacks the arrays {missing}")
@@ -78,7 +82,12 @@ class Trajectory:
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
             raise DataError(f"{os.fspath(path)!r} is not a readable mjsat trajectory: "
                             f"{exc}") from None
-        lengths = {name: arrays[name].shape[0] for name in ARRAYS if arrays[name].ndim}
-        if len(set(lengths.values())) != 1:
+        lengths = {name: arrays[name].shape[0] if arrays[name].ndim else None for name in ARRAYS}
+        if len(set(lengths.values())) != 1 or None in lengths.values():
             raise DataError(f"{os.fspath(path)!r} has arrays of unequal length {lengths}")
+        if lengths["time"] == 0:
+            raise DataError(f"{os.fspath(path)!r} holds an empty trajectory")
+        for name in ARRAYS:
+            if not np.all(np.isfinite(arrays[name])):
+                raise DataError(f"{os.fspath(path)!r}: array {name!r} is not finite")
         return cls(**arrays, params=params, settings=settings)

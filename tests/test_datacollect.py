@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from mjsat.datacollect import (check_persistent_excitation, collect, excitation_report,
-                               numerical_rank, setpoint_schedule)
+from mjsat.control.hankel import check_persistent_excitation
+from mjsat.datacollect import collect, excitation_report, setpoint_schedule
 from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
@@ -67,7 +67,7 @@ def test_noisy_collection_differs_and_is_reproducible():
 
 
 def test_hold_steps():
-    from mjsat.datacollect import hold_steps
+    from mjsat.control.hankel import hold_steps
     from mjsat.errors import ParameterError
     assert hold_steps(0.55, 0.05) == 11 and hold_steps(0.05, 0.05) == 1
     for bad in (0.07, 0.02):

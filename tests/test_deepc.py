@@ -5,7 +5,7 @@ import pytest
 import scipy.signal
 
 from mjsat.control.deepc import DeePC, turning_point
-from mjsat.datacollect import Dataset, hankel, numerical_rank
+from mjsat.control.hankel import Dataset, hankel, numerical_rank
 from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import Measurement

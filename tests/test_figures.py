@@ -141,7 +141,7 @@ def stub_controllers(monkeypatch):
 
 
 def test_make_figures_writes_the_paper_figures(tmp_path, stub_controllers):
-    paths = figures.make_figures(tmp_path, duration=10.0, note=pytest.fail)
+    paths = figures.make_figures(tmp_path, duration=10.0)
     names = [os.path.basename(p) for p in paths]
     assert names == ["fig2_free_response.png", "fig3_free_deformation.png",
                      "fig4_nominal_comparison.png", "fig5_nominal_deformation.png",
@@ -158,35 +158,7 @@ def test_make_figures_writes_the_paper_figures(tmp_path, stub_controllers):
         (c, s) for c in ("lyapunov", "deepc") for s in ("nominal", "uncertainty", "noise")}
 
 
-def test_make_figures_skips_unavailable_controllers_with_a_note(tmp_path, monkeypatch):
-    real_run = experiment.run
-
-    def run(**kw):
-        if kw["controller"] != "none":
-            raise ParameterError(f"unknown controller {kw['controller']!r}; valid choices: none")
-        return real_run(**kw)
-
-    monkeypatch.setattr(experiment, "run", run)
-    notes = []
-    paths = figures.make_figures(tmp_path, duration=5.0, note=notes.append)
-    assert [os.path.basename(p) for p in paths] == [
-        "fig2_free_response.png", "fig3_free_deformation.png", "overview.png"]
-    assert len(notes) == 3 and all("unknown controller 'lyapunov'" in n for n in notes)
-    assert [n.split()[2] for n in notes] == ["nominal", "uncertainty", "noise"]
-
-
-def test_make_figures_does_not_swallow_other_errors(tmp_path, monkeypatch):
-    real_run = experiment.run
-
-    def run(**kw):
-        if kw["controller"] != "none":
-            raise ParameterError("duration=-1 must be a finite number > 0 (seconds)")
-        return real_run(**kw)
-
-    monkeypatch.setattr(experiment, "run", run)
-    with pytest.raises(ParameterError, match="duration=-1"):
-        figures.make_figures(tmp_path, duration=1.0, note=pytest.fail)
-    monkeypatch.setattr(experiment, "run", real_run)
+def test_make_figures_bad_input(tmp_path):
     with pytest.raises(ParameterError, match="unknown plant 'nope'"):
         figures.make_figures(tmp_path, plant="nope", duration=1.0)
     with pytest.raises(ParameterError, match="does not exist"):

@@ -30,6 +30,13 @@ def test_settling_time_is_last_exit_from_band():
     assert metrics.settling_time(make([0.1, 0.1], ref=0.1)) == 0.0
 
 
+def test_settling_without_a_step_uses_the_largest_excursion():
+    # regulation: r = y_0; the band is 2 % of max |y − r| = 0.01
+    y = [0.1, 0.11, 0.09, 0.1001, 0.1, 0.1]
+    assert metrics.settling_time(make(y, ref=0.1)) == pytest.approx(3 * 0.05)
+    assert metrics.settling_time(make([0.1, 0.1, 0.12], ref=0.1)) is None  # drifting away
+
+
 def test_overshoot():
     assert metrics.overshoot(make([0.0, 0.12, 0.1])) == pytest.approx(0.2)
     assert metrics.overshoot(make([0.0, 0.05, 0.1])) == 0.0

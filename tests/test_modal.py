@@ -41,11 +41,15 @@ def test_scaling_with_stiffness_and_length():
     assert modal.frequencies(p.replace(L=2 * p.L, J=8 * p.J), 3) == pytest.approx(base / 4, rel=1e-9)
 
 
-def test_characteristic_vanishes_at_roots():
+def test_twenty_modes_match_a_fine_fe_model():
+    """High modes too: against a 400-element FE model (an independent discretization)."""
+    from mjsat.plants.fe import FEModel
     p = Params()
-    mu = p.J / (p.rho * p.L**3)
-    for b in modal.wavenumbers(p, 4):
-        assert abs(modal.characteristic(b, mu)) < 1e-10
+    exact = modal.frequencies(p, 20)
+    fe = FEModel.build(p.replace(segments=400)).frequencies(20)
+    assert fe == pytest.approx(exact, rel=2e-5)
+    # and the modes do not depend on how many are asked for
+    assert modal.frequencies(p, 12)[:11] == pytest.approx(modal.frequencies(p, 11), rel=1e-12)
 
 
 @pytest.mark.parametrize("count", [0, -1, 2.0, True])

@@ -268,5 +268,9 @@ def test_bad_inputs():
         plant.beam_points(1)
     with pytest.raises(ParameterError, match="mujoco_timestep=0.01"):
         MujocoPlant(Params(mujoco_timestep=0.01))
+    with pytest.raises(ParameterError, match="mujoco_timestep=0.003 must divide"):
+        MujocoPlant(Params(mujoco_timestep=0.003))
+    with pytest.raises(ParameterError, match="count=30 exceeds the 20"):
+        frequencies(Params(), 30)
     with pytest.raises(ParameterError, match="count=0"):
         frequencies(Params(), 0)

@@ -17,7 +17,7 @@ def test_defaults_are_the_papers():
 @pytest.mark.parametrize("name,value", [
     ("EI", -1.0), ("J", 0.0), ("rho", math.nan), ("L", math.inf), ("control_dt", -0.05),
     ("segments", 0), ("segments", 2.5), ("segments", True), ("EI", "120"), ("rho_inf", 1.5),
-    ("mujoco_model", "cable"), ("mujoco_timestep", 0.03),
+    ("mujoco_model", "cable"), ("mujoco_timestep", -0.03),
 ])
 def test_bad_values_name_field_and_value(name, value):
     with pytest.raises(ParameterError) as info:

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from mjsat import experiment
 from mjsat.control import CONTROLLERS
-from mjsat.datacollect import hankel
+from mjsat.control.hankel import hankel
 from mjsat.params import Params
 from mjsat.plants import PLANTS, make_plant
 from mjsat.scenarios import SCENARIOS
@@ -67,6 +67,25 @@ def test_corrupted_npz_through_cli(run_cli, tmp_path, content):
     assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
 
 
+@pytest.mark.parametrize("damage", ["npy", "nan", "empty"])
+def test_damaged_trajectories_through_cli(run_cli, tmp_path, damage):
+    traj = experiment.run(duration=1.0)
+    if damage == "npy":
+        path = tmp_path / "run.npy"
+        np.save(path, traj.tip_angle)
+    else:
+        path = tmp_path / "run.npz"
+        if damage == "nan":
+            traj.tip_angle[3] = np.nan
+        else:
+            for name in ARRAYS:
+                setattr(traj, name, getattr(traj, name)[:0])
+        traj.save(path)
+    out = run_cli("score", str(path))
+    assert out.returncode == 2 and str(path) in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+
+
 def test_foreign_npz_through_cli(run_cli, tmp_path):
     path = tmp_path / "foreign.npz"
     np.savez(path, time=np.arange(3.0), hub_angle=np.zeros(3))
@@ -78,7 +97,8 @@ def test_diverging_closed_loop_exits_1_with_the_time(run_cli):
     # The printed Lyapunov law under a 0.05 s hold diverges (docs/REPRODUCTION.md §3).
     out = run_cli("run", "--controller", "lyapunov", "--preset", "as_written", "--json")
     assert out.returncode == 1 and out.stdout == ""
-    assert "t=49.300 s" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    # the tip deflection passes L/2 (the run's physical bound) after 1.05 s
+    assert "diverged at t=1.05 s" in out.stderr and len(out.stderr.strip().splitlines()) == 1
 
 
 def test_forced_osqp_failure_still_completes_with_finite_torque():
@@ -105,6 +125,19 @@ def test_same_seed_bit_identical(plant, controller, scenario):
     if scenario == "noise" or controller == "deepc":
         c = experiment.run(plant, controller, scenario, **{**kw, "seed": 8})
         assert not np.array_equal(a.tip_angle, c.tip_angle)
+
+
+def test_reused_controller_repeats_its_run_bit_for_bit():
+    from mjsat.control.deepc import DeePC
+    from mjsat.experiment import deepc_data, simulate
+    from mjsat.scenarios import make_scenario
+    data = deepc_data("fe", make_scenario("nominal"), 0.5, 0, data_options={"samples": 1200})
+    ctrl = DeePC(data, 0.05, start="rest")
+    runs = []
+    for _ in range(2):
+        plant = make_plant("fe", Params())
+        runs.append(simulate(plant, ctrl, 20.0))
+    _same(*runs)
 
 
 @settings(max_examples=8, deadline=None, derandomize=True)

@@ -49,7 +49,7 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from mjsat.control.base import Controller
-from mjsat.datacollect import Dataset, check_persistent_excitation, hankel, hold_steps
+from mjsat.control.hankel import Dataset, check_persistent_excitation, hankel, hold_steps
 from mjsat.errors import DataError, ParameterError
 from mjsat.plants.base import Measurement
 
@@ -93,7 +93,7 @@ class DeePC(Controller):
     """Regularized DeePC (eq. deepc_regu), SVD-reduced (eq. deepc_svd).
 
     Args:
-        data: Input/output data (:class:`mjsat.datacollect.Dataset`).
+        data: Input/output data (:class:`mjsat.control.hankel.Dataset`).
         control_dt: The plant's control period [s]; the data's sample
             period must be a whole multiple ``hold`` of it.
         t_ini, horizon: T_ini and N [samples].
@@ -218,6 +218,10 @@ class DeePC(Controller):
 
     # -- running ---------------------------------------------------------
     def reset(self) -> None:
+        if self.solver_name == "osqp":
+            # Forget the previous run's iterates: a reused controller must
+            # repeat a run bit for bit, as a fresh one does.
+            self.solver.warm_start(x=np.zeros(self.P.shape[0]), y=np.zeros(self.A.shape[0]))
         self._u_ini = np.zeros(self.t_ini)
         self._y_ini = np.zeros(self.t_ini)
         self._filled = 0

@@ -26,7 +26,7 @@ y_xxt(0); how they are obtained is a documented option (``curvature``):
   difference of it over one control period.
 - ``none``: y_xx(0) = y_xxt(0) = 0 in the law, i.e. the root-strain terms
   dropped.  Not the paper's law: a diagnostic that leaves the hub-angle
-  PD part, τ = −k1 a1 a2 e − (a1 a2 + EI/a2 + k1 J − k2 J) θ_t (the k2
+  PD part, τ = −(k1 + k2) a1 a2 e − (a1 a2 + EI/a2 + k1 J − k2 J) θ_t (the k2
   terms included); docs/REPRODUCTION.md shows it reproduces the paper's
   Lyapunov settling time, which the law as printed does not.
 
@@ -41,7 +41,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 
 from mjsat.control.base import Controller
 from mjsat.errors import ParameterError, SimulationError

@@ -122,6 +122,11 @@ def cantilever_shape(x: np.ndarray, L: float) -> np.ndarray:
     return x**2 * (3.0 * L - x) / (2.0 * L**3)
 
 
+def cantilever_slope(x: np.ndarray, L: float) -> np.ndarray:
+    """Slope of :func:`cantilever_shape`, x (6L − 3x) / (2L³), in [1/m]."""
+    return x * (6.0 * L - 3.0 * x) / (2.0 * L**3)
+
+
 def check_points(n: int) -> int:
     """``n`` as an int >= 2, or a ParameterError."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:

@@ -25,7 +25,8 @@ import scipy.linalg
 from mjsat.errors import SimulationError
 from mjsat.params import Params
 from mjsat.plants.base import (
-    Disturbance, Measurement, Plant, cantilever_shape, check_points, check_torque)
+    Disturbance, Measurement, Plant, cantilever_shape, cantilever_slope, check_points,
+    check_torque)
 
 # 5-point Gauss-Legendre on [0, 1]: exact for the degree-7 products used here.
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
@@ -121,6 +122,9 @@ class FEModel:
     def frequencies(self, count: int | None = None) -> np.ndarray:
         """Flexible natural frequencies ω in [rad/s], ascending, rigid mode
         excluded (the ``count`` lowest, or all)."""
+        from mjsat.modal import check_count
+        if count is not None:
+            check_count(count, self.size - 1)
         omega2 = scipy.linalg.eigh(self.stiffness, self.mass, eigvals_only=True)
         omega = np.sqrt(np.clip(omega2[1:], 0.0, None))
         return omega if count is None else omega[:count]
@@ -224,7 +228,7 @@ class FEPlant(Plant):
         x_nodes = np.arange(1, p.segments + 1) * p.element_length
         shape = np.zeros(n)
         shape[0:n - 1:2] = cantilever_shape(x_nodes, p.L)
-        shape[1:n - 1:2] = x_nodes * (6.0 * p.L - 3.0 * x_nodes) / (2.0 * p.L**3)
+        shape[1:n - 1:2] = cantilever_slope(x_nodes, p.L)
         d = tip_deflection * shape
         v = tip_rate * shape
         d[-1], v[-1] = hub_angle, hub_rate

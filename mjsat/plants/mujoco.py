@@ -45,7 +45,8 @@ from mjsat import mjcf
 from mjsat.errors import SimulationError
 from mjsat.params import Params
 from mjsat.plants.base import (
-    Disturbance, Measurement, Plant, cantilever_shape, check_points, check_torque)
+    Disturbance, Measurement, Plant, cantilever_shape, cantilever_slope, check_points,
+    check_torque)
 
 #: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
 #: this system are below 10).
@@ -117,9 +118,10 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
     """The first ``count`` flexible natural frequencies [rad/s] of the MuJoCo
     model for ``params``, from its mass matrix and stiffness (no time-step
     check: the modes do not depend on it)."""
-    from mjsat.modal import _check_count
-    _check_count(count)
+    from mjsat.modal import check_count
+    check_count(count)
     omega = linear_modes(mjcf.build_spec(params).compile())
+    check_count(count, omega.size)
     return omega[:count]
 
 
@@ -213,7 +215,7 @@ class MujocoPlant(Plant):
         p = self.params
         self.model = mjcf.build_model(p)
         self.data = mujoco.MjData(self.model)
-        self.nstep = int(round(p.control_dt / p.mujoco_timestep))
+        self.nstep = mjcf.substeps(p)
         self._hub_dof = int(self.model.jnt_dofadr[self.model.joint("hub").id])
         self._loads = self._load_points()
         self.reset()
@@ -272,7 +274,7 @@ class MujocoPlant(Plant):
         starts = (np.arange(1, p.segments + 1) - 0.5) * l
         lengths = np.diff(np.concatenate([starts, [p.L]]))
         mids = starts + lengths / 2.0
-        slope = mids * (6.0 * p.L - 3.0 * mids) / (2.0 * p.L**3)  # c'(x)
+        slope = cantilever_slope(mids, p.L)
         scale = delta / (lengths @ slope)
         for _ in range(3):  # fixed point: the tip's y equals delta
             alpha = np.arctan(scale * slope)

@@ -125,27 +125,14 @@ def make_controller(name: str, env, seed: int = 0, preset: str | None = None,
     when the task has process noise, as it would be on the real system.
     """
     from mjsat.control import DEFAULT_PRESET, controller_options
+    from mjsat.experiment import make_controller as study_controller
     from mjsat.scenarios import Scenario
 
     opts = controller_options(name, preset or DEFAULT_PRESET, options)
     task, params = env.task, env.physics.params
     nominal = getattr(task, "nominal_params", None) or params
-    if name == "none":
-        from mjsat.control.base import ZeroTorque
-        return ZeroTorque()
-    if name == "pd":
-        from mjsat.control.pd import PD
-        return PD(**opts)
-    if name == "lyapunov":
-        from mjsat.control.lyapunov import Lyapunov
-        return Lyapunov(nominal, **opts)
-    from mjsat.control.deepc import DeePC
-    from mjsat.experiment import deepc_data
-
-    period = opts.pop("sample_period", params.control_dt)
     scenario = Scenario("suite", params, nominal, noisy=getattr(task, "noisy", False))
-    data = deepc_data(env.physics.plant.name, scenario, period, seed)
-    return DeePC(data, params.control_dt, **opts)
+    return study_controller(name, env.physics.plant.name, scenario, opts, seed)
 
 
 def evaluate(env, policy: Policy) -> dict:

@@ -1,0 +1,73 @@
+"""What DeePC needs of its data, and nothing of plants: the data type, the
+Hankel matrix, numerical rank and persistency of excitation (paper, Def. 1),
+and the DeePC sample period in control periods."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjsat.errors import DataError, ParameterError
+
+#: Relative singular-value threshold of the numerical rank [-].
+RANK_RTOL = 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class Dataset:
+    """Input/output data for DeePC.
+
+    Attributes:
+        u: Inputs (hub torque [N·m]), shape (T,).
+        y: Outputs (tip angle [rad]) at the end of each sample, shape (T,).
+        sample_period: Length of one sample [s].
+        settings: How the data were made (JSON-serializable).
+    """
+
+    u: np.ndarray
+    y: np.ndarray
+    sample_period: float
+    settings: dict
+
+
+def hold_steps(sample_period: float, control_dt: float) -> int:
+    """Control periods per DeePC sample, sample_period / control_dt, or a
+    ParameterError unless it is a whole number >= 1."""
+    ratio = sample_period / control_dt
+    hold = int(round(ratio))
+    if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
+        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
+                             f"multiple of control_dt={control_dt!r} s")
+    return hold
+
+
+def hankel(w: np.ndarray, depth: int) -> np.ndarray:
+    """The Hankel matrix H_depth(w) of a scalar signal w of length T:
+    (depth, T − depth + 1), entry (i, j) = w[i + j]."""
+    w = np.asarray(w, dtype=float).ravel()
+    if not 1 <= depth <= w.size:
+        raise DataError(f"Hankel depth {depth} needs 1 <= depth <= T = {w.size} samples")
+    return np.lib.stride_tricks.sliding_window_view(w, w.size - depth + 1)[:depth].copy()
+
+
+def numerical_rank(M: np.ndarray, rtol: float = RANK_RTOL) -> int:
+    """Number of singular values above ``rtol`` times the largest."""
+    s = np.linalg.svd(M, compute_uv=False)
+    return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
+
+
+def check_persistent_excitation(u: np.ndarray, order: int, rtol: float = RANK_RTOL) -> int:
+    """The rank of H_order(u); a DataError naming the rank found and the
+    rank needed unless it is full row rank (u persistently exciting of
+    ``order``)."""
+    u = np.asarray(u, dtype=float).ravel()
+    if u.size < 2 * order - 1:
+        raise DataError(f"{u.size} samples cannot be persistently exciting of order {order}: "
+                        f"needs at least {2 * order - 1} (the Hankel matrix must have "
+                        f"at least as many columns as rows)")
+    rank = numerical_rank(hankel(u, order), rtol)
+    if rank < order:
+        raise DataError(f"input is not persistently exciting of order {order}: "
+                        f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})")
+    return rank
