@@ -55,6 +55,20 @@ VELOCITY_LIMIT = 1e4
 _BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                  mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_INERTIA)
 
+#: The text of MuJoCo's latest warning, kept for the SimulationError instead
+#: of being printed (MuJoCo's default handler prints it and writes
+#: MUJOCO_LOG.TXT into the current folder).  A handler the user installed
+#: before importing mjsat is left alone.
+_last_warning: list[str] = []
+
+
+def _keep_warning(text: str) -> None:
+    _last_warning[:] = [" ".join(text.split())]
+
+
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_keep_warning)
+
 
 def _raw(obj):
     """The raw mujoco object behind a dm_control wrapper (or ``obj``)."""
@@ -256,6 +270,7 @@ class MujocoPlant(Plant):
               tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
         m, d, p = self.model, self.data, self.params
         mujoco.mj_resetData(m, d)
+        _last_warning.clear()
         hub = m.joint("hub")
         d.qpos[m.jnt_qposadr[hub.id]] = hub_angle
         d.qvel[m.jnt_dofadr[hub.id]] = hub_rate
@@ -332,6 +347,8 @@ class MujocoPlant(Plant):
                 if d.warning[w].number > 0:
                     problem = f"MuJoCo warned {w.name}"
                     break
+        if problem is not None and _last_warning:
+            problem += f" (MuJoCo: {_last_warning.pop()})"
         if problem is None:
             return
         p = self.params
