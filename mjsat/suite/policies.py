@@ -155,8 +155,10 @@ def evaluate(env, policy: Policy) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mjsat.suite.policies``: episode returns of controllers on a
-    task, on each plant, as one JSON object."""
+    """Episode returns of controllers on a flexsat task, on each plant (JSON).
+
+    ``python -m mjsat.suite.policies [--task slew] [--plants mujoco,fe] ...``
+    prints one JSON object."""
     import argparse
     import json
     import sys
