@@ -163,11 +163,16 @@ def _cell(plant: str, controller: str, scenario: str, **kw) -> dict:
 
 
 def _on_paper_grid(traj, dt: float = 0.05):
-    """The trajectory sampled on the paper's 0.05 s grid (the cost's grid)."""
+    """The trajectory sampled on the paper's 0.05 s grid (the cost's grid);
+    a ParameterError if that grid is not a whole multiple of the run's."""
     import dataclasses
     import numpy as np
-    step = int(round(dt / traj.params.control_dt))
-    if step <= 1:
+    ratio = dt / traj.params.control_dt
+    step = int(round(ratio))
+    if step < 1 or abs(ratio - step) > 1e-9 * ratio:
+        raise ParameterError(f"the {dt} s cost grid is not a whole multiple of "
+                             f"control_dt={traj.params.control_dt!r} s")
+    if step == 1:
         return traj
     fields = {f.name: getattr(traj, f.name)[::step] for f in dataclasses.fields(traj)
               if isinstance(getattr(traj, f.name), np.ndarray)}

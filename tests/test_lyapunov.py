@@ -133,3 +133,7 @@ def test_curvature_estimates_track_the_sensor(curvature):
     else:
         ref = traj.root_curvature[window]
     assert np.abs(est[window, 0] - ref).max() < tol * scale + 1e-15
+    if curvature == "difference":
+        # its rate: the backward difference of the sensor over one period
+        rate = np.diff(traj.root_curvature) / Params().control_dt
+        assert est[window, 1] == pytest.approx(rate[39:], rel=1e-9, abs=1e-15)

@@ -50,9 +50,14 @@ def test_diverged_cells_are_reported_not_raised():
 
 
 def test_rerun_recording(tmp_path):
+    from tests.test_record import read_columns
     path = tmp_path / "table.rrd"
-    tbl.table(["fe"], duration=2.0, rerun=str(path), data_options={"samples": 300, "pulse_duration": 60.0})
-    assert path.stat().st_size > 0
+    result = tbl.table(["fe"], duration=2.0, rerun=str(path),
+                       data_options={"samples": 300, "pulse_duration": 60.0})
+    columns = read_columns(path)
+    for row in result["rows"]:
+        entity = f"/fe/{row['controller']}/{row['scenario']}/tip_angle"
+        assert len(columns[entity]["sim_time"]) == 40  # 2 s of 0.05 s steps
 
 
 def test_papers_claim_on_both_plants():
