@@ -40,35 +40,6 @@ def test_run_impulse_json_and_save(run_cli, tmp_path):
     assert result["final_error"] == pytest.approx(traj.tip_angle[-1] - 0.1)
 
 
-BAD_INPUTS = [
-    (["modes", "--param", "EI=-3"], "EI=-3"),
-    (["modes", "--param", "J=nan"], "J=nan"),
-    (["modes", "--param", "rho=0"], "rho=0"),
-    (["modes", "--param", "segments=0"], "segments=0"),
-    (["modes", "--param", "bogus=1"], "bogus"),
-    (["modes", "--param", "J"], "'J'"),
-    (["modes", "--plant", "abaqus"], "abaqus"),
-    (["modes", "--count", "0"], "'0'"),
-    (["run", "--duration", "-5"], "duration=-5"),
-    (["run", "--duration", "inf"], "'inf'"),
-    (["run", "--reference", "nan"], "'nan'"),
-    (["run", "--impulse", "inf"], "'inf'"),
-    (["run", "--plant", "ansys"], "ansys"),
-    (["run", "--save", "/nonexistent/dir/x.npz"], "/nonexistent/dir/x.npz"),
-]
-
-
-@pytest.mark.parametrize("args,named", BAD_INPUTS, ids=[" ".join(a) for a, _ in BAD_INPUTS])
-def test_bad_input_exits_2_with_one_line(run_cli, args, named):
-    out = run_cli(*args)
-    assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1, out.stderr
-    assert named in lines[0]
-    assert "Traceback" not in out.stderr
-    assert out.stdout == ""
-
-
 def test_json_output_is_strict_json(run_cli):
     out = run_cli("modes", "--plant", "fe", "--json", "--count", "2")
     obj = json.loads(out.stdout, parse_constant=lambda c: math.nan)

@@ -32,6 +32,14 @@ BAD_CLI = [
     (["run", "--rerun", "/no/such/folder/r.rrd"], "/no/such/folder/r.rrd"),
     (["table", "--plants", "fe,ansys"], "'ansys'"),
     (["mjcf", "-o", "/no/such/folder/m.xml"], "/no/such/folder/m.xml"),
+    (["run", "--save", "/no/such/folder/x.npz"], "/no/such/folder/x.npz"),
+    (["modes", "--param", "J=nan"], "J=nan"),
+    (["modes", "--param", "rho=0"], "rho=0"),
+    (["modes", "--plant", "abaqus"], "abaqus"),
+    (["modes", "--count", "0"], "'0'"),
+    (["modes", "--plant", "fe", "--count", "1000"], "count=1000"),
+    (["run", "--duration", "inf"], "'inf'"),
+    (["run", "--duration", "1e9"], "duration=1000000000.0"),
 ]
 
 
