@@ -6,7 +6,8 @@ import pytest
 from mjsat import table as tbl
 from mjsat.errors import ParameterError
 
-PAPER = json.loads((pathlib.Path(__file__).parent / "data" / "paper_table.json").read_text())
+DATA = pathlib.Path(__file__).parent / "data"
+PAPER = json.loads((DATA / "paper_table.json").read_text())
 
 
 def test_paper_figures_match_the_reference_file():
@@ -73,6 +74,14 @@ def test_papers_claim_on_both_plants():
         # The Lyapunov law without its root terms gives the paper's nominal
         # settling time on the hub angle (58.6 s) to 1 %.
         assert rows[(plant, "lyapunov", "nominal")]["hub_settling_time"] == pytest.approx(58.6, rel=0.01)
+    # The published figures (README.md, docs/REPRODUCTION.md): a change in any
+    # result must come with a change in the docs.
+    with open(DATA / "table_reference.json") as handle:
+        for ref in json.load(handle)["rows"]:
+            row = rows[(ref["plant"], ref["controller"], ref["scenario"])]
+            assert row["cost"] == pytest.approx(ref["cost"], rel=1e-6), ref
+            for key in ("settling_time", "hub_settling_time"):
+                assert row[key] == pytest.approx(ref[key], abs=0.051), (key, ref)
     # The two plants agree to 1 % in every cell.
     for (plant, controller, scenario), row in rows.items():
         if plant == "fe":
