@@ -9,6 +9,11 @@ working) and 1 for a run that fails at run time (:class:`SimulationError`).
 
 from __future__ import annotations
 
+import difflib
+from typing import Hashable, Iterable, TypeVar
+
+T = TypeVar("T")
+
 
 class MjsatError(Exception):
     """Base class of every error mjsat raises deliberately."""
@@ -26,3 +31,22 @@ class DataError(MjsatError, ValueError):
 class SimulationError(MjsatError, RuntimeError):
     """A simulator or closed loop diverged or produced a non-finite state.
     (DeePC's solver failures are not errors: they are handled and counted.)"""
+
+
+def choice_error(what: str, value: object, choices: Iterable[object]) -> ParameterError:
+    """The one error for a value outside its valid choices: it names the
+    value, lists the choices and, for a near miss, suggests one
+    (``difflib.get_close_matches``), e.g. "unknown plant 'muj'; valid
+    choices: fe, mujoco (did you mean 'mujoco'?)"."""
+    valid = [str(c) for c in choices]
+    near = difflib.get_close_matches(str(value), valid, n=1)
+    hint = f" (did you mean {near[0]!r}?)" if near and near[0] != str(value) else ""
+    return ParameterError(f"unknown {what} {value!r}; valid choices: {', '.join(valid)}{hint}")
+
+
+def check_choice(what: str, value: T, choices: Iterable[object]) -> T:
+    """``value`` if it is one of ``choices``, else :func:`choice_error`."""
+    options = tuple(choices)
+    if not isinstance(value, Hashable) or value not in options:
+        raise choice_error(what, value, options)
+    return value
