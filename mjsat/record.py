@@ -48,6 +48,18 @@ SCALARS = {
 BEAM_RADIUS = 0.03
 #: Half sizes of the box drawn for the hub [m] (for looks only).
 HUB_HALF_SIZES = (0.4, 0.4, 0.15)
+#: Spacing of the grid drawn under the appendage in the 3D views [m].
+GRID_SPACING = 1.0
+#: Its colour, RGBA: darker than the viewer's default, so the scale shows.
+GRID_COLOR = (110, 110, 110, 110)
+#: Direction from the centre of the scene to the 3D views' camera: above it,
+#: a little towards -y (the plane of motion seen almost face on, so the
+#: appendage's bending shows).
+EYE_DIRECTION = (0.0, -0.35, 1.0)
+#: Angle off the camera's axis of the scene's farthest corners [deg]: a
+#: little under half the viewer's vertical field of view (about 55-60°, as
+#: measured on the web viewer), so the whole scene fits in a square view.
+EYE_HALF_ANGLE = 24.0
 #: One colour per run, in order (tab10), as RGB.
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
            (148, 103, 189), (140, 86, 75), (227, 119, 194), (127, 127, 127))
@@ -169,51 +181,128 @@ def _save(path: str | os.PathLike, blueprint: rrb.Blueprint, runs: Sequence[_Run
 
 # --- blueprints -------------------------------------------------------------
 
-def _plots(roots: Sequence[str], names: Iterable[str], title: str) -> rrb.TimeSeriesView:
-    """A time-series view overlaying ``names`` of every run in ``roots``."""
+@dataclasses.dataclass(frozen=True)
+class ViewFrame:
+    """What every view opens on: the time span of the runs [s] and the box
+    the appendage sweeps [m] (corners ``low``, ``high``), so no view starts
+    on a recent window of the plots or a close-up of the hub."""
+
+    start: float
+    end: float
+    low: tuple[float, float, float]
+    high: tuple[float, float, float]
+
+
+def view_frame(trajectories: Sequence[Trajectory]) -> ViewFrame:
+    """The span of every run, from its first sample to one control step past
+    its last (the torque is held over that step), and the box of every
+    beam point at every step."""
+    starts, ends, lows, highs = [], [], [], []
+    for traj in trajectories:
+        _check(traj)
+        time = np.asarray(traj.time, dtype=np.float64)
+        step = time[-1] - time[-2] if len(time) > 1 else 0.0
+        starts.append(time[0])
+        ends.append(time[-1] + step)
+        points = np.asarray(traj.beam_points, dtype=np.float64).reshape(-1, 3)
+        lows.append(points.min(axis=0))
+        highs.append(points.max(axis=0))
+    return ViewFrame(float(min(starts)), float(max(ends)),
+                     tuple(float(v) for v in np.min(lows, axis=0)),
+                     tuple(float(v) for v in np.max(highs, axis=0)))
+
+
+def _time_axis(frame: ViewFrame) -> rrb.TimeAxis:
+    """An x axis fixed on the whole run (the viewer's default follows the
+    time cursor and shows only a recent window)."""
+    return rrb.TimeAxis(view_range=rrb.TimeRange(
+        start=rrb.TimeRangeBoundary.absolute(seconds=frame.start),
+        end=rrb.TimeRangeBoundary.absolute(seconds=frame.end)))
+
+
+def _plots(roots: Sequence[str], names: Iterable[str], title: str, frame: ViewFrame,
+           legend: rrb.Corner2D = rrb.Corner2D.RightBottom) -> rrb.TimeSeriesView:
+    """A time-series view overlaying ``names`` of every run in ``roots``,
+    over the whole run, the legend in the ``legend`` corner (where a slew's
+    curves, settled near their final value, leave room)."""
     return rrb.TimeSeriesView(name=title, origin="/",
-                              contents=[f"{r}/{n}" for r in roots for n in names])
+                              contents=[f"{r}/{n}" for r in roots for n in names],
+                              axis_x=_time_axis(frame),
+                              plot_legend=rrb.PlotLegend(corner=legend))
 
 
-def _quantity_plots(roots: Sequence[str], prefix: str = "") -> list[rrb.TimeSeriesView]:
+def _quantity_plots(roots: Sequence[str], frame: ViewFrame,
+                    prefix: str = "") -> list[rrb.TimeSeriesView]:
     """Angle, torque and deflection plots overlaying the runs in ``roots``."""
-    return [_plots(roots, ("tip_angle", "hub_angle", "reference"), f"{prefix}angle [rad]"),
-            _plots(roots, ("torque",), f"{prefix}torque [N·m]"),
-            _plots(roots, ("tip_deflection",), f"{prefix}tip deflection [m]")]
+    return [_plots(roots, ("tip_angle", "hub_angle", "reference"), f"{prefix}angle [rad]",
+                   frame),
+            _plots(roots, ("torque",), f"{prefix}torque [N·m]", frame),
+            _plots(roots, ("tip_deflection",), f"{prefix}tip deflection [m]", frame)]
 
 
-def _beam_view(root: str, name: str | None = None) -> rrb.Spatial3DView:
+def _eye(frame: ViewFrame) -> rrb.EyeControls3D:
+    """A camera above the box swept by the appendage and the hub, tilted
+    towards it from the -y side, far enough back that the box's corners are
+    about EYE_HALF_ANGLE off its axis (in the run's frame: the hub at the
+    origin, z up, motion in the x-y plane)."""
+    hub = np.asarray(HUB_HALF_SIZES[:2] + (0.0,))
+    low = np.minimum(np.asarray(frame.low), -hub)
+    high = np.maximum(np.asarray(frame.high), hub)
+    center = 0.5 * (low + high)
+    distance = 0.5 * float(np.linalg.norm(high - low)) / np.tan(np.radians(EYE_HALF_ANGLE))
+    direction = np.asarray(EYE_DIRECTION) / np.linalg.norm(EYE_DIRECTION)
+    return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=center + distance * direction,
+                             look_target=center, eye_up=(0.0, 0.0, 1.0))
+
+
+def _beam_view(root: str, frame: ViewFrame, name: str | None = None) -> rrb.Spatial3DView:
+    """The hub and appendage of one run, over a 1 m grid in the plane of motion."""
     return rrb.Spatial3DView(name=name or f"{root.strip('/')} appendage", origin=root,
-                             contents=[f"{root}/beam", f"{root}/hub/**"])
+                             contents=[f"{root}/beam", f"{root}/hub/**"],
+                             eye_controls=_eye(frame),
+                             line_grid=rrb.LineGrid3D(visible=True, spacing=GRID_SPACING,
+                                                       color=GRID_COLOR))
 
 
-def run_blueprint(root: str) -> rrb.Blueprint:
+def run_blueprint(root: str, frame: ViewFrame) -> rrb.Blueprint:
     """Plots of one run beside its 3D view and its info document."""
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(*_quantity_plots([root])),
-            rrb.Vertical(_beam_view(root),
+            rrb.Vertical(*_quantity_plots([root], frame)),
+            rrb.Vertical(_beam_view(root, frame),
                          rrb.TextDocumentView(name="info", origin=f"{root}/info"),
                          row_shares=[2, 1]),
             column_shares=[3, 2]),
         collapse_panels=True)
 
 
-def validate_blueprint(roots: Sequence[str]) -> rrb.Blueprint:
+def validate_blueprint(roots: Sequence[str], frame: ViewFrame) -> rrb.Blueprint:
     """The runs overlaid in the same plots, their 3D views side by side."""
     return rrb.Blueprint(
         rrb.Vertical(
-            rrb.Grid(*(_plots(roots, (name,), SCALARS[name]) for name in
-                       ("hub_angle", "tip_deflection", "tip_angle", "torque")),
+            # Free responses fill the bottom right: the legends go top left.
+            rrb.Grid(*(_plots(roots, (name,), SCALARS[name], frame, rrb.Corner2D.LeftTop)
+                       for name in ("hub_angle", "tip_deflection", "tip_angle", "torque")),
                      grid_columns=2),
-            rrb.Horizontal(*(_beam_view(r) for r in roots)),
+            rrb.Horizontal(*(_beam_view(r, frame) for r in roots)),
             rrb.Horizontal(*(rrb.TextDocumentView(name=f"{r.strip('/')} info",
                                                   origin=f"{r}/info") for r in roots)),
             row_shares=[3, 2, 1]),
         collapse_panels=True)
 
 
-def table_blueprint(runs: Sequence[tuple[str, str, str]]) -> rrb.Blueprint:
+def _table_cell(plant: str, controller: str, root: str, frame: ViewFrame) -> rrb.Horizontal:
+    """One run of the table: its angle and torque plots beside its 3D view
+    (beside, not below: a wide, flat 3D view would show the beam tiny)."""
+    return rrb.Horizontal(
+        rrb.Vertical(
+            _plots([root], ("tip_angle", "reference"), f"{plant}/{controller} angle", frame),
+            _plots([root], ("torque",), f"{plant}/{controller} torque", frame)),
+        _beam_view(root, frame, f"{plant}/{controller} appendage"),
+        column_shares=[3, 2], name=f"{plant}/{controller}")
+
+
+def table_blueprint(runs: Sequence[tuple[str, str, str]], frame: ViewFrame) -> rrb.Blueprint:
     """One tab per scenario: a grid of plant × controller (each cell the
     run's angle and torque plots and its 3D view), and per plant the
     controllers overlaid.  ``runs`` are (plant, controller, scenario)."""
@@ -230,16 +319,12 @@ def table_blueprint(runs: Sequence[tuple[str, str, str]]) -> rrb.Blueprint:
                     cells.append(rrb.TextDocumentView(name=f"{plant}/{controller}: no run",
                                                       origin=f"{root}/info"))
                     continue
-                cells.append(rrb.Vertical(
-                    _plots([root], ("tip_angle", "reference"), f"{plant}/{controller} angle"),
-                    _plots([root], ("torque",), f"{plant}/{controller} torque"),
-                    _beam_view(root, f"{plant}/{controller} appendage"),
-                    name=f"{plant}/{controller}"))
+                cells.append(_table_cell(plant, controller, root, frame))
         overlays = []
         for plant in plants:
             roots = [f"/{plant}/{c}/{scenario}" for c in controllers
                      if (plant, c, scenario) in runs]
-            overlays.append(rrb.Vertical(*_quantity_plots(roots, prefix=f"{plant}: "),
+            overlays.append(rrb.Vertical(*_quantity_plots(roots, frame, prefix=f"{plant}: "),
                                          name=f"{plant}: {' vs '.join(controllers)}"))
         tabs.append(rrb.Vertical(
             rrb.Grid(*cells, grid_columns=len(controllers), name="plant × controller"),
@@ -255,7 +340,7 @@ def record_run(traj: Trajectory, path: str | os.PathLike) -> None:
     blueprint (plots and 3D view)."""
     root = run_root(traj.settings)
     run = _Run(root, traj, traj.settings.get("controller", "none"), PALETTE[0])
-    _save(path, run_blueprint(root), [run])
+    _save(path, run_blueprint(root, view_frame([traj])), [run])
 
 
 def record_validation(trajectories: dict[str, Trajectory], path: str | os.PathLike) -> None:
@@ -267,7 +352,8 @@ def record_validation(trajectories: dict[str, Trajectory], path: str | os.PathLi
         raise ParameterError("record_validation needs at least one trajectory")
     runs = [_Run(run_root(traj.settings, label), traj, label, PALETTE[i % len(PALETTE)])
             for i, (label, traj) in enumerate(trajectories.items())]
-    _save(path, validate_blueprint([run.root for run in runs]), runs)
+    _save(path, validate_blueprint([run.root for run in runs],
+                                   view_frame([run.traj for run in runs])), runs)
 
 
 def record_table(trajectories: list[Trajectory], path: str | os.PathLike) -> None:
@@ -289,4 +375,4 @@ def record_table(trajectories: list[Trajectory], path: str | os.PathLike) -> Non
     runs = [_Run(run_root(traj.settings), traj, f"{plant}/{controller}",
                  PALETTE[controllers.index(controller) % len(PALETTE)])
             for traj, (plant, controller, _) in zip(trajectories, keys)]
-    _save(path, table_blueprint(keys), runs)
+    _save(path, table_blueprint(keys, view_frame(trajectories)), runs)

@@ -91,7 +91,8 @@ def read_blueprint(path) -> tuple[list[dict], list[dict]]:
     views = []
     for entity, columns in entities.items():
         if entity.startswith("/view/") and entity.count("/") == 2:
-            views.append({**columns, "query": entities[entity + "/ViewContents"]["query"]})
+            views.append({**columns, "query": entities[entity + "/ViewContents"]["query"],
+                          "entity": entity})
     containers = [dict(c, id=e.lstrip("/")) for e, c in entities.items()
                   if e.startswith("/container/")]
     return views, containers
@@ -236,3 +237,114 @@ def test_table_settings_must_name_plant_controller_scenario(tmp_path):
     del traj.settings["scenario"]
     with pytest.raises(ParameterError, match="scenario"):
         record.record_table([traj], tmp_path / "t.rrd")
+
+
+def read_view_properties(path) -> dict[str, dict]:
+    """{view entity: {property archetype: its last row, as an Arrow array}}
+    from the blueprint store, e.g. ``/view/<id>`` → ``TimeAxis`` → the
+    ``TimeAxis:view_range`` list array."""
+    reader = RrdReader(path)
+    properties: dict[str, dict] = collections.defaultdict(dict)
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        parts = chunk.entity_path.split("/")
+        if len(parts) != 4 or parts[1] != "view":
+            continue
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if ":" in name:
+                properties["/".join(parts[:3])][name] = batch.column(name)[-1].values
+    return properties
+
+
+def boundary(union) -> tuple[str, int | None]:
+    """(kind, value [ns]) of a TimeRangeBoundary stored as a one-row dense
+    union (Absolute, CursorRelative or Infinite)."""
+    code = union.type_codes[0].as_py()
+    child = list(union.type.type_codes).index(code)
+    kind = union.type.field(child).name
+    value = union.field(child)[union.offsets[0].as_py()].as_py()
+    return kind, value
+
+
+def check_whole_run(path, start: float, end: float) -> int:
+    """Every time-series view of ``path`` opens on a fixed range covering
+    [start, end] s (not the viewer's default, a window behind the time
+    cursor); returns how many views were checked."""
+    views, _ = read_blueprint(path)
+    properties = read_view_properties(path)
+    count = 0
+    for view in views:
+        if view["class_identifier"][0] != "TimeSeries":
+            continue
+        view_range = properties[view["entity"]].get("TimeAxis:view_range")
+        assert view_range is not None, f"{view['display_name']} has no fixed time range"
+        assert len(view_range) == 1
+        low = boundary(view_range.field("start"))
+        high = boundary(view_range.field("end"))
+        assert low[0] == "Infinite" or (low[0] == "Absolute" and low[1] <= round(start * 1e9))
+        assert high[0] == "Infinite" or (high[0] == "Absolute" and high[1] >= round(end * 1e9))
+        count += 1
+    return count
+
+
+def test_every_time_series_view_opens_on_the_whole_run(tmp_path):
+    """run, validate and table: each plot's x axis is fixed on the runs'
+    span, first sample to one control step past the last."""
+    a, b = make_traj(K=37, seed=1, plant="fe"), make_traj(K=51, seed=2, plant="mujoco")
+    path = tmp_path / "run.rrd"
+    record.record_run(a, path)
+    assert check_whole_run(path, 0.0, 37 * 0.05) == 3
+    path = tmp_path / "validate.rrd"
+    record.record_validation({"fe": a, "mujoco": b}, path)
+    assert check_whole_run(path, 0.0, 51 * 0.05) == 4     # the longer run's span
+    trajs = [make_traj(K=40, seed=i, plant=p, controller=c, scenario=s)
+             for i, (p, c, s) in enumerate(
+                 (p, c, s) for s in ("nominal", "noise")
+                 for p in ("fe", "mujoco") for c in ("lyapunov", "deepc"))]
+    path = tmp_path / "table.rrd"
+    record.record_table(trajs, path)
+    # per scenario: 4 cells × (angle, torque) + 2 plants × 3 overlays
+    assert check_whole_run(path, 0.0, 40 * 0.05) == 2 * (4 * 2 + 2 * 3)
+
+
+def test_whole_run_range_of_a_150_s_run(tmp_path):
+    """The range that a default run opens on is [0, 150] s exactly."""
+    traj = make_traj(K=3000)
+    path = tmp_path / "run.rrd"
+    record.record_run(traj, path)
+    properties = read_view_properties(path)
+    ranges = [props["TimeAxis:view_range"] for props in properties.values()
+              if "TimeAxis:view_range" in props]
+    assert len(ranges) == 3
+    for view_range in ranges:
+        assert boundary(view_range.field("start")) == ("Absolute", 0)
+        assert boundary(view_range.field("end")) == ("Absolute", 150_000_000_000)
+
+
+def test_3d_views_open_on_the_whole_appendage(tmp_path):
+    """The camera of every 3D view looks at the hub and appendage from above
+    with every beam point of every step, and the hub's corners, within 27°
+    of its axis: inside the viewer's field of view (about 55-60° vertically,
+    measured on a screenshot of the web viewer), whatever the view's shape;
+    and a 1 m grid is drawn as a scale."""
+    traj = make_traj(K=50, n=9)
+    traj.beam_points[..., 0] = np.linspace(0.0, 5.0, 9) + 0.1 * traj.beam_points[..., 0]
+    traj.beam_points[..., 2] = 0.0
+    path = tmp_path / "run.rrd"
+    record.record_run(traj, path)
+    properties = read_view_properties(path)
+    eyes = [p for p in properties.values() if "EyeControls3D:position" in p]
+    assert len(eyes) == 1
+    position = np.array(eyes[0]["EyeControls3D:position"][0].as_py())
+    target = np.array(eyes[0]["EyeControls3D:look_target"][0].as_py())
+    assert position[2] > 0 and target[2] == 0
+    hx, hy, _ = record.HUB_HALF_SIZES
+    points = np.vstack([traj.beam_points.reshape(-1, 3),
+                        [(sx * hx, sy * hy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]])
+    axis = (target - position) / np.linalg.norm(target - position)
+    rays = (points - position) / np.linalg.norm(points - position, axis=1)[:, None]
+    angles = np.degrees(np.arccos(np.clip(rays @ axis, -1.0, 1.0)))
+    assert angles.max() < 27.0
+    assert angles.max() > 15.0          # and not a speck far away
+    grids = [p for p in properties.values() if "LineGrid3D:spacing" in p]
+    assert len(grids) == 1 and grids[0]["LineGrid3D:spacing"][0].as_py() == 1.0
