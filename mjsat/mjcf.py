@@ -32,6 +32,11 @@ and ``tip`` (x = L), sensors ``hub_angle``, ``hub_rate``, ``tip_pos``.  The
 links model also names ``link_1..N`` and ``hinge_1..N``; the flexcomp model's
 point bodies are ``beam_<i>`` (flexcomp's own naming, i = 2 … N+1; point i sits at x = (i − 1)ℓ).
 
+Scenery for rendered frames (:func:`_add_scenery`, visual only): a skybox,
+a floor of FLOOR_SQUARE squares, the geom ``hub_axis`` along the hub's x
+axis, and the mocap body ``reference`` (geoms ``reference``,
+``reference_tip``) that the dm_control tasks turn to the reference tip angle.
+
 MJCF written by :func:`to_xml` carries MuJoCo's 6 significant digits (modes
 of the reloaded model agree to 1e-5, tests/test_mjcf.py); the plants compile
 the spec itself (:func:`build_model`), at full precision.  ``flexcomp`` is an
@@ -68,15 +73,21 @@ _LINK_RADIUS = 0.03
 _HUB_RADIUS = 0.25
 
 
-def build_spec(params: Params) -> mujoco.MjSpec:
-    """The MuJoCo spec of the hub and appendage for ``params``.
+def build_spec(params: Params, scenery: bool = True) -> mujoco.MjSpec:
+    """The MuJoCo spec of the hub and appendage for ``params``, with the
+    purely visual :func:`_add_scenery` unless ``scenery`` is False (the
+    dynamics are the same bit for bit either way).
 
     Raises ParameterError for parameters the chosen model cannot represent.
     """
     _check_representable(params)
     if params.mujoco_model == "links":
-        return _links_spec(params)
-    return _flexcomp_spec(params)
+        spec = _links_spec(params)
+    else:
+        spec = _flexcomp_spec(params)
+    if scenery:
+        _add_scenery(spec, params)
+    return spec
 
 
 def build_model(params: Params) -> mujoco.MjModel:
@@ -202,11 +213,15 @@ def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
 
 def _add_cameras(spec: mujoco.MjSpec, params: Params) -> None:
     """Two fixed cameras (dm_control's suite expects at least two), ``top``
-    looking down the hub axis at the appendage and ``oblique`` from the side,
-    and a light, for offscreen pictures."""
+    looking down the hub axis at the appendage and ``oblique`` from the side
+    (aimed at the beam's middle from 1.1 L away),
+    and a light, for offscreen pictures.  ``top`` (45° vertical field of
+    view) frames x from about −0.1 L to 1.1 L and y within ±0.45 L at the
+    4:3 aspect of dm_control's default render, so the beam fills the frame
+    and its deflection shows."""
     L = params.L
-    spec.worldbody.add_camera(name="top", pos=[L / 2, 0.0, 2.2 * L])
-    side = spec.worldbody.add_camera(name="oblique", pos=[L / 2, -1.6 * L, 1.2 * L])
+    spec.worldbody.add_camera(name="top", pos=[0.5 * L, 0.0, 1.1 * L])
+    side = spec.worldbody.add_camera(name="oblique", pos=[L / 2, -0.9 * L, 0.675 * L])
     side.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
     side.alt.xyaxes = [1, 0, 0, 0, 0.6, 0.8]
     spec.worldbody.add_light(name="sun", pos=[L / 2, 0.0, 3.0 * L], dir=[0, 0, -1])
@@ -288,3 +303,84 @@ def _set_lumped_masses(spec: mujoco.MjSpec, p: Params) -> None:
         body.explicitinertial = True
         body.mass = mass
         body.inertia = [mass * 1e-6] * 3
+
+
+# ----------------------------------------------------------------------
+# Scenery: what a rendered frame shows besides the hub and appendage, in the
+# style of dm_control's suite/common/{skybox,visual,materials}.xml.  Visual
+# only: every geom here has contype = conaffinity = 0 and no mass, the one
+# body is a mocap body (no degree of freedom), so the dynamics do not change.
+
+#: Depth of the floor below the plane of motion [m].
+FLOOR_DEPTH = 0.25
+#: Side of one floor square [m]: the floor is a scale.
+FLOOR_SQUARE = 1.0
+#: Name of the mocap body whose rotation about z draws the reference tip
+#: angle; the suite's tasks set it each episode.
+REFERENCE_BODY = "reference"
+#: Length of the reference line as a fraction of L [-] (it sticks out past
+#: the tip, so it shows when the beam lies on it).
+REFERENCE_LENGTH = 1.15
+
+
+def _add_scenery(spec: mujoco.MjSpec, params: Params) -> None:
+    """A gradient skybox, a floor of FLOOR_SQUARE squares, dm_control's
+    materials, the reference direction (body REFERENCE_BODY) and the hub's
+    axis (where the undeflected appendage would lie: the gap between it and
+    the beam is the deflection)."""
+    _add_materials(spec)
+    vis = spec.visual
+    vis.headlight.ambient = [0.4, 0.4, 0.4]
+    vis.headlight.diffuse = [0.8, 0.8, 0.8]
+    vis.headlight.specular = [0.1, 0.1, 0.1]
+    vis.map.znear = 0.01
+    vis.quality.shadowsize = 2048
+    vis.global_.offwidth, vis.global_.offheight = 1280, 960
+    L = params.L
+    # A whole number of squares from the centre: square edges at x, y = k·FLOOR_SQUARE.
+    half = FLOOR_SQUARE * math.ceil(4 * L / FLOOR_SQUARE)
+    spec.worldbody.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0.0, 0.0, -FLOOR_DEPTH],
+        size=[half, half, 0.1], material="grid", contype=0, conaffinity=0)
+    for geom in spec.geoms:
+        if geom.name == "hub":
+            geom.material, geom.rgba = "decoration", [0.5, 0.5, 0.5, 1]
+        elif geom.name.startswith("link_"):
+            geom.material, geom.rgba = "self", [0.5, 0.5, 0.5, 1]
+    for flex in spec.flexes:
+        flex.material, flex.rgba = "self", [0.5, 0.5, 0.5, 1]
+    _visual_line(spec.body("hub"), "hub_axis", L, [1.0, 1.0, 1.0, 0.7], z=0.0, radius=0.01)
+    reference = spec.worldbody.add_body(name=REFERENCE_BODY, mocap=True)
+    _visual_line(reference, "reference", REFERENCE_LENGTH * L, [0.3, 0.85, 0.35, 0.8],
+                 z=-0.06, radius=0.015)
+    reference.add_geom(name="reference_tip", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                       pos=[L, 0.0, -0.06], size=[0.07, 0, 0], rgba=[0.3, 0.85, 0.35, 0.5],
+                       contype=0, conaffinity=0, mass=0.0)
+
+
+def _visual_line(body: mujoco.MjsBody, name: str, length: float, rgba: list[float],
+                 z: float, radius: float) -> None:
+    """A massless, contact-free capsule from (0, 0, z) to (length, 0, z) in
+    ``body``'s frame [m]."""
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                  fromto=[0.0, 0.0, z, length, 0.0, z], size=[radius, 0, 0], rgba=rgba,
+                  contype=0, conaffinity=0, mass=0.0)
+
+
+def _add_materials(spec: mujoco.MjSpec) -> None:
+    """dm_control's skybox, grid texture and the materials used here."""
+    spec.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.4, 0.6, 0.8],
+                     rgb2=[0.0, 0.0, 0.0], width=800, height=800,
+                     mark=mujoco.mjtMark.mjMARK_RANDOM, markrgb=[1.0, 1.0, 1.0])
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, rgb1=[0.1, 0.2, 0.3],
+                     rgb2=[0.2, 0.3, 0.4], width=300, height=300,
+                     mark=mujoco.mjtMark.mjMARK_EDGE, markrgb=[0.2, 0.3, 0.4])
+    grid = spec.add_material(name="grid", texuniform=True, reflectance=0.2,
+                             # one repetition per square (tests/test_suite.py
+                             # measures it on a rendered frame)
+                             texrepeat=[1.0 / FLOOR_SQUARE, 1.0 / FLOOR_SQUARE])
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    for name, rgba in (("self", [0.7, 0.5, 0.3, 1]), ("decoration", [0.3, 0.5, 0.7, 1])):
+        spec.add_material(name=name, rgba=rgba)

@@ -84,3 +84,6 @@ class FEPhysics(Accessors, control.Physics):
         """Hold ``torque`` [N·m] and ``disturbance`` over the next period."""
         self._torque = check_torque(torque)
         self._disturbance = disturbance
+
+    def show_reference(self, angle: float) -> None:
+        """Nothing to draw: the FE physics does not render."""

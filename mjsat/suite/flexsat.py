@@ -15,7 +15,9 @@ Backend interface (what a task needs of a physics):
 - ``reset_state(hub_angle, hub_rate, tip_deflection, tip_rate)``: the
   plant's initial state (called inside ``reset_context``);
 - ``apply(torque, disturbance)``: hold ``torque`` [N·m] and an optional
-  :class:`~mjsat.plants.base.Disturbance` over the next control period.
+  :class:`~mjsat.plants.base.Disturbance` over the next control period;
+- ``show_reference(angle)``: draw the reference tip angle [rad] in rendered
+  frames (a no-op where nothing is rendered).
 
 Tasks (all tagged ``benchmarking``; time limit 150 s = 3000 control steps of
 0.05 s unless ``time_limit`` is given):
@@ -221,6 +223,15 @@ class Physics(Accessors, mujoco.Physics):
         applied as the MuJoCo plant applies them."""
         self.plant.apply(check_torque(torque), disturbance)
 
+    def show_reference(self, angle: float) -> None:
+        """Draw the reference direction at tip angle ``angle`` [rad]: turn
+        the mocap body ``mjcf.REFERENCE_BODY`` about z (visual only; kept by
+        ``copy``, reset to 0 by ``reset_state``)."""
+        from mjsat import mjcf
+
+        mocap = self.model.body_mocapid[self.model.name2id(mjcf.REFERENCE_BODY, "body")]
+        self.data.mocap_quat[mocap] = [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
+
 
 # -- tasks --------------------------------------------------------------------
 def _random_state(random: Any) -> np.random.RandomState:
@@ -303,6 +314,7 @@ class Slew(base.Task):
     def initialize_episode(self, physics) -> None:
         self._reference = self.episode_reference()
         physics.reset_state(**self.initial_state())
+        physics.show_reference(self._reference)
         self._disturbances = (None if self._noise is None
                               else self._noise.start(self.random, physics.params))
         self._last_cost = None
