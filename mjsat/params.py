@@ -61,6 +61,8 @@ class Params:
     def __post_init__(self) -> None:
         for name in ("EI", "J", "rho", "L", "control_dt", "mujoco_timestep"):
             _check_positive_float(name, getattr(self, name))
+            # One spelling per value: 80 and 80.0 must hash (and compare) alike.
+            object.__setattr__(self, name, float(getattr(self, name)))
         for name in ("segments", "fe_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
