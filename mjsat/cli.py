@@ -17,6 +17,7 @@ from typing import Any, Sequence
 
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
+from mjsat.spec import DATA_SOURCES, DEFAULT_PRESET, PRESETS, SCENARIOS, RunSpec, make_spec
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,9 +47,8 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _add_preset(parser: argparse.ArgumentParser) -> None:
-    from mjsat.control import DEFAULT_PRESET, PRESETS
-    parser.add_argument("--preset", choices=tuple(PRESETS), default=DEFAULT_PRESET,
+def _add_preset(parser: argparse.ArgumentParser, default: str | None = DEFAULT_PRESET) -> None:
+    parser.add_argument("--preset", choices=PRESETS, default=default,
                         help="controller settings: as_written (the paper read literally) "
                              "or reproduce (documented departures, docs/REPRODUCTION.md); "
                              f"default {DEFAULT_PRESET}")
@@ -71,18 +71,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of flexible modes (default 4)")
 
     p = sub.add_parser("run", parents=[common], help="one closed-loop run")
-    p.add_argument("--plant", default="fe", help="fe or mujoco")
-    p.add_argument("--controller", default="none", help="none, pd, lyapunov or deepc")
-    p.add_argument("--scenario", default="nominal", help="nominal, uncertainty or noise")
-    p.add_argument("--reference", type=_finite, default=0.1, help="tip-angle reference [rad]")
-    p.add_argument("--duration", type=_finite, default=150.0, help="run length [s]")
-    p.add_argument("--impulse", type=_finite, default=0.0,
-                   help="hub torque [N·m] during the first control period")
-    p.add_argument("--seed", type=int, default=0, help="seed of the run's randomness")
-    _add_preset(p)
-    p.add_argument("--data-from", choices=("own", "nominal"), default="own",
-                   help="DeePC's data: collected on the plant it controls (own) or on "
-                        "the nominal plant")
+    p.add_argument("--spec", metavar="F.json", action="append", default=[],
+                   help="a run spec file (mjsat run --json's 'spec'); flags given "
+                        "override its fields; repeatable, later files override earlier")
+    p.add_argument("--plant", help="fe or mujoco (default fe)")
+    p.add_argument("--controller", help="none, pd, lyapunov or deepc (default none)")
+    p.add_argument("--scenario", help="nominal, uncertainty or noise (default nominal)")
+    p.add_argument("--reference", type=_finite, help="tip-angle reference [rad] (default 0.1)")
+    p.add_argument("--duration", type=_finite, help="run length [s] (default 150)")
+    p.add_argument("--impulse", type=_finite,
+                   help="hub torque [N·m] during the first control period (default 0)")
+    p.add_argument("--seed", type=int, help="seed of the run's randomness (default 0)")
+    _add_preset(p, default=None)
+    p.add_argument("--data-from", choices=DATA_SOURCES,
+                   help="DeePC's data: collected on the plant it controls (own, the "
+                        "default) or on the nominal plant")
     p.add_argument("--save", metavar="F.npz", help="save the trajectory")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
@@ -96,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
     p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
+    p.add_argument("--scenarios", default=",".join(SCENARIOS),
+                   help=f"comma-separated scenarios (default {','.join(SCENARIOS)})")
     p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
     _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
@@ -163,29 +168,50 @@ def _print_modes(result: dict[str, Any]) -> None:
         print(f"  mode {i}: {w:.6g}   (period {2 * math.pi / w:.4g} s)")
 
 
+def run_spec(args: argparse.Namespace) -> RunSpec:
+    """The RunSpec of ``mjsat run``: the ``--spec`` files in order, then the
+    flags given (a new --controller or --preset starts from that preset's
+    config), then ``--param`` on the spec's parameters."""
+    spec = RunSpec()
+    for path in args.spec:
+        spec = RunSpec.from_json(_read_text(path, "--spec"))
+    flags = {name: getattr(args, name) for name in (
+        "plant", "controller", "scenario", "reference", "duration", "impulse", "seed",
+        "preset") if getattr(args, name) is not None}
+    if args.data_from is not None:
+        flags["data.source"] = args.data_from
+    if args.param:
+        flags["params"] = Params.from_strings(args.param, base=spec.params)
+    return make_spec(spec, **flags)
+
+
+def _read_text(path: str, what: str) -> str:
+    """The text of ``path``, or a ParameterError naming it."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            return handle.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"{what} {path!r} cannot be read: {exc}") from None
+
+
 def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import experiment, metrics
+    from mjsat import experiment
+    spec = run_spec(args)
     if args.save:
         check_writable(args.save, "--save")
     if args.rerun:
         check_writable(args.rerun, "--rerun")
-    traj = experiment.run(plant=args.plant, controller=args.controller,
-                          scenario=args.scenario, params=params,
-                          reference=args.reference, duration=args.duration,
-                          impulse=args.impulse, seed=args.seed, preset=args.preset,
-                          data_from=args.data_from,
-                          progress=Progress(f"{args.plant}/{args.controller}"))
+    result = experiment.run(spec, progress=Progress(f"{spec.plant}/{spec.controller}"))
     if args.save:
-        traj.save(args.save)
+        result.trajectory.save(args.save)
     if args.rerun:
         from mjsat import record
-        record.record_run(traj, args.rerun)
-    result = {"plant": args.plant, "controller": args.controller,
-              "scenario": args.scenario, "preset": args.preset, **metrics.summary(traj)}
-    for key in ("solver_failures",):
-        if key in traj.settings:
-            result[key] = traj.settings[key]
-    return result
+        record.record_run(result.trajectory, args.rerun)
+    out = {"plant": spec.plant, "controller": spec.controller, "scenario": spec.scenario,
+           "preset": spec.preset, **result.metrics}
+    if "solver_failures" in result.diagnostics:
+        out["solver_failures"] = result.diagnostics["solver_failures"]
+    return {**out, "key": spec.key, "spec": spec.to_dict()}
 
 
 def _cmd_score(args: argparse.Namespace, params: Params) -> dict[str, Any]:
@@ -203,8 +229,12 @@ def _cmd_score(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 
 
 def _print_mapping(result: dict[str, Any]) -> None:
+    """One ``key  value`` line per scalar field (tables such as the spec
+    are left to --json)."""
     width = max(len(k) for k in result)
     for key, value in result.items():
+        if isinstance(value, dict):
+            continue
         text = f"{value:.6g}" if isinstance(value, float) else str(value)
         print(f"{key:<{width}}  {text}")
 
@@ -224,10 +254,11 @@ def _print_validate(result: dict[str, Any]) -> None:
 def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import table
     plants = [p.strip() for p in args.plants.split(",") if p.strip()]
+    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     if args.rerun:
         check_writable(args.rerun, "--rerun")
-    return table.table(plants, params=params, seed=args.seed, rerun=args.rerun,
-                       preset=args.preset, progress=Progress("table"))
+    base = make_spec(params=params, seed=args.seed, preset=args.preset)
+    return table.table(plants, base, scenarios, rerun=args.rerun, progress=Progress("table"))
 
 
 def _print_table(result: dict[str, Any]) -> None:

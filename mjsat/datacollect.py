@@ -20,20 +20,36 @@ from ``numpy.random.default_rng(seed)``: same seed, same data, bit for bit.
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import numpy as np
 
-from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, numerical_rank
-from mjsat.control.pd import KD, KP, PD
+from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, hold_steps, numerical_rank
+from mjsat.control.pd import PD
 from mjsat.errors import ParameterError, SimulationError
-from mjsat.plants.base import Disturbance, Plant
+from mjsat.loop import ProgressObserver, drive
+from mjsat.params import Params
+from mjsat.plants import make_plant
+from mjsat.plants.base import Measurement, Plant
+from mjsat.scenarios import (STREAM_DATA, STREAM_DATA_NOISE, STREAM_PERIOD_NOISE,
+                             make_scenario, process_noise)
+from mjsat.spec import DataSpec, RunSpec
 
 #: Default design of the collection run (see the module docstring).
-SAMPLES = 4000
-ANGLES = (-0.1, 0.2)
-DWELL = (15.0, 45.0)
-DITHER = 0.5
+SAMPLES = DataSpec.samples
+ANGLES = DataSpec().angles
+DWELL = DataSpec().dwell
+DITHER = DataSpec.dither
+
+#: Samples of the DeePC horizon that span one period of the first mode
+#: under ``sample_period="auto"``.
+AUTO_HORIZON = 20
+
+#: Collected data sets kept per process (each about 64 kB at T = 4000).
+CACHE_SIZE = 32
+
+
 def excitation_report(data: Dataset, depth: int, state_dim: int | None = None,
                       rtol: float = RANK_RTOL) -> dict:
     """Ranks of the data's Hankel matrices for DeePC of depth L = ``depth``.
@@ -79,12 +95,14 @@ def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0
     first flexible mode's period (the plant is reset here)."""
     dt = plant.params.control_dt
     steps = int(round(duration / dt))
-    meas = plant.reset()
+    plant.reset()
     signal = np.empty(steps)
-    for k in range(steps):
-        dist = None if disturbances is None else Disturbance(*disturbances[k])
-        meas = plant.step(impulse if k == 0 else 0.0, dist)
-        signal[k] = meas.tip_angle - meas.hub_angle
+
+    def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
+        signal[k] = after.tip_angle - after.hub_angle
+
+    drive(plant, lambda meas, reference: 0.0, steps, impulse=impulse,
+          disturbances=disturbances, observers=[record])
     signal = (signal - signal.mean()) * np.hanning(steps)
     spectrum = np.abs(np.fft.rfft(signal, 8 * steps))
     freqs = np.fft.rfftfreq(8 * steps, dt)
@@ -92,48 +110,120 @@ def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0
     return float(1.0 / freqs[peak])
 
 
-def collect(plant: Plant, samples: int = SAMPLES, hold: int = 1, seed: int = 0,
-            kp: float = KP, kd: float = KD, angles: tuple[float, float] = ANGLES,
-            dwell: tuple[float, float] = DWELL, dither: float = DITHER,
+class DitheredPD:
+    """The collection policy: the PD law tracking one setpoint per sample
+    plus that sample's dither [N·m], held for ``hold`` control periods."""
+
+    name = "pd"
+
+    def __init__(self, pd: PD, targets: np.ndarray, dither: np.ndarray, hold: int) -> None:
+        self.pd, self.targets, self.dither, self.hold = pd, targets, dither, hold
+        self._k = 0
+        self._torque = 0.0
+
+    def __call__(self, measurement: Measurement, reference: float) -> float:
+        k = self._k
+        self._k += 1
+        if k % self.hold == 0:
+            j = k // self.hold
+            self._torque = self.pd(measurement, self.targets[j]) + self.dither[j]
+        return self._torque
+
+
+def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int = 0,
             disturbances: np.ndarray | None = None,
             progress: Callable[[int, int], None] | None = None) -> Dataset:
     """Run the PD law with a dither on ``plant`` (reset here, at rest) and
-    record ``samples`` input/output pairs, one per ``hold`` control periods.
+    record ``spec.samples`` input/output pairs, one per ``hold`` control
+    periods.
 
     Args:
+        spec: The collection's design (:class:`mjsat.spec.DataSpec`; its
+            ``source`` and ``pulse_duration`` are not used here).
+        seed: Seed of the setpoints and the dither.
         disturbances: Optional (samples·hold, 2) process noise (hub torque
             [N·m], beam load [N/m]) per control period.
+        progress: Called as ``progress(k, samples·hold)`` per control period.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise ParameterError(f"samples={samples!r} must be an integer >= 2")
+    spec = spec or DataSpec()
     if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
         raise ParameterError(f"hold={hold!r} must be an integer >= 1 (control periods)")
-    if not dither >= 0:
-        raise ParameterError(f"dither={dither!r} must be >= 0 (N·m)")
-    steps = samples * hold
+    samples, steps = spec.samples, spec.samples * hold
     if disturbances is not None and np.shape(disturbances) != (steps, 2):
         raise ParameterError(f"disturbances of shape {np.shape(disturbances)} do not match "
                              f"({steps}, 2)")
     rng = np.random.default_rng(seed)
     period = hold * plant.params.control_dt
-    targets = setpoint_schedule(samples, period, rng, angles, dwell)
-    noise = dither * rng.standard_normal(samples)
-    pd = PD(kp, kd)
+    targets = setpoint_schedule(samples, period, rng, spec.angles, spec.dwell)
+    noise = spec.dither * rng.standard_normal(samples)
     u, y = np.empty(samples), np.empty(samples)
-    meas = plant.reset()
-    for j in range(samples):
-        u[j] = pd(meas, targets[j]) + noise[j]
-        for i in range(hold):
-            k = j * hold + i
-            dist = None if disturbances is None else Disturbance(*disturbances[k])
-            meas = plant.step(u[j], dist)
-        y[j] = meas.tip_angle
-        if progress is not None:
-            progress(j + 1, samples)
+
+    def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
+        if (k + 1) % hold == 0:
+            u[k // hold], y[k // hold] = torque, after.tip_angle
+
+    observers = [record] + ([ProgressObserver(progress, steps)] if progress else [])
+    plant.reset()
+    drive(plant, DitheredPD(PD(spec.kp, spec.kd), targets, noise, hold), steps,
+          disturbances=disturbances, observers=observers, check=False)
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise SimulationError("collected data are not finite: the PD loop diverged")
-    settings = {"samples": int(samples), "hold": int(hold), "seed": int(seed), "kp": kp,
-                "kd": kd, "angles": list(angles), "dwell": list(dwell), "dither": dither,
+    settings = {"samples": int(samples), "hold": int(hold), "seed": int(seed),
+                "kp": spec.kp, "kd": spec.kd, "angles": list(spec.angles),
+                "dwell": list(spec.dwell), "dither": spec.dither,
                 "noisy": disturbances is not None, "plant": plant.name,
                 "params": plant.params.to_dict()}
     return Dataset(u, y, period, settings)
+
+
+# -- DeePC's data for a run -------------------------------------------------------
+def data_params(spec: RunSpec) -> tuple[Params, bool]:
+    """(parameters, noisy) of the plant DeePC's data come from: the plant
+    DeePC controls, in the scenario's environment (``own``), or the
+    nominal plant without noise (``nominal``)."""
+    scenario = make_scenario(spec.scenario, spec.params)
+    if spec.data.source == "own":
+        return scenario.plant_params, scenario.noisy
+    return scenario.assumed_params, False
+
+
+def deepc_data(spec: RunSpec) -> Dataset:
+    """DeePC's data for the DeePC run ``spec``, sampled every
+    ``spec.config.sample_period`` [s] (``auto``: :func:`auto_sample_period`);
+    collected once per process for the same plant, parameters, noise, seed
+    and data spec (an LRU cache of :data:`CACHE_SIZE` sets)."""
+    params, noisy = data_params(spec)
+    period = spec.config.sample_period
+    if period == "auto":
+        period = auto_sample_period(spec.plant, params, noisy, spec.seed,
+                                    spec.data.pulse_duration)
+    hold = hold_steps(period, params.control_dt)
+    return _collected(spec.plant, params, noisy, hold, spec.seed, spec.data)
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def _collected(plant: str, params: Params, noisy: bool, hold: int, seed: int,
+               spec: DataSpec) -> Dataset:
+    steps = spec.samples * hold
+    dist = process_noise(steps, seed, STREAM_DATA_NOISE) if noisy else None
+    return collect(make_plant(plant, params), spec, hold=hold, seed=data_seed(seed),
+                   disturbances=dist)
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def auto_sample_period(plant: str, params: Params, noisy: bool, seed: int,
+                       duration: float = DataSpec.pulse_duration) -> float:
+    """DeePC's sampling period [s] by a data-driven rule: the dominant
+    oscillation period of a pulse response (:func:`dominant_period`, on the
+    plant, with the scenario's noise) divided by AUTO_HORIZON, rounded to a
+    whole number (>= 1) of control periods."""
+    steps = max(1, int(round(duration / params.control_dt)))
+    dist = process_noise(steps, seed, STREAM_PERIOD_NOISE) if noisy else None
+    period = dominant_period(make_plant(plant, params), duration, disturbances=dist)
+    hold = max(1, int(round(period / AUTO_HORIZON / params.control_dt)))
+    return hold * params.control_dt
+
+
+def data_seed(seed: int) -> int:
+    """The data collection's own seed, derived from the run's (stream 2)."""
+    return int(np.random.default_rng([seed, STREAM_DATA]).integers(2**31))

@@ -68,12 +68,12 @@ def _integer(owner: str, name: str, value: Any, minimum: int) -> int:
 
 
 def _pair(owner: str, name: str, value: Any) -> tuple[float, float]:
-    """``value`` as an increasing pair (lo, hi) of finite floats."""
+    """``value`` as a pair (lo, hi) of finite floats with lo <= hi."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
         raise ParameterError(f"{owner}{name}={value!r} must be a pair [lo, hi]")
     lo, hi = (_number(owner, name, v) for v in value)
-    if not lo < hi:
-        raise ParameterError(f"{owner}{name}={value!r} must satisfy lo < hi")
+    if not lo <= hi:
+        raise ParameterError(f"{owner}{name}={value!r} must satisfy lo <= hi")
     return lo, hi
 
 
@@ -214,7 +214,11 @@ class DeePCConfig(_Config):
         check_choice("DeePC start", self.start, START_CHOICES)
         check_choice("DeePC solver", self.solver, SOLVER_CHOICES)
         if self.torque_bounds is not None:
-            set_(self, "torque_bounds", _pair("DeePC ", "torque_bounds", self.torque_bounds))
+            bounds = _pair("DeePC ", "torque_bounds", self.torque_bounds)
+            if not bounds[0] < bounds[1]:
+                raise ParameterError(f"DeePC torque_bounds={list(bounds)!r} must satisfy "
+                                     "min < max")
+            set_(self, "torque_bounds", bounds)
             if self.solver == "linear":
                 raise ParameterError(
                     "DeePC solver='linear' solves the problem without inequalities; "

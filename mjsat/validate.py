@@ -149,7 +149,7 @@ def large_angle(params: Params) -> dict[str, Any]:
                              ("mujoco", MujocoPlant(params.replace(mujoco_model="links")))):
             plant.reset()
             runs[label] = simulate(plant, BangBang(params, angle, SLEW_TIME),
-                                   SLEW_DURATION, reference=angle, beam_point_count=2)
+                                   SLEW_DURATION, reference=angle)
         fe, mj = runs["fe"], runs["mujoco"]
         result[key] = {
             **_compare(runs)["mujoco"],

@@ -26,6 +26,12 @@ zero and u_ini, y_ini fill with the zeros and the measured angles
 (``start="paper"``); ``start="rest"`` instead assumes the system was at rest
 before t = 0 and acts from the first sample.
 
+Build apart from solve: :class:`DeePCProblem` holds everything built once
+(Hankel matrices, SVD, reduction, the constant QP matrices, the OSQP
+workspace or the exact linear map) and :meth:`DeePCProblem.solve` plans the
+inputs for one (u_ini, y_ini, reference); :class:`DeePC` is the controller
+that sequences those solves in closed loop.
+
 Solvers (``solver``): ``osqp`` (the default) solves the QP with OSQP at every
 step.  Without torque bounds the QP has only the equality U_p g = u_ini, so
 its optimum is a fixed linear map of (u_ini, y_ini, y_r), obtained once from
@@ -40,6 +46,7 @@ in ``solver_failures``.  A NaN torque is never returned.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -52,17 +59,9 @@ from mjsat.control.base import Controller
 from mjsat.control.hankel import Dataset, check_persistent_excitation, hankel, hold_steps
 from mjsat.errors import DataError, ParameterError
 from mjsat.plants.base import Measurement
+from mjsat.spec import DeePCConfig
 
-#: The paper's settings (Sec. IV-C).
-T_INI = 20
-HORIZON = 20
-Q = 1000.0
-R = 0.25e-3
-LAMBDA_G = 1000.0
-LAMBDA_Y = 3e5
-RANK_CHOICES = ("full", "turning", "none")
-SOLVER_CHOICES = ("osqp", "linear")
-START_CHOICES = ("paper", "rest")
+#: OSQP settings of every DeePC solve (tight, warm started, no polishing).
 OSQP_SETTINGS = {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000, "polishing": False,
                  "verbose": False, "warm_starting": True}
 _SOLVED = osqp.SolverStatus.OSQP_SOLVED
@@ -89,70 +88,74 @@ def turning_point(singular_values: np.ndarray) -> int:
     return int(np.argmax(distance)) + 1
 
 
-class DeePC(Controller):
-    """Regularized DeePC (eq. deepc_regu), SVD-reduced (eq. deepc_svd).
+@dataclasses.dataclass
+class SolveStats:
+    """What the solves of one run cost and how they ended (results, never
+    inputs): ``solves`` [-], ``solve_time`` [s] summed, ``inaccurate``
+    (OSQP *solved inaccurate* but used), ``last_status``."""
+
+    solves: int = 0
+    solve_time: float = 0.0
+    inaccurate: int = 0
+    last_status: str | None = None
+
+
+class DeePCProblem:
+    """The DeePC QP of eq. deepc_svd built once from data.
 
     Args:
         data: Input/output data (:class:`mjsat.control.hankel.Dataset`).
         control_dt: The plant's control period [s]; the data's sample
             period must be a whole multiple ``hold`` of it.
-        t_ini, horizon: T_ini and N [samples].
-        q, r, lambda_g, lambda_y: Weights of eq. deepc_regu.
-        rank: ``full`` (keep every nonzero singular value; the paper's
-            80 × 80), ``turning`` (the turning-point rule), an int r, or
-            ``none`` (no SVD: the variable is g of size T − L + 1).
-        torque_bounds: Optional (u_min, u_max) [N·m] on the planned inputs.
-        start: ``paper`` or ``rest`` (see the module docstring).
-        solver: ``osqp`` or ``linear`` (see the module docstring).
+        config: T_ini, N, weights, rank, start, solver, torque bounds
+            (:class:`mjsat.spec.DeePCConfig`; its sample period is the data's).
         osqp_settings: Overrides of :data:`OSQP_SETTINGS`.
     """
 
-    name = "deepc"
-
-    def __init__(self, data: Dataset, control_dt: float, t_ini: int = T_INI,
-                 horizon: int = HORIZON, q: float = Q, r: float = R,
-                 lambda_g: float = LAMBDA_G, lambda_y: float = LAMBDA_Y,
-                 rank: str | int = "full", torque_bounds: tuple[float, float] | None = None,
-                 start: str = "paper", solver: str = "osqp",
+    def __init__(self, data: Dataset, control_dt: float, config: DeePCConfig | None = None,
                  osqp_settings: dict | None = None) -> None:
+        config = config or DeePCConfig()
+        self.config = config
         self.data = data
         self.hold = hold_steps(data.sample_period, control_dt)
-        for label, value in (("t_ini", t_ini), ("horizon", horizon)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ParameterError(f"DeePC {label}={value!r} must be an integer >= 1")
-        for label, value in (("q", q), ("r", r), ("lambda_g", lambda_g), ("lambda_y", lambda_y)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ParameterError(f"DeePC weight {label}={value!r} must be finite and >= 0")
-        if start not in START_CHOICES:
-            raise ParameterError(f"unknown DeePC start {start!r}; valid choices: "
-                                 f"{', '.join(START_CHOICES)}")
-        if solver not in SOLVER_CHOICES:
-            raise ParameterError(f"unknown DeePC solver {solver!r}; valid choices: "
-                                 f"{', '.join(SOLVER_CHOICES)}")
-        if solver == "linear" and torque_bounds is not None:
-            raise ParameterError("DeePC solver='linear' solves the problem without "
-                                 f"inequalities; torque_bounds={torque_bounds!r} need 'osqp'")
-        if torque_bounds is not None:
-            lo, hi = map(float, torque_bounds)
-            if not lo < hi:
-                raise ParameterError(f"torque_bounds={torque_bounds!r} must satisfy min < max")
-            torque_bounds = (lo, hi)
-        self.t_ini, self.horizon = t_ini, horizon
-        self.q, self.r, self.lambda_g, self.lambda_y = float(q), float(r), lambda_g, lambda_y
-        self.torque_bounds, self.start, self.solver_name = torque_bounds, start, solver
-        self.depth = t_ini + horizon
-        self._build(rank)
+        self.t_ini, self.horizon = config.t_ini, config.horizon
+        self.q, self.r = config.q, config.r
+        self.lambda_g, self.lambda_y = config.lambda_g, config.lambda_y
+        self.torque_bounds = config.torque_bounds
+        self.solver_name = config.solver
+        self.depth = self.t_ini + self.horizon
+        self._build(config.rank)
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
-        if solver == "osqp":
+        if self.solver_name == "osqp":
             self._setup_solver()
         else:
             self._linear_map = self._kkt_map()
-        self.reset()
+        self.stats = SolveStats()
 
     # -- construction ----------------------------------------------------
     def _build(self, rank: str | int) -> None:
         """Hankel matrices, SVD, reduction and the constant QP matrices."""
         L, ti = self.depth, self.t_ini
+        H = self._hankel()
+        if rank == "none":
+            Hr, self.singular_values, self.rank_kept = H, None, H.shape[1]
+        else:
+            W, s, _ = np.linalg.svd(H, full_matrices=False)
+            self.singular_values = s
+            self.rank_kept = _kept_rank(rank, s)
+            Hr = W[:, :self.rank_kept] * s[:self.rank_kept]  # H V1 = W1 Σ1
+        self.rank_choice = rank
+        self.Up, self.Uf = Hr[:ti], Hr[ti:L]
+        self.Yp, self.Yf = Hr[L:L + ti], Hr[L + ti:]
+        n = Hr.shape[1]
+        P = 2 * (self.q * self.Yf.T @ self.Yf + self.r * self.Uf.T @ self.Uf
+                 + self.lambda_y * self.Yp.T @ self.Yp + self.lambda_g * np.eye(n))
+        self.P = 0.5 * (P + P.T)
+        self.A = np.vstack([self.Up, self.Uf]) if self.torque_bounds else self.Up
+
+    def _hankel(self) -> np.ndarray:
+        """[H_L(u); H_L(y)] of the data, after checking length and excitation."""
+        L = self.depth
         u, y = self.data.u, self.data.y
         if u.shape != y.shape or u.ndim != 1:
             raise DataError(f"data u {u.shape} and y {y.shape} must be equal-length vectors")
@@ -162,34 +165,7 @@ class DeePC(Controller):
         self.rank_u = check_persistent_excitation(u, L)
         H = np.vstack([hankel(u, L), hankel(y, L)])
         self.hankel_shape = H.shape
-        if rank == "none":
-            Hr, self.singular_values, self.r_kept = H, None, H.shape[1]
-        else:
-            W, s, _ = np.linalg.svd(H, full_matrices=False)
-            self.singular_values = s
-            nonzero = int(np.sum(s > s[0] * 1e-13))
-            if rank == "full":
-                r = nonzero
-            elif rank == "turning":
-                r = turning_point(s)
-            elif isinstance(rank, (int, np.integer)) and not isinstance(rank, bool):
-                if not 1 <= rank <= nonzero:
-                    raise ParameterError(f"DeePC rank={rank!r} must lie in [1, {nonzero}] "
-                                         f"(the Hankel matrix's numerical rank)")
-                r = int(rank)
-            else:
-                raise ParameterError(f"unknown DeePC rank {rank!r}; valid choices: "
-                                     f"{', '.join(RANK_CHOICES)} or an integer")
-            Hr = W[:, :r] * s[:r]  # H V1 = W1 Σ1
-            self.r_kept = r
-        self.rank_choice = rank
-        self.Up, self.Uf = Hr[:ti], Hr[ti:L]
-        self.Yp, self.Yf = Hr[L:L + ti], Hr[L + ti:]
-        n = Hr.shape[1]
-        P = 2 * (self.q * self.Yf.T @ self.Yf + self.r * self.Uf.T @ self.Uf
-                 + self.lambda_y * self.Yp.T @ self.Yp + self.lambda_g * np.eye(n))
-        self.P = 0.5 * (P + P.T)
-        self.A = np.vstack([self.Up, self.Uf]) if self.torque_bounds else self.Up
+        return H
 
     def _setup_solver(self) -> None:
         n = self.P.shape[1]
@@ -216,12 +192,93 @@ class DeePC(Controller):
         return (np.concatenate([u_ini, np.full(self.horizon, lo)]),
                 np.concatenate([u_ini, np.full(self.horizon, hi)]))
 
+    def reset(self) -> None:
+        """Forget the previous run's solves and OSQP iterates: a reused
+        problem must repeat a run bit for bit, as a fresh one does."""
+        if self.solver_name == "osqp":
+            self.solver.warm_start(x=np.zeros(self.P.shape[0]), y=np.zeros(self.A.shape[0]))
+        self.stats = SolveStats()
+
+    def solve(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray | None:
+        """Solve the QP for the past ``u_ini`` [N·m], ``y_ini`` [rad] and a
+        constant reference [rad]; the planned inputs U_f g (N,) [N·m], or
+        None if the solver failed."""
+        stats = self.stats
+        if self.solver_name == "linear":
+            t0 = time.perf_counter()
+            planned = self._linear_map @ np.concatenate([u_ini, y_ini, [float(reference)]])
+            stats.solve_time += time.perf_counter() - t0
+            stats.solves += 1
+            return planned if np.all(np.isfinite(planned)) else None
+        y_r = np.full(self.horizon, float(reference))
+        qv = -2 * (self.q * self.Yf.T @ y_r + self.lambda_y * self.Yp.T @ y_ini)
+        l, u = self._bounds(u_ini)
+        self.solver.update(q=qv, l=l, u=u)
+        t0 = time.perf_counter()
+        res = self.solver.solve(raise_error=False)
+        stats.solve_time += time.perf_counter() - t0
+        stats.solves += 1
+        status = res.info.status_val
+        stats.last_status = res.info.status
+        x = res.x
+        ok = x is not None and np.all(np.isfinite(x))
+        if status == _SOLVED and ok:
+            return self.Uf @ x
+        if status == _INACCURATE and ok:
+            stats.inaccurate += 1
+            return self.Uf @ x
+        return None
+
+    def describe(self) -> dict:
+        """What was built (JSON-serializable): shapes, rank kept, hold."""
+        return {"hankel_shape": list(self.hankel_shape), "rank_kept": int(self.rank_kept),
+                "rank_u": int(self.rank_u), "hold": self.hold,
+                "sample_period": self.data.sample_period}
+
+
+def _kept_rank(rank: str | int, s: np.ndarray) -> int:
+    """Singular values kept under ``rank`` (full, turning or an int r)."""
+    nonzero = int(np.sum(s > s[0] * 1e-13))
+    if rank == "full":
+        return nonzero
+    if rank == "turning":
+        return turning_point(s)
+    if not 1 <= rank <= nonzero:
+        raise ParameterError(f"DeePC rank={rank!r} must lie in [1, {nonzero}] "
+                             f"(the Hankel matrix's numerical rank)")
+    return int(rank)
+
+
+class DeePC(Controller):
+    """Regularized DeePC (eq. deepc_regu), SVD-reduced (eq. deepc_svd), in
+    closed loop: one :meth:`DeePCProblem.solve` per DeePC sample.
+
+    Args:
+        problem: The built problem (:meth:`build` makes one from data).
+    """
+
+    name = "deepc"
+
+    def __init__(self, problem: DeePCProblem) -> None:
+        self.problem = problem
+        self.hold = problem.hold
+        self.t_ini, self.horizon = problem.t_ini, problem.horizon
+        self.start = problem.config.start
+        self.reset()
+
+    @classmethod
+    def build(cls, data: Dataset, control_dt: float, config: DeePCConfig | None = None,
+              osqp_settings: dict | None = None) -> "DeePC":
+        """The controller on a fresh :class:`DeePCProblem` (see there)."""
+        return cls(DeePCProblem(data, control_dt, config, osqp_settings))
+
+    def plan(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray | None:
+        """:meth:`DeePCProblem.solve` of this controller's problem."""
+        return self.problem.solve(u_ini, y_ini, reference)
+
     # -- running ---------------------------------------------------------
     def reset(self) -> None:
-        if self.solver_name == "osqp":
-            # Forget the previous run's iterates: a reused controller must
-            # repeat a run bit for bit, as a fresh one does.
-            self.solver.warm_start(x=np.zeros(self.P.shape[0]), y=np.zeros(self.A.shape[0]))
+        self.problem.reset()
         self._u_ini = np.zeros(self.t_ini)
         self._y_ini = np.zeros(self.t_ini)
         self._filled = 0
@@ -230,38 +287,6 @@ class DeePC(Controller):
         self._plan: np.ndarray | None = None
         self._plan_index = 0
         self.solver_failures = 0
-        self.solver_inaccurate = 0
-        self.solves = 0
-        self.solve_time = 0.0
-        self.last_status = None
-
-    def plan(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray | None:
-        """Solve the QP for the past ``u_ini``, ``y_ini`` and a constant
-        reference; the planned inputs U_f g (N,), or None if OSQP failed."""
-        if self.solver_name == "linear":
-            t0 = time.perf_counter()
-            planned = self._linear_map @ np.concatenate([u_ini, y_ini, [float(reference)]])
-            self.solve_time += time.perf_counter() - t0
-            self.solves += 1
-            return planned if np.all(np.isfinite(planned)) else None
-        y_r = np.full(self.horizon, float(reference))
-        qv = -2 * (self.q * self.Yf.T @ y_r + self.lambda_y * self.Yp.T @ y_ini)
-        l, u = self._bounds(u_ini)
-        self.solver.update(q=qv, l=l, u=u)
-        t0 = time.perf_counter()
-        res = self.solver.solve(raise_error=False)
-        self.solve_time += time.perf_counter() - t0
-        self.solves += 1
-        status = res.info.status_val
-        self.last_status = res.info.status
-        x = res.x
-        ok = x is not None and np.all(np.isfinite(x))
-        if status == _SOLVED and ok:
-            return self.Uf @ x
-        if status == _INACCURATE and ok:
-            self.solver_inaccurate += 1
-            return self.Uf @ x
-        return None
 
     def __call__(self, measurement: Measurement, reference: float) -> float:
         k = self._calls
@@ -299,14 +324,12 @@ class DeePC(Controller):
         self._filled = min(self._filled + 1, self.t_ini)
 
     def settings(self) -> dict:
-        out = {"controller": self.name, "t_ini": self.t_ini, "horizon": self.horizon,
-               "q": self.q, "r": self.r, "lambda_g": self.lambda_g, "lambda_y": self.lambda_y,
-               "rank": self.rank_choice if isinstance(self.rank_choice, str) else int(self.rank_choice),
-               "r_kept": int(self.r_kept), "hankel_shape": list(self.hankel_shape),
-               "sample_period": self.data.sample_period, "hold": self.hold,
-               "start": self.start, "solver": self.solver_name, "torque_bounds": list(self.torque_bounds) if self.torque_bounds else None,
-               "solver_failures": int(self.solver_failures),
-               "solver_inaccurate": int(self.solver_inaccurate), "solves": int(self.solves),
-               "solve_time_mean": self.solve_time / self.solves if self.solves else 0.0,
-               "data": self.data.settings}
-        return out
+        return {"controller": self.name, **self.problem.config.to_dict(),
+                "sample_period": self.problem.data.sample_period, "hold": self.hold}
+
+    def diagnostics(self) -> dict:
+        """How the run's solves went, and what was built (results)."""
+        stats = self.problem.stats
+        return {**self.problem.describe(), "solver_failures": int(self.solver_failures),
+                "solver_inaccurate": int(stats.inaccurate), "solves": int(stats.solves),
+                "solve_time_mean": stats.solve_time / stats.solves if stats.solves else 0.0}

@@ -41,13 +41,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
-
 from mjsat.control.base import Controller
-from mjsat.errors import ParameterError, SimulationError
+from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.params import Params
 from mjsat.plants.base import Measurement
-
-CURVATURE_SOURCES = ("sensor", "hub_balance", "difference", "none")
+from mjsat.spec import CURVATURE_SOURCES, ERROR_DEFINITIONS, LyapunovConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,16 +93,20 @@ class Lyapunov(Controller):
 
     def __init__(self, params: Params | None = None, gains: LyapunovGains | None = None,
                  curvature: str = "sensor", error: str = "hub") -> None:
-        if curvature not in CURVATURE_SOURCES:
-            raise ParameterError(f"unknown curvature source {curvature!r}; valid choices: "
-                                 f"{', '.join(CURVATURE_SOURCES)}")
-        if error not in ("hub", "tip"):
-            raise ParameterError(f"unknown error definition {error!r}; valid choices: hub, tip")
+        check_choice("curvature source", curvature, CURVATURE_SOURCES)
+        check_choice("error definition", error, ERROR_DEFINITIONS)
         self.params = params or Params()
         self.gains = gains or LyapunovGains()
         self.curvature = curvature
         self.error = error
         self.reset()
+
+    @classmethod
+    def from_config(cls, config: LyapunovConfig, assumed: Params) -> "Lyapunov":
+        """The law with ``config``'s gains and options on the parameters
+        the controller assumes, ``assumed``."""
+        gains = LyapunovGains(config.a1, config.a2, config.k1, config.k2)
+        return cls(assumed, gains, config.curvature, config.error)
 
     def reset(self) -> None:
         self._previous: Measurement | None = None

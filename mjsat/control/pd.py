@@ -11,13 +11,14 @@ from __future__ import annotations
 import math
 
 from mjsat.control.base import Controller
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, check_choice
 from mjsat.plants.base import Measurement
+from mjsat.spec import ERROR_DEFINITIONS, PDConfig
 
 #: Default gains: kp [N·m/rad], kd [N·m·s/rad].  For the paper's plant
 #: (J + ρL³/3 = 1233 kg·m²) the rigid-body loop has ω = 0.13 rad/s, ζ = 0.63.
-KP = 20.0
-KD = 200.0
+KP = PDConfig.kp
+KD = PDConfig.kd
 
 
 class PD(Controller):
@@ -35,9 +36,13 @@ class PD(Controller):
         for label, value in (("kp", kp), ("kd", kd)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"PD gain {label}={value!r} must be finite and > 0")
-        if output not in ("hub", "tip"):
-            raise ParameterError(f"unknown PD output {output!r}; valid choices: hub, tip")
+        check_choice("PD output", output, ERROR_DEFINITIONS)
         self.kp, self.kd, self.output = float(kp), float(kd), output
+
+    @classmethod
+    def from_config(cls, config: PDConfig) -> "PD":
+        """The law with ``config``'s gains and output."""
+        return cls(config.kp, config.kd, config.output)
 
     def __call__(self, measurement: Measurement, reference: float) -> float:
         angle = measurement.hub_angle if self.output == "hub" else measurement.tip_angle

@@ -1,0 +1,155 @@
+"""The one closed-loop driver: a plant stepped with a policy's torque.
+
+Every single-episode loop in mjsat goes through :func:`drive`: closed-loop
+runs (:mod:`mjsat.experiment`), DeePC's data collection and the pulse
+response (:mod:`mjsat.datacollect`), validation runs and the suite's
+policies (:mod:`mjsat.suite.policies`, through :func:`drive_steps`, the same
+loop over any step function).
+
+At control step k the policy maps the measurement m_k to a torque τ_k, the
+plant holds it over one control period (with disturbance w_k, if any) and
+gives m_{k+1}; observers see (k, m_k, τ_k, m_{k+1}) after every step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Protocol, Sequence
+
+import numpy as np
+
+from mjsat.errors import SimulationError
+from mjsat.plants.base import MEASUREMENT_FIELDS, Disturbance, Measurement, Plant
+
+#: A run whose tip angle leaves ±DIVERGED [rad] has diverged.
+DIVERGED = 1e3
+#: ... and so has one whose tip deflection exceeds DEFLECTION_LIMIT · L: far
+#: outside the small-deflection beam theory both plants rest on.
+DEFLECTION_LIMIT = 0.5
+
+#: Points along the appendage a recorded trajectory keeps per step.
+BEAM_POINTS = 21
+
+Policy = Callable[[Measurement, float], float]
+
+
+class Observer(Protocol):
+    """Called after every control step."""
+
+    def __call__(self, k: int, before: Any, action: Any, after: Any) -> None: ...
+
+
+def drive_steps(first: Any, step: Callable[[int, Any], Any], policy: Callable[[Any], Any],
+                steps: int | None, observers: Sequence[Observer] = (),
+                done: Callable[[Any], bool] | None = None) -> Any:
+    """The loop itself, over any step function: from observation ``first``,
+    ``action = policy(obs)``, ``nxt = step(k, action)``, observers, until
+    ``steps`` steps or ``done(nxt)``.  Returns the last observation."""
+    obs = first
+    k = 0
+    while steps is None or k < steps:
+        action = policy(obs)
+        nxt = step(k, action)
+        for observe in observers:
+            observe(k, obs, action, nxt)
+        obs = nxt
+        k += 1
+        if done is not None and done(nxt):
+            break
+    return obs
+
+
+def drive(plant: Plant, policy: Policy, steps: int, reference: float = 0.0,
+          impulse: float = 0.0, disturbances: np.ndarray | None = None,
+          observers: Sequence[Observer] = (), check: bool = True) -> Measurement:
+    """Step ``plant`` (already reset) ``steps`` control periods under ``policy``.
+
+    Args:
+        policy: ``policy(measurement, reference) -> torque`` [N·m] (any
+            :class:`~mjsat.control.base.Controller`).
+        reference: Tip-angle reference [rad] given to the policy.
+        impulse: Extra hub torque [N·m] in the first control period: an
+            unmeasured disturbance (the observers' torque includes it).
+        disturbances: Optional (steps, 2) process noise per step (hub torque
+            [N·m], uniform beam load [N/m]).
+        observers: Called as ``observer(k, m_k, τ_k, m_{k+1})``.
+        check: Raise a SimulationError naming the time when the policy's
+            torque is not finite or the state leaves the physical bounds
+            (:data:`DIVERGED`, :data:`DEFLECTION_LIMIT`).
+
+    Returns the last measurement.
+    """
+    limit = DEFLECTION_LIMIT * plant.params.L
+    name = getattr(policy, "name", "policy")
+
+    def act(meas: Measurement) -> float:
+        tau = policy(meas, reference)
+        if check and not math.isfinite(tau):
+            raise SimulationError(f"{name} torque {tau!r} is not finite at "
+                                  f"t={meas.time:.3f} s: the closed loop diverged")
+        return tau
+
+    def step(k: int, tau: float) -> Measurement:
+        dist = None if disturbances is None else Disturbance(*disturbances[k])
+        meas = plant.step(tau + impulse if k == 0 else tau, dist)
+        if check:
+            check_state(meas, limit)
+        return meas
+
+    observed = list(observers)
+    if impulse:
+        # Observers see the torque the plant held, impulse included.
+        observed = [_with_impulse(o, impulse) for o in observed]
+    # Overflows end in a non-finite state, detected by check_state and the
+    # plants; numpy's warnings would only add lines to stderr.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return drive_steps(plant.measure(), step, act, steps, observed)
+
+
+def _with_impulse(observer: Observer, impulse: float) -> Observer:
+    def observe(k: int, before: Any, tau: float, after: Any) -> None:
+        observer(k, before, tau + impulse if k == 0 else tau, after)
+    return observe
+
+
+def check_state(meas: Measurement, limit: float) -> None:
+    """A SimulationError naming the time if ``meas`` shows a diverged run
+    (also when a value is NaN: the comparisons are then False)."""
+    if not (abs(meas.tip_angle) <= DIVERGED and abs(meas.tip_deflection) <= limit):
+        raise SimulationError(
+            f"the closed loop diverged at t={meas.time:.2f} s: tip angle "
+            f"{meas.tip_angle:.3g} rad, tip deflection {meas.tip_deflection:.3g} m "
+            f"(limits {DIVERGED:g} rad, {limit:g} m)")
+
+
+class Recorder:
+    """An observer keeping the trajectory's columns: every measured field at
+    step k, the torque held over it and ``points`` beam points (from
+    ``plant.beam_points``, taken before the step)."""
+
+    def __init__(self, plant: Plant, steps: int, points: int = BEAM_POINTS) -> None:
+        self.plant = plant
+        self.columns = {name: np.empty(steps) for name in MEASUREMENT_FIELDS + ("torque",)}
+        self.beam_points = np.empty((steps, points, 3))
+        self._points = points
+        self._fields = [(name, self.columns[name]) for name in MEASUREMENT_FIELDS]
+        self._points_now = plant.beam_points(points)
+
+    def __call__(self, k: int, before: Measurement, torque: float, after: Measurement) -> None:
+        for name, column in self._fields:
+            column[k] = getattr(before, name)
+        self.columns["torque"][k] = torque
+        self.beam_points[k] = self._points_now
+        self._points_now = self.plant.beam_points(self._points)
+
+
+class ProgressObserver:
+    """An observer calling ``progress(k + 1, total)`` after every step, with
+    ``offset`` steps already done (several runs sharing one bar)."""
+
+    def __init__(self, progress: Callable[[int, int], None], total: int,
+                 offset: int = 0) -> None:
+        self.progress, self.total, self.offset = progress, total, offset
+
+    def __call__(self, k: int, before: Any, action: Any, after: Any) -> None:
+        self.progress(self.offset + k + 1, self.total)
