@@ -40,7 +40,7 @@ class RunResult:
         diagnostics: How it went: ``wall_time`` [s], and for DeePC the
             solver counts (``solver_failures``, ``solves``, ...), what was
             built (``rank_kept``, ``hankel_shape``, ``sample_period``) and
-            the data's excitation report (``data``).
+            how the data were made, with their excitation report (``data``).
     """
 
     spec: RunSpec
@@ -119,7 +119,8 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     if data is not None:
         problem = controller.problem
         diagnostics.update(controller.diagnostics(),
-                           data=excitation_report(data, problem.depth))
+                           data={**data.settings,
+                                 "excitation": excitation_report(data, problem.depth)})
     diagnostics["wall_time"] = time.perf_counter() - t0
     return RunResult(spec, traj, metrics.summary(traj), diagnostics)
 

@@ -24,7 +24,10 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from mjsat import experiment
 from mjsat.errors import MjsatError, ParameterError
+from mjsat.params import Params
+from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -219,23 +222,21 @@ def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe"
         duration: Length of every run [s].
         seed: Seed of the runs' randomness (process noise).
     """
-    from mjsat import experiment
     _matplotlib()   # fail before minutes of simulation, not after
     directory = os.fspath(directory)
     if not os.path.isdir(directory):
         raise ParameterError(f"figures folder {directory!r} does not exist")
     paths = []
-    free = experiment.run(plant=plant, controller="none", scenario="nominal", params=params,
-                          duration=duration, impulse=IMPULSE, seed=seed)
+    base = make_spec(plant=plant, params=params or Params(), duration=duration, seed=seed)
+    free = experiment.run(make_spec(base, impulse=IMPULSE)).trajectory
     paths.append(save(free_response(free), os.path.join(directory, "fig2_free_response.png")))
     paths.append(save(deformation([free], ["no control"],
                                   f"Deformation under no control ({plant} plant)"),
                       os.path.join(directory, "fig3_free_deformation.png")))
     nominal: list[Trajectory] = []
     for scenario, (n_cmp, n_def) in SCENARIO_FIGURES.items():
-        runs = [experiment.run(plant=plant, controller=controller, scenario=scenario,
-                               params=params, duration=duration, seed=seed)
-                for controller in CONTROLLERS]
+        runs = [experiment.run(make_spec(base, controller=controller, scenario=scenario))
+                .trajectory for controller in CONTROLLERS]
         if scenario == "nominal":
             nominal = runs
         names = [_label(t)[0] for t in runs]

@@ -4,14 +4,20 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from mjsat.control.deepc import DeePC, turning_point
+from mjsat.control.deepc import DeePC, DeePCProblem, turning_point
 from mjsat.control.hankel import Dataset, hankel, numerical_rank
 from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import Measurement
 from mjsat.plants.fe import FEModel
+from mjsat.spec import DeePCConfig
 
 DT = 0.5
+
+
+def make(data, control_dt, osqp_settings=None, **config):
+    """A DeePC controller with these config fields (a fresh build)."""
+    return DeePC.build(data, control_dt, DeePCConfig(**config), osqp_settings)
 
 
 def lti(segments=2, dt=DT):
@@ -88,10 +94,10 @@ def _kkt_plan(ctrl, u_ini, y_ini, reference):
 def test_reduced_and_full_deepc_agree():
     sys, data = lti_data(T=300)
     tight = {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True}
-    reduced = DeePC(data, DT, t_ini=10, horizon=10, rank="full", osqp_settings=tight)
-    full = DeePC(data, DT, t_ini=10, horizon=10, rank="none", osqp_settings=tight)
-    assert reduced.r_kept == numerical_rank(np.vstack([hankel(data.u, 20), hankel(data.y, 20)]), 1e-13)
-    assert full.r_kept == 300 - 20 + 1
+    reduced = make(data, DT, t_ini=10, horizon=10, rank="full", osqp_settings=tight)
+    full = make(data, DT, t_ini=10, horizon=10, rank="none", osqp_settings=tight)
+    assert reduced.problem.rank_kept == numerical_rank(np.vstack([hankel(data.u, 20), hankel(data.y, 20)]), 1e-13)
+    assert full.problem.rank_kept == 300 - 20 + 1
     rng = np.random.default_rng(3)
     u = rng.standard_normal(60)
     y, _ = simulate_lti(sys, u, rng.standard_normal(sys[0].shape[0]) * 0.05)
@@ -99,10 +105,29 @@ def test_reduced_and_full_deepc_agree():
         u_ini, y_ini = u[k - 10:k], y[k - 10:k]
         a = reduced.plan(u_ini, y_ini, 0.1)
         b = full.plan(u_ini, y_ini, 0.1)
-        c = _kkt_plan(full, u_ini, y_ini, 0.1)
+        c = _kkt_plan(full.problem, u_ini, y_ini, 0.1)
         assert np.abs(a - b).max() < 1e-6
         assert np.abs(b - c).max() < 1e-6
     assert reduced.solver_failures == full.solver_failures == 0
+
+
+def test_problem_solve_is_the_kkt_optimum_without_a_controller():
+    # Build once, then solve for several pasts: each plan is the closed-form
+    # optimum of the equality-constrained QP (its KKT system), and the build
+    # does not depend on the order of the solves.
+    sys, data = lti_data(T=300)
+    tight = {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True}
+    problem = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10), tight)
+    rng = np.random.default_rng(11)
+    pasts = [(rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1))
+             for _ in range(4)]
+    plans = [problem.solve(*past) for past in pasts]
+    for past, plan in zip(pasts, plans):
+        np.testing.assert_allclose(plan, _kkt_plan(problem, *past), atol=1e-6)
+    assert problem.stats.solves == 4 and problem.stats.solve_time > 0
+    problem.reset()
+    assert problem.stats.solves == 0
+    np.testing.assert_allclose(problem.solve(*pasts[2]), plans[2], atol=1e-7)
 
 
 def test_deepc_tracks_on_lti_model():
@@ -110,7 +135,7 @@ def test_deepc_tracks_on_lti_model():
     sys, data = lti_data(T=400)
     # (lambda_g small against this data's scale: the l2 penalty biases the
     # steady state in proportion to lambda_g.)
-    ctrl = DeePC(data, DT, t_ini=20, horizon=20, start="rest", lambda_g=1.0)
+    ctrl = make(data, DT, t_ini=20, horizon=20, start="rest", lambda_g=1.0)
     Ad, Bd, C = sys
     x = np.zeros(Ad.shape[0])
     y = 0.0
@@ -126,32 +151,32 @@ def test_deepc_tracks_on_lti_model():
 def test_not_persistently_exciting_data_raise():
     data = Dataset(np.ones(400), np.linspace(0, 1, 400), DT, {})
     with pytest.raises(DataError, match=r"rank H_40\(u\) = 1, needed 40"):
-        DeePC(data, DT)
+        make(data, DT)
     with pytest.raises(DataError, match="too few"):
-        DeePC(Dataset(np.random.default_rng(0).standard_normal(100), np.zeros(100), DT, {}), DT)
+        make(Dataset(np.random.default_rng(0).standard_normal(100), np.zeros(100), DT, {}), DT)
 
 
 def test_solver_failure_falls_back_and_is_counted():
     sys, data = lti_data(T=300)
-    ctrl = DeePC(data, DT, t_ini=10, horizon=10, start="rest",
+    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest",
                  osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
     torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
     assert all(np.isfinite(torques))
     assert ctrl.solver_failures == 5 and torques == [0.0] * 5
-    assert ctrl.settings()["solver_failures"] == 5
+    assert ctrl.diagnostics()["solver_failures"] == 5
 
 
 def test_torque_bounds_hold():
     sys, data = lti_data(T=300)
-    free = DeePC(data, DT, t_ini=10, horizon=10, start="rest")
+    free = make(data, DT, t_ini=10, horizon=10, start="rest")
     u0 = free.plan(np.zeros(10), np.zeros(10), 0.1)
     bound = 0.5 * np.abs(u0).max()
-    ctrl = DeePC(data, DT, t_ini=10, horizon=10, start="rest", torque_bounds=(-bound, bound))
+    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest", torque_bounds=(-bound, bound))
     plan = ctrl.plan(np.zeros(10), np.zeros(10), 0.1)
     assert np.abs(plan).max() <= bound * (1 + 1e-4)
     assert np.abs(plan).max() == pytest.approx(bound, rel=1e-3)
     with pytest.raises(ParameterError):
-        DeePC(data, DT, torque_bounds=(1.0, -1.0))
+        make(data, DT, torque_bounds=(1.0, -1.0))
 
 
 def test_turning_point():
@@ -164,9 +189,9 @@ def test_bad_settings():
     for kw in (dict(rank="half"), dict(rank=10**6), dict(start="later"), dict(t_ini=0),
                dict(lambda_g=-1.0)):
         with pytest.raises(ParameterError):
-            DeePC(data, DT, **{"t_ini": 10, "horizon": 10, **kw})
+            make(data, DT, **{"t_ini": 10, "horizon": 10, **kw})
     with pytest.raises(ParameterError, match="multiple"):
-        DeePC(data, 0.3, t_ini=10, horizon=10)
+        make(data, 0.3, t_ini=10, horizon=10)
 
 
 def test_paper_size_problem_and_solve_time():
@@ -175,8 +200,8 @@ def test_paper_size_problem_and_solve_time():
     sys = lti(segments=20)
     u = rng.standard_normal(4000)
     y, _ = simulate_lti(sys, u)
-    ctrl = DeePC(Dataset(u, y, DT, {}), DT)
-    assert ctrl.hankel_shape == (80, 3961) and ctrl.r_kept == 80
+    ctrl = make(Dataset(u, y, DT, {}), DT)
+    assert ctrl.problem.hankel_shape == (80, 3961) and ctrl.problem.rank_kept == 80
     t0 = time.perf_counter()
     for k in range(50):
         ctrl.plan(u[k:k + 20], y[k:k + 20], 0.1)
@@ -188,13 +213,13 @@ def test_linear_solver_equals_osqp_and_refuses_bounds():
     """Without inequalities the QP's optimum is a linear map (solver='linear')."""
     sys, data = lti_data(T=300)
     kw = dict(t_ini=10, horizon=10, start="rest")
-    a, b = DeePC(data, DT, **kw), DeePC(data, DT, solver="linear", **kw)
+    a, b = make(data, DT, **kw), make(data, DT, solver="linear", **kw)
     rng = np.random.default_rng(3)
     for _ in range(5):
         u_ini, y_ini, r = rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1)
         np.testing.assert_allclose(b.plan(u_ini, y_ini, r), a.plan(u_ini, y_ini, r),
                                    rtol=1e-5, atol=1e-7)
     with pytest.raises(ParameterError, match="torque_bounds"):
-        DeePC(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **kw)
+        make(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **kw)
     with pytest.raises(ParameterError, match="valid choices: osqp, linear"):
-        DeePC(data, DT, solver="qpoases", **kw)
+        make(data, DT, solver="qpoases", **kw)

@@ -10,6 +10,7 @@ import os
 import struct
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from matplotlib.image import imread  # noqa: E402
 from mjsat import cli, experiment, figures  # noqa: E402
 from mjsat.errors import MjsatError, ParameterError  # noqa: E402
 from mjsat.params import Params  # noqa: E402
+from mjsat.spec import make_spec  # noqa: E402
 from mjsat.trajectory import Trajectory  # noqa: E402
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -64,7 +66,7 @@ def test_body_deflection_undoes_the_hub_rotation():
 
 
 def test_body_deflection_of_the_fe_plant_matches_its_tip_deflection():
-    traj = experiment.run(plant="fe", duration=10.0, impulse=5.0)
+    traj = experiment.run(make_spec(plant="fe", duration=10.0, impulse=5.0)).trajectory
     x, y = figures.body_deflection(traj)
     assert np.max(np.abs(traj.tip_deflection)) > 1e-3        # it does vibrate
     np.testing.assert_allclose(y[:, -1], traj.tip_deflection, atol=1e-9)
@@ -130,11 +132,11 @@ def stub_controllers(monkeypatch):
     calls = []
     real_run = experiment.run
 
-    def run(**kw):
-        calls.append(kw)
-        if kw["controller"] == "none":
-            return real_run(**{**kw, "duration": 5.0})
-        return synthetic(kw["controller"], kw["scenario"])
+    def run(spec):
+        calls.append(spec.to_dict())
+        if spec.controller == "none":
+            return real_run(make_spec(spec, duration=5.0))
+        return SimpleNamespace(trajectory=synthetic(spec.controller, spec.scenario))
 
     monkeypatch.setattr(experiment, "run", run)
     return calls

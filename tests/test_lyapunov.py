@@ -5,10 +5,17 @@ import pytest
 from mjsat.control.lyapunov import (Lyapunov, LyapunovGains, admissible_gains, conditions,
                                     control_law, k2_bound, paper_construction)
 from mjsat.errors import ParameterError, SimulationError
-from mjsat.experiment import run
+from mjsat.experiment import run as run_spec
 from mjsat.params import Params
 from mjsat.plants.base import Measurement
 from mjsat.plants.fe import FEModel
+from mjsat.spec import make_spec
+
+
+def run(plant, controller, scenario, **fields):
+    """The trajectory of experiment.run for the spec of these fields."""
+    return run_spec(make_spec(plant=plant, controller=controller, scenario=scenario,
+                              **fields)).trajectory
 
 PAPER = LyapunovGains()
 
@@ -104,7 +111,7 @@ def test_continuous_law_matches_its_rigid_limit():
 
 def test_printed_law_diverges_under_the_papers_hold():
     with pytest.raises(SimulationError, match="diverged"):
-        run("fe", "lyapunov", "nominal", duration=60.0, options={"curvature": "sensor"})
+        run("fe", "lyapunov", "nominal", duration=60.0, **{"config.curvature": "sensor"})
 
 
 @pytest.mark.parametrize("curvature", ["hub_balance", "difference"])
@@ -112,7 +119,7 @@ def test_curvature_estimates_track_the_sensor(curvature):
     # Under a slow smooth motion (the law without root terms) the estimates
     # of y_xx(0) follow the FE shape-function value: hub balance to 3 %
     # (a different discretization of the same moment), difference exactly.
-    traj = run("fe", "lyapunov", "nominal", duration=20.0, options={"curvature": "none"})
+    traj = run("fe", "lyapunov", "nominal", duration=20.0, **{"config.curvature": "none"})
     ctrl = Lyapunov(Params(), curvature=curvature)
     est = []
     for k in range(len(traj)):

@@ -17,6 +17,7 @@ from rerun.chunk import RrdReader
 from mjsat import experiment, metrics, record
 from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params
+from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
 
 SCALARS = ("hub_angle", "tip_angle", "tip_deflection", "torque", "reference")
@@ -151,7 +152,7 @@ def test_record_run_info_document_and_blueprint(tmp_path):
 
 def test_record_run_of_a_simulated_run(tmp_path):
     """A real FE free response (default settings: controller none)."""
-    traj = experiment.run(plant="fe", duration=2.0, impulse=5.0)
+    traj = experiment.run(make_spec(plant="fe", duration=2.0, impulse=5.0)).trajectory
     path = tmp_path / "fe.rrd"
     record.record_run(traj, path)
     columns = read_columns(path)

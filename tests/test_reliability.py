@@ -13,6 +13,7 @@ from mjsat.control.hankel import hankel
 from mjsat.params import Params
 from mjsat.plants import PLANTS, make_plant
 from mjsat.scenarios import SCENARIOS
+from mjsat.spec import RunSpec, make_spec
 from mjsat.trajectory import ARRAYS, Trajectory
 
 BAD_CLI = [
@@ -61,8 +62,8 @@ def test_unknown_names_list_valid_choices(run_cli, kind, named):
 
 
 def test_output_path_is_checked_before_the_run(run_cli, tmp_path):
-    # a 10^6 s run would take minutes: failing at once shows the check comes first
-    out = run_cli("run", "--duration", "1e6", "--save", str(tmp_path))
+    # a 40,000 s run would take minutes: failing at once shows the check comes first
+    out = run_cli("run", "--duration", "40000", "--save", str(tmp_path))
     assert out.returncode == 2 and "is a directory" in out.stderr
 
 
@@ -77,7 +78,7 @@ def test_corrupted_npz_through_cli(run_cli, tmp_path, content):
 
 @pytest.mark.parametrize("damage", ["npy", "nan", "empty"])
 def test_damaged_trajectories_through_cli(run_cli, tmp_path, damage):
-    traj = experiment.run(duration=1.0)
+    traj = experiment.run(make_spec(duration=1.0)).trajectory
     if damage == "npy":
         path = tmp_path / "run.npy"
         np.save(path, traj.tip_angle)
@@ -110,12 +111,18 @@ def test_diverging_closed_loop_exits_1_with_the_time(run_cli):
 
 
 def test_forced_osqp_failure_still_completes_with_finite_torque():
-    traj = experiment.run("fe", "deepc", duration=20.0,
-                          options={"osqp_settings": {"max_iter": 1, "eps_abs": 1e-12,
-                                                     "eps_rel": 1e-12}})
+    from mjsat.control.deepc import DeePC
+    from mjsat.datacollect import deepc_data
+    spec = make_spec(controller="deepc", duration=20.0)
+    ctrl = DeePC.build(deepc_data(spec), 0.05, spec.config,
+                       osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
+    plant = make_plant("fe", Params())
+    plant.reset()
+    traj = experiment.simulate(plant, ctrl, 20.0)
     assert np.all(np.isfinite(traj.torque))
-    assert traj.settings["solver_failures"] > 0
-    assert traj.settings["solver_failures"] == traj.settings["solves"]
+    diagnostics = ctrl.diagnostics()
+    assert diagnostics["solver_failures"] > 0
+    assert diagnostics["solver_failures"] == diagnostics["solves"]
 
 
 def _same(a: Trajectory, b: Trajectory) -> None:
@@ -126,24 +133,27 @@ def _same(a: Trajectory, b: Trajectory) -> None:
 @pytest.mark.parametrize("plant,controller,scenario",
                          list(itertools.product(PLANTS, CONTROLLERS, SCENARIOS)))
 def test_same_seed_bit_identical(plant, controller, scenario):
-    kw = dict(duration=10.0, seed=7, data_options={"samples": 1200})
-    a = experiment.run(plant, controller, scenario, **kw)
-    b = experiment.run(plant, controller, scenario, **kw)
+    spec = make_spec(plant=plant, controller=controller, scenario=scenario, duration=10.0,
+                     seed=7, **{"data.samples": 1200})
+    a = experiment.run(spec).trajectory
+    b = experiment.run(RunSpec.from_json(spec.to_json())).trajectory
     _same(a, b)
     if scenario == "noise" or controller == "deepc":
-        c = experiment.run(plant, controller, scenario, **{**kw, "seed": 8})
+        c = experiment.run(make_spec(spec, seed=8)).trajectory
         assert not np.array_equal(a.tip_angle, c.tip_angle)
 
 
 def test_reused_controller_repeats_its_run_bit_for_bit():
     from mjsat.control.deepc import DeePC
-    from mjsat.experiment import deepc_data, simulate
-    from mjsat.scenarios import make_scenario
-    data = deepc_data("fe", make_scenario("nominal"), 0.5, 0, data_options={"samples": 1200})
-    ctrl = DeePC(data, 0.05, start="rest")
+    from mjsat.datacollect import deepc_data
+    from mjsat.experiment import simulate
+    spec = make_spec(controller="deepc", **{"config.sample_period": 0.5,
+                                            "data.samples": 1200})
+    ctrl = DeePC.build(deepc_data(spec), 0.05, spec.config)
     runs = []
     for _ in range(2):
         plant = make_plant("fe", Params())
+        plant.reset()
         runs.append(simulate(plant, ctrl, 20.0))
     _same(*runs)
 

@@ -5,6 +5,9 @@ import pytest
 
 from mjsat import table as tbl
 from mjsat.errors import ParameterError
+from mjsat.spec import make_spec
+
+QUICK = {"data.samples": 300, "data.pulse_duration": 60.0}
 
 DATA = pathlib.Path(__file__).parent / "data"
 PAPER = json.loads((DATA / "paper_table.json").read_text())
@@ -17,10 +20,9 @@ def test_paper_figures_match_the_reference_file():
 
 
 def test_same_seed_same_table_bit_for_bit():
-    quick = {"duration": 10.0, "data_options": {"samples": 300, "pulse_duration": 60.0}}
-    a = tbl.table(["fe", "mujoco"], seed=4, **quick)
-    b = tbl.table(["fe", "mujoco"], seed=4, **quick)
-    c = tbl.table(["fe"], seed=5, **quick)
+    a = tbl.table(["fe", "mujoco"], make_spec(seed=4, duration=10.0, **QUICK))
+    b = tbl.table(["fe", "mujoco"], make_spec(seed=4, duration=10.0, **QUICK))
+    c = tbl.table(["fe"], make_spec(seed=5, duration=10.0, **QUICK))
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     noisy = [r["cost"] for r in a["rows"] if r["plant"] == "fe" and r["scenario"] == "noise"]
     other = [r["cost"] for r in c["rows"] if r["scenario"] == "noise"]
@@ -32,18 +34,30 @@ def test_same_seed_same_table_bit_for_bit():
 
 def test_progress_and_errors():
     seen = []
-    tbl.table(["fe"], duration=1.0, progress=lambda d, t: seen.append((d, t)),
-              data_options={"samples": 300, "pulse_duration": 60.0})
+    tbl.table(["fe"], make_spec(duration=1.0, **QUICK),
+              progress=lambda d, t: seen.append((d, t)))
     assert seen[-1] == (120, 120) and all(t == 120 for _, t in seen)
+    assert [d for d, _ in seen] == list(range(1, 121))
     with pytest.raises(ParameterError, match="fe, mujoco"):
         tbl.table(["ode"])
     with pytest.raises(ParameterError):
         tbl.table([])
+    with pytest.raises(ParameterError, match="nominal, uncertainty, noise"):
+        tbl.table(["fe"], scenarios=["storm"])
+    with pytest.raises(ParameterError, match="twice"):
+        tbl.table(["fe"], scenarios=["noise", "noise"])
+
+
+def test_rows_carry_their_spec_key():
+    specs = tbl.table_specs(["fe"], make_spec(duration=1.0, **QUICK), scenarios=["nominal"])
+    assert [(s.controller, s.scenario) for s in specs] == [("lyapunov", "nominal"),
+                                                          ("deepc", "nominal")]
+    result = tbl.table(["fe"], make_spec(duration=1.0, **QUICK), scenarios=["nominal"])
+    assert [r["key"] for r in result["rows"]] == [s.key for s in specs]
 
 
 def test_diverged_cells_are_reported_not_raised():
-    result = tbl.table(["fe"], duration=60.0, preset="as_written",
-                       data_options={"samples": 300, "pulse_duration": 60.0})
+    result = tbl.table(["fe"], make_spec(duration=60.0, preset="as_written", **QUICK))
     rows = {(r["controller"], r["scenario"]): r for r in result["rows"]}
     assert rows[("lyapunov", "nominal")]["diverged"] and rows[("lyapunov", "nominal")]["cost"] is None
     json.dumps(result, allow_nan=False)
@@ -53,8 +67,7 @@ def test_diverged_cells_are_reported_not_raised():
 def test_rerun_recording(tmp_path):
     from tests.test_record import read_columns
     path = tmp_path / "table.rrd"
-    result = tbl.table(["fe"], duration=2.0, rerun=str(path),
-                       data_options={"samples": 300, "pulse_duration": 60.0})
+    result = tbl.table(["fe"], make_spec(duration=2.0, **QUICK), rerun=str(path))
     columns = read_columns(path)
     for row in result["rows"]:
         entity = f"/fe/{row['controller']}/{row['scenario']}/tip_angle"

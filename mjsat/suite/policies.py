@@ -10,16 +10,25 @@ their dict observations (not ``flat_observation``).
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
-from typing import Callable
+import sys
+from typing import Any, Callable
 
 import dm_env
 import numpy as np
 
+from mjsat import suite
+from mjsat.control import build_controller
 from mjsat.control.base import Controller
+from mjsat.datacollect import deepc_data
 from mjsat.errors import MjsatError, ParameterError
+from mjsat.loop import drive_steps
 from mjsat.plants.base import Measurement
-from mjsat.suite.flexsat import MAX_TORQUE
+from mjsat.scenarios import make_scenario
+from mjsat.spec import DEFAULT_PRESET, RunSpec, make_spec
+from mjsat.suite.flexsat import MAX_TORQUE, stage_cost
 
 Policy = Callable[[dm_env.TimeStep], np.ndarray]
 
@@ -100,39 +109,68 @@ def random_policy(seed: int | None = None) -> Policy:
     return lambda time_step: random.uniform(-1.0, 1.0, size=1)
 
 
+def _episode(env: dm_env.Environment, policy: Policy, observers=()) -> int:
+    """Steps of one episode of ``policy`` on ``env`` (the one driver,
+    :func:`mjsat.loop.drive_steps`, until the last time step)."""
+    steps = [0]
+
+    def count(k: int, before: Any, action: Any, after: Any) -> None:
+        steps[0] = k + 1
+
+    drive_steps(env.reset(), lambda k, action: env.step(action), policy, None,
+                [count, *observers], done=lambda time_step: time_step.last())
+    return steps[0]
+
+
 def run_episode(env: dm_env.Environment, policy: Policy) -> tuple[float, int]:
     """(return, steps) of one episode of ``policy`` on ``env``."""
-    time_step = env.reset()
-    total, steps = 0.0, 0
-    while not time_step.last():
-        time_step = env.step(policy(time_step))
-        total += time_step.reward
-        steps += 1
-    return total, steps
+    total = [0.0]
+
+    def add(k: int, before: Any, action: Any, after: dm_env.TimeStep) -> None:
+        total[0] += after.reward
+
+    steps = _episode(env, policy, [add])
+    return total[0], steps
+
+
+def suite_spec(name: str, env, seed: int = 0, preset: str | None = None,
+               options: dict | None = None) -> RunSpec:
+    """The RunSpec of the study that matches ``env``: its plant kind, the
+    task's nominal parameters, and the scenario the task is (``slew_heavy``:
+    uncertainty; process noise: noise; otherwise nominal)."""
+    task, params = env.task, env.physics.params
+    nominal = getattr(task, "nominal_params", None) or params
+    noisy = getattr(task, "noisy", False)
+    if params == nominal:
+        scenario = "noise" if noisy else "nominal"
+    elif params == make_scenario("uncertainty", nominal).plant_params and not noisy:
+        scenario = "uncertainty"
+    else:
+        raise ParameterError(f"the environment's plant {params} is no scenario of its "
+                             f"nominal parameters {nominal}")
+    fields = {"config": options} if options else {}
+    return make_spec(plant=env.physics.plant.name, controller=name, scenario=scenario,
+                     params=nominal, seed=seed, preset=preset or DEFAULT_PRESET, **fields)
 
 
 def make_controller(name: str, env, seed: int = 0, preset: str | None = None,
                     options: dict | None = None) -> Controller:
     """Controller ``name`` (``none``, ``pd``, ``lyapunov``, ``deepc``) for
-    ``env``, set up as the study (:func:`mjsat.experiment.run`) sets it up.
+    ``env``, set up as the study (:func:`mjsat.experiment.run`) sets it up
+    for :func:`suite_spec`.
 
-    The settings are the study's (``mjsat.control.PRESETS[preset]``, default
-    ``reproduce``, ``options`` on top).  The scenario is the task's: the
-    Lyapunov law assumes the task's nominal parameters (so on ``slew_heavy``
-    it meets the uncertainty scenario); DeePC's data are collected
-    (:func:`mjsat.experiment.deepc_data`, seeded by ``seed``) on a fresh plant
-    of the environment's kind and parameters, with the study's process noise
-    when the task has process noise, as it would be on the real system.
+    The settings are the preset's (default ``reproduce``) with ``options``
+    (config fields) on top.  The Lyapunov law assumes the task's nominal
+    parameters (so on ``slew_heavy`` it meets the uncertainty scenario);
+    DeePC's data are collected (:func:`mjsat.datacollect.deepc_data`, seeded
+    by ``seed``) on a fresh plant of the environment's kind and parameters,
+    with the study's process noise when the task has process noise, as it
+    would be on the real system.
     """
-    from mjsat.control import DEFAULT_PRESET, controller_options
-    from mjsat.experiment import make_controller as study_controller
-    from mjsat.scenarios import Scenario
-
-    opts = controller_options(name, preset or DEFAULT_PRESET, options)
-    task, params = env.task, env.physics.params
-    nominal = getattr(task, "nominal_params", None) or params
-    scenario = Scenario("suite", params, nominal, noisy=getattr(task, "noisy", False))
-    return study_controller(name, env.physics.plant.name, scenario, opts, seed)
+    spec = suite_spec(name, env, seed, preset, options)
+    assumed = make_scenario(spec.scenario, spec.params).assumed_params
+    data = deepc_data(spec) if spec.controller == "deepc" else None
+    return build_controller(spec.config, assumed, data)
 
 
 def evaluate(env, policy: Policy) -> dict:
@@ -140,18 +178,16 @@ def evaluate(env, policy: Policy) -> dict:
     (e the tip-angle error observed before each action, τ the torque it
     held, :func:`mjsat.suite.flexsat.stage_cost`), computed apart from the
     reward."""
-    from mjsat.suite.flexsat import stage_cost
+    totals = {"return": 0.0, "cost": 0.0}
 
-    time_step = env.reset()
-    total, steps, cost = 0.0, 0, 0.0
-    while not time_step.last():
-        obs = time_step.observation
+    def add(k: int, before: dm_env.TimeStep, action: Any, after: dm_env.TimeStep) -> None:
+        obs = before.observation
         error = float(obs["tip_angle"][0] - obs["reference"][0])
-        time_step = env.step(policy(time_step))
-        cost += stage_cost(error, env.task.torque)
-        total += time_step.reward
-        steps += 1
-    return {"return": total, "steps": steps, "cost": cost}
+        totals["cost"] += stage_cost(error, env.task.torque)
+        totals["return"] += after.reward
+
+    steps = _episode(env, policy, [add])
+    return {"return": totals["return"], "steps": steps, "cost": totals["cost"]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -159,13 +195,6 @@ def main(argv: list[str] | None = None) -> int:
 
     ``python -m mjsat.suite.policies [--task slew] [--plants mujoco,fe] ...``
     prints one JSON object."""
-    import argparse
-    import json
-    import sys
-
-    from mjsat import suite
-    from mjsat.control import DEFAULT_PRESET
-
     parser = argparse.ArgumentParser(description=main.__doc__.splitlines()[0])
     parser.add_argument("--task", default="slew")
     parser.add_argument("--plants", default="mujoco,fe")
