@@ -105,6 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("figures", parents=[common], help="PNG figures of the paper's kind")
     p.add_argument("directory", metavar="DIR", help="folder for the PNG files")
+
+    p = sub.add_parser("linearize", parents=[common],
+                       help="the plant's discrete linear model (A, B, C, D) at control_dt")
+    p.add_argument("--plant", default="fe", help="fe or mujoco")
     return parser
 
 
@@ -250,6 +254,32 @@ def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     return {"files": figures.make_figures(args.directory, params=params)}
 
 
+def _cmd_linearize(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import linearize, modal
+    model = linearize.linearize(args.plant, params)
+    omega = model.frequencies()[:4]
+    return model.to_dict() | {
+        "substeps": model.substeps, "unit_eigenvalues": model.unit_eigenvalues(),
+        "omega": omega.tolist(),
+        "omega_analytic": modal.frequencies(params, omega.size).tolist()}
+
+
+def _print_linearize(result: dict[str, Any]) -> None:
+    states, outputs = result["states"], result["outputs"]
+    print(f"linear model of the {result['plant']} plant: x[k+1] = A x[k] + B tau[k], "
+          f"y[k] = C x[k] + D tau[k]")
+    print(f"  states   {len(states)} ({states[0]} ... {states[-1]})")
+    print("  input    hub torque tau [N·m], held over each period")
+    print(f"  outputs  {len(outputs)} ({', '.join(outputs)})")
+    steps = result["substeps"]
+    print(f"  dt       {result['dt']:g} s ({steps} integrator step{'s' * (steps > 1)} a period)")
+    print(f"  rigid rotation: {result['unit_eigenvalues']} eigenvalues at 1")
+    print("  flexible modes from the eigenvalues of one integrator step h, |log(lambda)|/h:")
+    print("  mode  omega [rad/s]  analytic [rad/s]  difference")
+    for i, (w, a) in enumerate(zip(result["omega"], result["omega_analytic"]), 1):
+        print(f"  {i:4d}  {w:13.6f}  {a:16.6f}  {100 * (w / a - 1):+9.3f} %")
+
+
 COMMANDS = {
     "modes": (_cmd_modes, _print_modes),
     "run": (_cmd_run, _print_mapping),
@@ -258,6 +288,7 @@ COMMANDS = {
     "table": (_cmd_table, _print_table),
     "mjcf": (_cmd_mjcf, lambda r: print(f"wrote {r['path']}")),
     "figures": (_cmd_figures, lambda r: print("\n".join(f"wrote {f}" for f in r["files"]))),
+    "linearize": (_cmd_linearize, _print_linearize),
 }
 
 
