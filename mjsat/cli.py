@@ -1,4 +1,4 @@
-"""The ``mjsat`` command (see DESIGN.md's command-line contract).
+"""The ``mjsat`` command.
 
 Every command takes ``--param NAME=VALUE`` (repeatable) and ``--json``.  Bad
 input exits with status 2 and one line on stderr naming the value; a run that
@@ -18,6 +18,11 @@ from typing import Any, Sequence
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.spec import DATA_SOURCES, DEFAULT_PRESET, PRESETS, SCENARIOS, RunSpec, make_spec
+
+
+# Each command imports what it needs inside its function: rerun (1.1 s to
+# import here), dm_control (1.3 s) and mujoco (0.3 s) load only for the
+# commands that use them, so `mjsat modes` or a bad flag answers at once.
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,22 +59,8 @@ def _add_preset(parser: argparse.ArgumentParser, default: str | None = DEFAULT_P
                              f"default {DEFAULT_PRESET}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every command."""
-    common = _Parser(add_help=False)
-    common.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter (repeatable), e.g. --param J=800")
-    common.add_argument("--json", action="store_true",
-                        help="print one JSON object on stdout and nothing else")
-    parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
-                     "FE and MuJoCo plants, Lyapunov and DeePC control.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    p = sub.add_parser("modes", parents=[common], help="natural frequencies")
-    p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
-    p.add_argument("--count", type=_positive_int, default=4,
-                   help="number of flexible modes (default 4)")
-
+def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat run``: flags for every RunSpec field a user sets by hand."""
     p = sub.add_parser("run", parents=[common], help="one closed-loop run")
     p.add_argument("--spec", metavar="F.json", action="append", default=[],
                    help="a run spec file (mjsat run --json's 'spec'); flags given "
@@ -89,6 +80,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save", metavar="F.npz", help="save the trajectory")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
+
+def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat table``: the plants and scenarios of Table I."""
+    p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
+    p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
+    p.add_argument("--scenarios", default=",".join(SCENARIOS),
+                   help=f"comma-separated scenarios (default {','.join(SCENARIOS)})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
+    _add_preset(p)
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    common = _Parser(add_help=False)
+    common.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter (repeatable), e.g. --param J=800")
+    common.add_argument("--json", action="store_true",
+                        help="print one JSON object on stdout and nothing else")
+    parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
+                     "FE and MuJoCo plants, Lyapunov and DeePC control.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("modes", parents=[common], help="natural frequencies")
+    p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
+    p.add_argument("--count", type=_positive_int, default=4,
+                   help="number of flexible modes (default 4)")
+
+    _add_run_parser(sub, common)
+
     p = sub.add_parser("score", parents=[common],
                        help="metrics of a trajectory saved by 'mjsat run --save'")
     p.add_argument("trajectory", metavar="F.npz", help="a saved trajectory")
@@ -97,13 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", parents=[common], help="FE vs MuJoCo vs analytic")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
-    p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
-    p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
-    p.add_argument("--scenarios", default=",".join(SCENARIOS),
-                   help=f"comma-separated scenarios (default {','.join(SCENARIOS)})")
-    p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
-    _add_preset(p)
-    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+    _add_table_parser(sub, common)
 
     p = sub.add_parser("mjcf", parents=[common], help="write the generated MJCF")
     p.add_argument("-o", "--output", metavar="PATH", help="output file (default: assets/)")

@@ -1,6 +1,6 @@
 """Scores of a run: the paper's cost, settling time, overshoot, peaks.
 
-Conventions (DESIGN.md): cost Σ_k [Q (y_k − r_k)² + R τ_k²] on the control
+Conventions (the paper's): cost Σ_k [Q (y_k − r_k)² + R τ_k²] on the control
 grid (0.05 s by default) with y the tip angle; settling time after the last
 time |y − r| exceeds 2 % of the step |r − y_0|, ``None`` where the run ends
 outside that band.
@@ -64,7 +64,7 @@ def overshoot(traj: Trajectory, output: str = "tip_angle") -> float:
 
 
 def summary(traj: Trajectory) -> dict[str, float | None]:
-    """The metrics of DESIGN.md's ``mjsat run --json`` and a few more."""
+    """The metrics ``mjsat run --json`` prints."""
     return {
         "cost": cost(traj),
         "settling_time": settling_time(traj),

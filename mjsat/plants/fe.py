@@ -23,6 +23,7 @@ import numpy as np
 import scipy.linalg
 
 from mjsat.errors import SimulationError
+from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import (
     Disturbance, Measurement, Plant, cantilever_shape, cantilever_slope, check_points,
@@ -122,7 +123,6 @@ class FEModel:
     def frequencies(self, count: int | None = None) -> np.ndarray:
         """Flexible natural frequencies ω in [rad/s], ascending, rigid mode
         excluded (the ``count`` lowest, or all)."""
-        from mjsat.modal import check_count
         if count is not None:
             check_count(count, self.size - 1)
         omega2 = scipy.linalg.eigh(self.stiffness, self.mass, eigvals_only=True)
@@ -282,10 +282,6 @@ class FEPlant(Plant):
     @property
     def time(self) -> float:
         return self._k * self.params.control_dt
-
-    def deflection(self, x: np.ndarray) -> np.ndarray:
-        """Elastic deflection y(x) [m] in the hub frame at points x [m]."""
-        return self.model.interpolation(x) @ self._x[:self._n]
 
     def beam_points(self, n: int = 21) -> np.ndarray:
         n = check_points(n)

@@ -19,12 +19,11 @@ from typing import Any, Callable
 import dm_env
 import numpy as np
 
-from mjsat import suite
+from mjsat import loop, suite
 from mjsat.control import build_controller
 from mjsat.control.base import Controller
 from mjsat.datacollect import deepc_data
 from mjsat.errors import MjsatError, ParameterError
-from mjsat.loop import drive_steps
 from mjsat.plants.base import Measurement
 from mjsat.scenarios import make_scenario
 from mjsat.spec import DEFAULT_PRESET, RunSpec, make_spec
@@ -117,8 +116,8 @@ def _episode(env: dm_env.Environment, policy: Policy, observers=()) -> int:
     def count(k: int, before: Any, action: Any, after: Any) -> None:
         steps[0] = k + 1
 
-    drive_steps(env.reset(), lambda k, action: env.step(action), policy, None,
-                [count, *observers], done=lambda time_step: time_step.last())
+    loop.drive_steps(env.reset(), lambda k, action: env.step(action), policy, None,
+                     [count, *observers], done=lambda time_step: time_step.last())
     return steps[0]
 
 
