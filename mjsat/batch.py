@@ -38,7 +38,7 @@ import numpy as np
 
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.plants.base import Measurement
+from mjsat.plants.base import MEASUREMENT_FIELDS, Measurement
 
 #: Control periods per ``mujoco.rollout`` call: bounds the memory of the
 #: per-physics-step state output (B × chunk·substeps × nstate doubles).
@@ -215,8 +215,7 @@ class BatchTrajectory:
         return cost(self)
 
 
-_FIELDS = ("hub_angle", "hub_rate", "tip_deflection", "tip_angle", "root_curvature",
-           "root_curvature_rate")
+_FIELDS = tuple(name for name in MEASUREMENT_FIELDS if name != "time")
 
 
 def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarray],

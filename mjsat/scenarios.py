@@ -27,10 +27,10 @@ import dataclasses
 
 import numpy as np
 
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, choice_error
 from mjsat.params import Params
+from mjsat.spec import SCENARIOS
 
-SCENARIOS = ("nominal", "uncertainty", "noise")
 
 #: Process noise: std of the hub torque [N·m] and of the uniform beam load
 #: [N/m], white, independent per control period.
@@ -66,7 +66,7 @@ class Scenario:
 def check_scenario(name: str) -> str:
     """``name`` if it is a scenario, else a ParameterError listing them."""
     if name not in SCENARIOS:
-        raise ParameterError(f"unknown scenario {name!r}; valid choices: {', '.join(SCENARIOS)}")
+        raise choice_error("scenario", name, SCENARIOS)
     return name
 
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from mjsat.errors import ParameterError
+from mjsat.errors import choice_error
 from mjsat.params import Params
+from mjsat.spec import PLANTS
 from mjsat.plants.base import Disturbance, Measurement, Plant
 
-PLANTS = ("fe", "mujoco")
 
 __all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "make_plant"]
 
@@ -21,4 +21,4 @@ def make_plant(name: str, params: Params | None = None) -> Plant:
     if name == "mujoco":
         from mjsat.plants.mujoco import MujocoPlant
         return MujocoPlant(params)
-    raise ParameterError(f"unknown plant {name!r}; valid choices: {', '.join(PLANTS)}")
+    raise choice_error("plant", name, PLANTS)

@@ -33,7 +33,7 @@ def _default_gl_backend() -> None:
 
 _default_gl_backend()
 
-from mjsat.errors import ParameterError  # noqa: E402  (after the backend choice)
+from mjsat.errors import ParameterError, choice_error  # noqa: E402  (after the backend choice)
 from mjsat.suite import flexsat  # noqa: E402
 
 _DOMAINS = {flexsat.DOMAIN: flexsat}
@@ -75,12 +75,10 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
             the valid choices) or bad keyword values.
     """
     if domain_name not in _DOMAINS:
-        raise ParameterError(f"unknown domain {domain_name!r}; valid choices: "
-                             f"{', '.join(sorted(_DOMAINS))}")
+        raise choice_error("domain", domain_name, sorted(_DOMAINS))
     domain = _DOMAINS[domain_name]
     if task_name not in domain.SUITE:
-        raise ParameterError(f"unknown task {task_name!r} in domain {domain_name!r}; "
-                             f"valid choices: {', '.join(domain.SUITE.keys())}")
+        raise choice_error(f"task of domain {domain_name!r}", task_name, domain.SUITE.keys())
     factory = domain.SUITE[task_name]
     kwargs = dict(task_kwargs or {})
     valid = [name for name in inspect.signature(factory).parameters

@@ -78,7 +78,7 @@ from dm_env import specs
 import numpy as np
 
 from mjsat import metrics
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, choice_error
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque
 
@@ -422,7 +422,7 @@ def make_physics(plant: str, params: Params):
     if plant == "fe":
         from mjsat.suite.fe_env import FEPhysics
         return FEPhysics(params)
-    raise ParameterError(f"unknown plant {plant!r}; valid choices: {', '.join(PLANTS)}")
+    raise choice_error("plant", plant, PLANTS)
 
 
 def make_environment(task: Slew, params: Params | None, time_limit: float,
