@@ -51,7 +51,7 @@ def main() -> None:
         plant = MujocoPlant(params)
         result[kind] = {
             "segments": params.segments,
-            "timestep": params.mujoco_timestep,
+            "timestep": plant.params.mujoco_timestep,
             "nv": int(plant.model.nv),
             "steps_per_s": round(physics_rate(plant, args.steps, args.repeats)),
             "control_step_us": round(control_step_us(plant), 1),

@@ -57,7 +57,7 @@ import numpy as np  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from mjsat import batch, experiment, metrics  # noqa: E402
+from mjsat import batch, experiment, metrics, mjcf  # noqa: E402
 from mjsat.control import DEFAULT_PRESET, controller_options  # noqa: E402
 from mjsat.control.deepc import DeePC  # noqa: E402
 from mjsat.control.pd import PD  # noqa: E402
@@ -256,7 +256,7 @@ def mujoco_rollout(B: int, quick: bool) -> dict:
     from mjsat.plants.mujoco import MujocoPlant
     p = Params()
     K = experiment.steps_for(150.0, p.control_dt)
-    nstep = int(round(p.control_dt / p.mujoco_timestep))
+    nstep = mjcf.substeps(p)
     torques = np.random.default_rng(0).normal(scale=2.0, size=(B, K))
     models, X0 = batch.mujoco_initial_states(p, B)
     out = {"episodes": B, "physics_steps_per_episode": K * nstep}

@@ -297,7 +297,8 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
             (``mjSTATE_FULLPHYSICS``), e.g. from :func:`mujoco_initial_states`.
         torques: (B, K) hub torque [N·m] per episode and control period,
             held over its ``substeps`` physics steps.
-        substeps: Physics steps per control period (control_dt / timestep).
+        substeps: Physics steps per control period (control_dt / timestep,
+            ``mjsat.mjcf.substeps``); all models must share one time step.
         threads: Worker threads of the rollout pool (0 or 1: the caller's).
         chunk: Control periods per rollout call (bounds memory).
 
@@ -319,6 +320,13 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
     B, K = torques.shape
     single = not isinstance(models, (list, tuple))
     first = models if single else models[0]
+    steps_used = {float(m.opt.timestep) for m in ([first] if single else models)}
+    if len(steps_used) > 1:
+        # one substeps count for all episodes: different steps would give
+        # different control periods
+        raise ParameterError(
+            f"the models' physics time steps differ ({', '.join(f'{t:g}' for t in sorted(steps_used))} s); "
+            f"give the episodes one explicit mujoco_timestep")
     ndata = max(1, int(threads))
     datas = [mujoco.MjData(first) for _ in range(ndata)]
     out = np.empty((B, K, X0.shape[1]))

@@ -49,7 +49,8 @@ import mujoco
 import numpy as np
 
 from mjsat.errors import ParameterError
-from mjsat.params import Params
+from mjsat.mjmodes import auto_substeps, max_stable_timestep
+from mjsat.params import AUTO, Params
 
 #: Radius [m] of the flexcomp rod's circular section.  Only I = π r⁴/4 enters
 #: the dynamics (Young's modulus is EI/I), so the value is cosmetic.
@@ -61,30 +62,44 @@ FLEX_NAME = "beam"
 #: Largest number of segments either model accepts [-] (beyond it the
 #: explicit integrator would need sub-microsecond steps).
 MAX_SEGMENTS = 400
-#: Safety factor on the explicit-Euler stability limit ω_max·dt < 2 [-].
-STABILITY_MARGIN = 0.9
 #: Radius [m] of the visual capsules of the links and of the hub cylinder.
 _LINK_RADIUS = 0.03
 _HUB_RADIUS = 0.25
 
 
 def build_spec(params: Params) -> mujoco.MjSpec:
-    """The MuJoCo spec of the hub and appendage for ``params``.
+    """The MuJoCo spec of the hub and appendage for ``params``, its time step
+    ``mujoco_timestep`` or, for ``"auto"``, :func:`physics_timestep` of it
+    (an explicit step is not checked here; :func:`build_model` does).
 
     Raises ParameterError for parameters the chosen model cannot represent.
     """
     _check_representable(params)
     if params.mujoco_model == "links":
-        return _links_spec(params)
-    return _flexcomp_spec(params)
+        spec = _links_spec(params)
+    else:
+        spec = _flexcomp_spec(params)
+    if params.mujoco_timestep == AUTO:
+        spec.option.timestep = physics_timestep(spec.compile(), params)
+    return spec
 
 
 def build_model(params: Params) -> mujoco.MjModel:
-    """The compiled model; raises ParameterError if ``mujoco_timestep`` is
-    too large for the explicit integrator on the model's stiffest mode."""
+    """The compiled model; raises ParameterError if an explicit
+    ``mujoco_timestep`` does not divide ``control_dt`` or is too large for
+    the explicit integrator on the model's stiffest mode."""
     model = build_spec(params).compile()
-    check_timestep(model, params)
+    if params.mujoco_timestep != AUTO:
+        check_timestep(model, params)
     return model
+
+
+def resolve_timestep(params: Params) -> Params:
+    """``params`` with ``mujoco_timestep`` the step [s] the MuJoCo plant
+    uses: ``"auto"`` resolved (:func:`physics_timestep`), a number kept."""
+    if params.mujoco_timestep != AUTO:
+        return params
+    return params.replace(mujoco_timestep=float(build_spec(params).option.timestep))
 
 
 def to_xml(params: Params) -> str:
@@ -103,7 +118,9 @@ def write_mjcf(params: Params, path: str | None = None) -> str:
     """Write the MJCF for ``params`` to ``path`` (default
     :func:`default_path`, creating ``assets/``); return the path written."""
     text = to_xml(params)
-    check_timestep(mujoco.MjModel.from_xml_string(text), params)
+    model = mujoco.MjModel.from_xml_string(text)
+    # the written model (6 digits) must be stable at the step written
+    check_timestep(model, params.replace(mujoco_timestep=float(model.opt.timestep)))
     if path is None:
         path = default_path(params)
         os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -113,18 +130,26 @@ def write_mjcf(params: Params, path: str | None = None) -> str:
 
 
 # ----------------------------------------------------------------------
-def max_stable_timestep(model: mujoco.MjModel) -> float:
-    """Largest explicit-Euler time step [s] for ``model``: STABILITY_MARGIN ·
-    2/ω_max, with ω_max [rad/s] the highest linearized natural frequency."""
-    from mjsat.plants.mujoco import linear_modes
-    omega = linear_modes(model)
-    return STABILITY_MARGIN * 2.0 / float(omega[-1])
+def physics_timestep(model: mujoco.MjModel, params: Params) -> float:
+    """The physics step [s] of ``params`` on its compiled ``model``.
+
+    ``"auto"``: control_dt / n for the fewest whole n that keeps the step at
+    most :func:`mjsat.mjmodes.max_stable_timestep` (STABILITY_MARGIN · 2/ω_max
+    of ``model``) and at most ``mjmodes.MAX_AUTO_TIMESTEP`` (0.005 s).  A
+    number: itself, ParameterError unless :func:`check_timestep` passes.
+    """
+    if params.mujoco_timestep == AUTO:
+        limit = max_stable_timestep(model)
+        return params.control_dt / auto_substeps(params.control_dt, limit)
+    check_timestep(model, params)
+    return float(params.mujoco_timestep)
 
 
 def substeps(params: Params) -> int:
-    """Physics steps per control period, control_dt / mujoco_timestep, or a
-    ParameterError unless that is a whole number >= 1."""
-    ratio = params.control_dt / params.mujoco_timestep
+    """Physics steps per control period, control_dt / mujoco_timestep
+    (``"auto"`` resolved), or a ParameterError unless that is a whole number
+    >= 1."""
+    ratio = params.control_dt / float(resolve_timestep(params).mujoco_timestep)
     steps = int(round(ratio))
     if steps < 1 or abs(ratio - steps) > 1e-9 * ratio:
         raise ParameterError(
@@ -134,16 +159,17 @@ def substeps(params: Params) -> int:
 
 
 def check_timestep(model: mujoco.MjModel, params: Params) -> None:
-    """ParameterError unless ``params.mujoco_timestep`` divides the control
-    period and is below :func:`max_stable_timestep` of ``model``."""
+    """ParameterError unless ``params.mujoco_timestep`` (``"auto"``
+    resolved) divides the control period and is at most
+    :func:`max_stable_timestep` of ``model``."""
     substeps(params)
     limit = max_stable_timestep(model)
-    if params.mujoco_timestep > limit:
+    if float(resolve_timestep(params).mujoco_timestep) > limit:
         raise ParameterError(
             f"mujoco_timestep={params.mujoco_timestep!r} is too large for the "
             f"stiffest mode of the {params.mujoco_model} model with "
             f"segments={params.segments} (explicit Euler needs < {limit:.3g} s); "
-            f"use a smaller mujoco_timestep or fewer segments")
+            f"use a smaller mujoco_timestep, 'auto', or fewer segments")
 
 
 def _check_representable(params: Params) -> None:
@@ -169,7 +195,10 @@ def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
     spec.modelname = f"flexsat_{params.mujoco_model}"
     spec.compiler.degree = False
     opt = spec.option
-    opt.timestep = params.mujoco_timestep
+    # "auto" is resolved on the compiled spec (build_spec); the modes it
+    # comes from do not depend on the step
+    opt.timestep = (params.control_dt if params.mujoco_timestep == AUTO
+                    else params.mujoco_timestep)
     opt.gravity = [0.0, 0.0, 0.0]
     opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     # No contacts; no silent reset on a bad acceleration, so divergence shows.

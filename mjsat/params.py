@@ -16,6 +16,8 @@ from typing import Any, Iterable
 from mjsat.errors import ParameterError
 
 MUJOCO_MODELS = ("links", "flexcomp")
+#: ``mujoco_timestep`` value asking for the step to be derived from the model.
+AUTO = "auto"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,8 +41,12 @@ class Params:
             high, poorly resolved modes.  Default 0.9: it removes the
             highest FE modes' numerical noise while leaving the first mode's
             amplitude unchanged to < 0.1 % over 100 s (tests/test_fe.py).
-        mujoco_timestep: Physics time step of the MuJoCo plant in [s]; it
-            must divide ``control_dt`` into a whole number of sub-steps
+        mujoco_timestep: Physics time step of the MuJoCo plant in [s], or
+            ``"auto"`` (default): the largest step that divides
+            ``control_dt`` into a whole number of sub-steps and stays below
+            the model's explicit-Euler stability limit (at most 0.005 s;
+            0.005 s for the paper's parameters; :func:`mjsat.mjcf.physics_timestep`).
+            A number must divide ``control_dt`` and be below that limit
             (checked when a MuJoCo model is built).
         mujoco_model: Which MuJoCo appendage model to build: ``links`` (rigid
             finite elements joined by elastic hinges) or ``flexcomp`` (a
@@ -55,12 +61,14 @@ class Params:
     control_dt: float = 0.05
     fe_substeps: int = 1
     rho_inf: float = 0.9
-    mujoco_timestep: float = 0.005
+    mujoco_timestep: float | str = AUTO
     mujoco_model: str = "links"
 
     def __post_init__(self) -> None:
-        for name in ("EI", "J", "rho", "L", "control_dt", "mujoco_timestep"):
+        for name in ("EI", "J", "rho", "L", "control_dt"):
             _check_positive_float(name, getattr(self, name))
+        if self.mujoco_timestep != AUTO:
+            _check_timestep(self.mujoco_timestep)
         for name in ("segments", "fe_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
@@ -137,7 +145,7 @@ def _parse_value(name: str, text: str) -> Any:
     if name not in fields:
         raise ParameterError(_unknown_message(name))
     kind = fields[name].type
-    if kind == "str":
+    if kind == "str" or (kind == "float | str" and text == AUTO):
         return text
     if kind == "int":
         try:
@@ -147,7 +155,8 @@ def _parse_value(name: str, text: str) -> Any:
     try:
         return float(text)
     except ValueError:
-        raise ParameterError(f"{name}={text!r} must be a number") from None
+        expected = f"a number > 0 or {AUTO!r}" if kind == "float | str" else "a number"
+        raise ParameterError(f"{name}={text!r} must be {expected}") from None
 
 
 def _check_float(name: str, value: Any) -> None:
@@ -155,6 +164,13 @@ def _check_float(name: str, value: Any) -> None:
         raise ParameterError(f"{name}={value!r} must be a number")
     if not math.isfinite(value):
         raise ParameterError(f"{name}={value!r} must be finite")
+
+
+def _check_timestep(value: Any) -> None:
+    if isinstance(value, str):
+        raise ParameterError(
+            f"mujoco_timestep={value!r} must be a number > 0 or {AUTO!r}")
+    _check_positive_float("mujoco_timestep", value)
 
 
 def _check_positive_float(name: str, value: Any) -> None:

@@ -87,6 +87,9 @@ def table(plants: Sequence[str], params: Params | None = None, seed: int = 0,
     if rerun:
         from mjsat import record
         record.record_table(trajectories, rerun)
+    if "mujoco" in plants:  # record the physics step "auto" gave
+        from mjsat import mjcf
+        params = mjcf.resolve_timestep(params)
     return {"rows": rows, "seed": seed, "preset": preset, "duration": duration,
             "reference": reference, "params": params.to_dict()}
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mjsat import modal
+from mjsat import mjcf, modal
 from mjsat.control.base import Controller, ZeroTorque
 from mjsat.experiment import simulate
 from mjsat.params import Params
@@ -172,7 +172,7 @@ def validate(params: Params | None = None, rerun: str | None = None) -> dict[str
     recorded there (mjsat.record)."""
     params = params or Params()
     free, runs = free_response(params)
-    result = {"params": params.to_dict(), "modes": mode_table(params),
+    result = {"params": mjcf.resolve_timestep(params).to_dict(), "modes": mode_table(params),
               "free_response": free, "convergence": convergence(params),
               "large_angle": large_angle(params)}
     if rerun is not None:

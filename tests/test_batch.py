@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjsat import batch, experiment, metrics
+from mjsat import batch, experiment, metrics, mjcf
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError
 from mjsat.params import Params
@@ -108,7 +108,7 @@ def test_rollout_equals_sequential_mujoco_stepping(kind):
     plist = [base, base.replace(J=800.0), base.replace(rho=30.0)]
     torques = np.random.default_rng(3).normal(scale=5.0, size=(3, 57))
     models, X0 = batch.mujoco_initial_states(plist, tip_deflection=0.05)
-    nstep = int(round(base.control_dt / base.mujoco_timestep))
+    nstep = mjcf.substeps(base)
     states = batch.rollout_mujoco(models, X0, torques, nstep, chunk=20)
     expected = _sequential_states(plist, torques, tip_deflection=0.05)
     assert states.shape == expected.shape

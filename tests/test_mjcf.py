@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjsat import cli, mjcf
+from mjsat import cli, mjcf, mjmodes
 from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants import mujoco as mjplant
@@ -52,7 +52,7 @@ def test_naming_contract(model, kind):
     assert np.allclose(model.opt.gravity, 0.0)
     assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
-    assert model.opt.timestep == p.mujoco_timestep
+    assert model.opt.timestep == 0.005  # "auto" for the paper's parameters
     if kind == "links":
         for j in range(1, p.segments + 1):
             joint = model.joint(f"hinge_{j}")
@@ -105,7 +105,7 @@ def test_flexcomp_is_a_clamped_rod():
 def test_linear_stiffness_matches_the_joint_springs():
     """K from differentiating qfrc_passive equals the declared stiffness."""
     m = mjcf.build_model(Params())
-    M, K = mjplant.linear_matrices(m)
+    M, K = mjmodes.linear_matrices(m)
     assert np.allclose(K, np.diag(m.jnt_stiffness), rtol=1e-6, atol=1e-6)
 
 
@@ -136,7 +136,7 @@ def test_xml_round_trip_keeps_the_modes(kind):
     """The written MJCF (6 significant digits) compiles to the same modes."""
     params = Params(mujoco_model=kind)
     reloaded = mujoco.MjModel.from_xml_string(mjcf.to_xml(params))
-    a = mjplant.linear_modes(reloaded)[:4]
+    a = mjmodes.linear_modes(reloaded)[:4]
     b = mjplant.frequencies(params, 4)
     assert a == pytest.approx(b, rel=1e-5)
 
@@ -144,9 +144,9 @@ def test_xml_round_trip_keeps_the_modes(kind):
 def test_timestep_too_large_is_rejected(kind):
     m = mjcf.build_model(Params(mujoco_model=kind))
     limit = mjcf.max_stable_timestep(m)
-    omega_max = mjplant.linear_modes(m)[-1]
-    assert limit == pytest.approx(mjcf.STABILITY_MARGIN * 2 / omega_max)
-    assert Params().mujoco_timestep < limit
+    omega_max = mjmodes.linear_modes(m)[-1]
+    assert limit == pytest.approx(mjmodes.STABILITY_MARGIN * 2 / omega_max)
+    assert m.opt.timestep < limit
     with pytest.raises(ParameterError, match=r"mujoco_timestep=0\.0125"):
         mjcf.build_model(Params(mujoco_model=kind, mujoco_timestep=0.0125))
 
@@ -160,9 +160,9 @@ def test_bad_input_errors(tmp_path, capsys):
         Params.from_strings(["EI=nan"])
     with pytest.raises(ParameterError, match="mujoco_model='cable'"):
         Params(mujoco_model="cable")
-    # segments=40 needs a smaller step than the default
+    # segments=40 needs a smaller step than 0.005 s; "auto" finds one
     with pytest.raises(ParameterError, match="segments=40"):
-        mjcf.build_model(Params(segments=40))
+        mjcf.build_model(Params(segments=40, mujoco_timestep=0.005))
     mjcf.build_model(Params(segments=40, mujoco_timestep=0.001))
     status = cli.main(["mjcf", "-o", str(tmp_path / "x.xml"), "--param", "mujoco_timestep=0.01"])
     err = capsys.readouterr().err

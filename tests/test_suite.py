@@ -273,7 +273,10 @@ def test_environment_reproduces_its_plant_and_return_is_the_paper_cost(plant):
 def test_slew_heavy_doubles_rho_and_J(plant):
     params = load("slew_heavy", plant).physics.params
     assert (params.rho, params.J) == (2 * Params().rho, 2 * Params().J)
-    assert load("slew", plant).physics.params == Params()
+    nominal = load("slew", plant).physics.params
+    # the MuJoCo physics records the step "auto" gave
+    assert nominal.replace(mujoco_timestep="auto") == Params()
+    assert nominal.mujoco_timestep == ("auto" if plant == "fe" else 0.005)
 
 
 @pytest.mark.parametrize("plant", PLANTS)

@@ -1,14 +1,18 @@
 """The MuJoCo plant: the generated model (mjsat.mjcf) behind the Plant interface.
 
 One :meth:`MujocoPlant.step` is one control period: ``control_dt /
-mujoco_timestep`` physics steps of MuJoCo's explicit (semi-implicit) Euler
+timestep`` physics steps of MuJoCo's explicit (semi-implicit) Euler
 integrator with the torque held.  Semi-implicit Euler is stable for
 ω·dt < 2 on every mode; the 20-link model's highest mode is ω_max = 347.5
 rad/s (the half link at the tip), so the limit is 5.76 ms, 5.18 ms with the
-safety factor ``mjcf.STABILITY_MARGIN``, and the default time step 0.005 s
-(10 sub-steps per 0.05 s control period) is below it.
-:func:`mjsat.mjcf.check_timestep` rejects larger steps; the flexcomp model
-(ω_max = 155.9 rad/s) allows up to 11.5 ms.  Energy of the free
+safety factor ``mjmodes.STABILITY_MARGIN``.  The default
+``mujoco_timestep="auto"`` takes the largest step dividing the control
+period below that (and at most 0.005 s), :func:`mjsat.mjcf.physics_timestep`:
+0.005 s (10 sub-steps per 0.05 s) for the paper's parameters, 1.43 ms (35)
+for EI 50, J 100, ρ 5, L 3, whose ω_max is 1246 rad/s.  An explicit step is
+checked against the same limit (:func:`mjsat.mjcf.check_timestep`); the
+flexcomp model (ω_max = 155.9 rad/s) allows up to 11.5 ms.  The plant's
+``params`` carry the step used.  Energy of the free
 20-link model from a 0.1 m tip deflection, sampled every 10 s over 600 s at
 0.005 s, stays within 0.16 % (tests/test_mujoco_plant.py asserts < 1 %).
 
@@ -39,10 +43,10 @@ import math
 
 import mujoco
 import numpy as np
-import scipy.linalg
 
 from mjsat import mjcf
 from mjsat.errors import SimulationError
+from mjsat.mjmodes import linear_modes, max_stable_timestep
 from mjsat.params import Params
 from mjsat.plants.base import (
     Disturbance, Measurement, Plant, cantilever_shape, cantilever_slope, check_points,
@@ -76,58 +80,6 @@ def _raw(obj):
 
 
 # ---------------------------------------------------------------- modes
-def linear_matrices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Mass and stiffness matrices (M, K) at the straight reference pose,
-    reduced to the motions the equality constraints allow (inextensible
-    flexcomp edges).  K = −∂qfrc_passive/∂qpos by central differences
-    (exact for the links model's joint springs)."""
-    model = _raw(model)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
-    K = np.zeros((model.nv, model.nv))
-    h = 1e-7
-    for i in range(model.nv):
-        forces = []
-        for sign in (1.0, -1.0):
-            data.qpos[:] = model.qpos0
-            data.qpos[i] += sign * h
-            mujoco.mj_forward(model, data)
-            forces.append(data.qfrc_passive.copy())
-        K[:, i] = -(forces[0] - forces[1]) / (2.0 * h)
-    K = 0.5 * (K + K.T)
-    G = _equality_jacobian(model)
-    if G.shape[0]:
-        Z = scipy.linalg.null_space(G, rcond=1e-9)
-        M, K = Z.T @ M @ Z, Z.T @ K @ Z
-    return M, K
-
-
-def _equality_jacobian(model: mujoco.MjModel) -> np.ndarray:
-    """Rows of the equality constraints' Jacobian at qpos0 (dense)."""
-    if model.neq == 0:
-        return np.zeros((0, model.nv))
-    saved = model.opt.jacobian
-    model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
-    try:
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
-        J = data.efc_J.reshape(data.nefc, model.nv)
-        rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        return J[rows].copy()
-    finally:
-        model.opt.jacobian = saved
-
-
-def linear_modes(model: mujoco.MjModel) -> np.ndarray:
-    """All flexible natural frequencies [rad/s] of ``model``, ascending,
-    the rigid mode (ω = 0) excluded."""
-    M, K = linear_matrices(model)
-    omega2 = scipy.linalg.eigh(K, M, eigvals_only=True)
-    return np.sqrt(np.clip(omega2[1:], 0.0, None))
-
-
 def frequencies(params: Params, count: int = 4) -> np.ndarray:
     """The first ``count`` flexible natural frequencies [rad/s] of the MuJoCo
     model for ``params``, from its mass matrix and stiffness (no time-step
@@ -225,11 +177,12 @@ class MujocoPlant(Plant):
     name = "mujoco"
 
     def __init__(self, params: Params | None = None) -> None:
-        super().__init__(params or Params())
-        p = self.params
-        self.model = mjcf.build_model(p)
+        params = params or Params()
+        self.model = mjcf.build_model(params)
+        # the parameters as simulated: "auto" replaced by the step it gave
+        super().__init__(params.replace(mujoco_timestep=float(self.model.opt.timestep)))
         self.data = mujoco.MjData(self.model)
-        self.nstep = mjcf.substeps(p)
+        self.nstep = mjcf.substeps(self.params)
         self._hub_dof = int(self.model.jnt_dofadr[self.model.joint("hub").id])
         self._loads = self._load_points()
         self.reset()
@@ -357,7 +310,7 @@ class MujocoPlant(Plant):
             f"closed loop is unstable (check the controller's torque) or the physics "
             f"time step {self.model.opt.timestep:g} s is too large for "
             f"segments={p.segments} (explicit Euler needs < "
-            f"{mjcf.max_stable_timestep(self.model):.3g} s; reduce mujoco_timestep)")
+            f"{max_stable_timestep(self.model):.3g} s; reduce mujoco_timestep)")
 
     # -- outputs ---------------------------------------------------------
     @property

@@ -163,7 +163,8 @@ class Physics(Accessors, mujoco.Physics):
     and beam points (the pure helpers ``measurement``/``beam_points`` on
     ``model.ptr``/``data.ptr``), so the suite and the plant agree by
     construction.  Stepping is dm_control's (``mj_step`` with the model's
-    ``timestep``, ``control_dt / mujoco_timestep`` sub-steps per action).
+    ``timestep``, the plant's resolved ``mujoco_timestep``, and
+    ``control_dt / timestep`` sub-steps per action).
     """
 
     _plant = None
@@ -189,7 +190,8 @@ class Physics(Accessors, mujoco.Physics):
 
     @property
     def params(self) -> Params:
-        """The parameters the model was generated from."""
+        """The parameters the model was generated from (``mujoco_timestep``
+        the step used, ``"auto"`` resolved)."""
         return self.plant.params
 
     def copy(self, share_model: bool = False) -> "Physics":
