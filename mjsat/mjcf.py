@@ -116,11 +116,15 @@ def default_path(params: Params) -> str:
 
 def write_mjcf(params: Params, path: str | None = None) -> str:
     """Write the MJCF for ``params`` to ``path`` (default
-    :func:`default_path`, creating ``assets/``); return the path written."""
+    :func:`default_path`, creating ``assets/``); return the path written.
+
+    The time step is written, like every number, to 6 significant digits:
+    a step such as 0.05/35 s no longer divides the control period exactly
+    in the file (the plants use the full-precision model)."""
     text = to_xml(params)
     model = mujoco.MjModel.from_xml_string(text)
-    # the written model (6 digits) must be stable at the step written
-    check_timestep(model, params.replace(mujoco_timestep=float(model.opt.timestep)))
+    # the written model must be stable at the step written
+    _check_stable(model, params, float(model.opt.timestep))
     if path is None:
         path = default_path(params)
         os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -163,10 +167,16 @@ def check_timestep(model: mujoco.MjModel, params: Params) -> None:
     resolved) divides the control period and is at most
     :func:`max_stable_timestep` of ``model``."""
     substeps(params)
+    _check_stable(model, params, float(resolve_timestep(params).mujoco_timestep))
+
+
+def _check_stable(model: mujoco.MjModel, params: Params, timestep: float) -> None:
+    """ParameterError unless ``timestep`` [s] is at most
+    :func:`max_stable_timestep` of ``model``."""
     limit = max_stable_timestep(model)
-    if float(resolve_timestep(params).mujoco_timestep) > limit:
+    if timestep > limit:
         raise ParameterError(
-            f"mujoco_timestep={params.mujoco_timestep!r} is too large for the "
+            f"mujoco_timestep={timestep!r} is too large for the "
             f"stiffest mode of the {params.mujoco_model} model with "
             f"segments={params.segments} (explicit Euler needs < {limit:.3g} s); "
             f"use a smaller mujoco_timestep, 'auto', or fewer segments")

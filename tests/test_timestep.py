@@ -7,13 +7,17 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control: no display, never GLFW
+
+import mujoco
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjsat import batch, cli, experiment, mjcf, mjmodes, modal
+from mjsat import batch, cli, experiment, mjcf, mjmodes, modal, suite
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.plants.mujoco import MujocoPlant, frequencies
@@ -108,6 +112,34 @@ def test_the_limit_is_the_models_stability_limit(kind, changes):
             assert peak < 0.01, (factor, peak)
         else:
             assert peak > 100.0, (factor, peak)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_written_mjcf_carries_the_auto_step(kind, tmp_path):
+    """``mjsat mjcf`` writes the resolved step (to MuJoCo's 6 digits)."""
+    params = Params(mujoco_model=kind, **SMALL)
+    n = {"links": 35, "flexcomp": 16}[kind]
+    path = mjcf.write_mjcf(params, str(tmp_path / "small.xml"))
+    model = mujoco.MjModel.from_xml_path(path)
+    assert model.opt.timestep == pytest.approx(0.05 / n, rel=1e-6)
+    assert model.opt.timestep <= mjmodes.max_stable_timestep(model)
+
+
+def test_suite_physics_steps_at_the_auto_step():
+    """The dm_control environment of the small plant sub-steps at the plant's
+    resolved step and follows the plant driven by the same torques."""
+    params = Params(**SMALL)
+    env = suite.load("flexsat", "slew", task_kwargs={"params": params, "time_limit": 1.0})
+    assert env.physics.timestep() == pytest.approx(0.05 / 35, rel=1e-15)
+    assert env.physics.params.mujoco_timestep == env.physics.timestep()
+    plant = MujocoPlant(params)
+    env.reset()
+    actions = np.random.default_rng(1).uniform(-1.0, 1.0, size=20)
+    for a in actions:
+        env.step(np.array([a]))
+        expected = plant.step(a * env.task.max_torque)
+    assert env.physics.tip_angle() == pytest.approx(expected.tip_angle, rel=1e-12, abs=1e-15)
+    assert env.physics.data.time == pytest.approx(1.0, rel=1e-12)
 
 
 # ------------------------------------------------------ explicit steps
