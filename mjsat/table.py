@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
-from mjsat import experiment
+from mjsat import experiment, mjcf
 from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.spec import PLANTS, SCENARIOS, RunSpec, make_spec
 
@@ -90,8 +90,11 @@ def table(plants: Sequence[str], base: RunSpec | None = None,
     if rerun:
         from mjsat import record
         record.record_table(trajectories, rerun)
+    params = base.params
+    if "mujoco" in plants:  # record the physics step "auto" gave
+        params = mjcf.resolve_timestep(params)
     return {"rows": rows, "seed": base.seed, "preset": base.preset, "duration": base.duration,
-            "reference": base.reference, "params": base.params.to_dict()}
+            "reference": base.reference, "params": params.to_dict()}
 
 
 def _offset(progress: Callable[[int, int], None], done: int,

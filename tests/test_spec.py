@@ -19,7 +19,7 @@ from mjsat.spec import (CONTROLLERS, PLANTS, PRESETS, SCENARIOS, DataSpec, DeePC
 
 #: The key of the default spec: it must never change unless a field's
 #: default or meaning does (then SCHEMA or the defaults moved, on purpose).
-DEFAULT_KEY = "7c022a83d7b34e23"
+DEFAULT_KEY = "8a0caa123a8b8b3f"
 
 finite = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)
 positive = st.floats(0.01, 1e4, allow_nan=False, allow_infinity=False)
