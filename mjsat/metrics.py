@@ -15,6 +15,8 @@ from mjsat.trajectory import Trajectory
 COST_Q = 1000.0
 COST_R = 0.25e-3
 SETTLING_BAND = 0.02
+#: Window at the end of a run over which the residual vibration is measured [s].
+TAIL_WINDOW = 30.0
 
 
 def cost(traj, q: float = COST_Q, r: float = COST_R,
@@ -63,6 +65,17 @@ def overshoot(traj: Trajectory, output: str = "tip_angle") -> float:
     return float(max(0.0, np.max((y - ref) / step)))
 
 
+def tail_rms(traj: Trajectory, name: str, window: float = TAIL_WINDOW) -> float:
+    """RMS of ``traj.<name>`` over the last ``window`` [s] of the run (the
+    whole run if it is shorter): the residual vibration the paper's cost,
+    which weighs only the tip angle and the torque, does not see.  In the
+    signal's units ([m] for tip_deflection, [N·m] for torque)."""
+    values = np.asarray(getattr(traj, name))
+    count = max(1, int(round(window / traj.params.control_dt)))
+    tail = values[-count:]
+    return float(np.sqrt(np.mean(tail**2)))
+
+
 def summary(traj: Trajectory) -> dict[str, float | None]:
     """The metrics ``mjsat run --json`` prints."""
     return {
@@ -74,4 +87,6 @@ def summary(traj: Trajectory) -> dict[str, float | None]:
         "final_error": float(traj.tip_angle[-1] - traj.reference[-1]),
         "hub_settling_time": settling_time(traj, output="hub_angle"),
         "hub_overshoot": overshoot(traj, output="hub_angle"),
+        "tip_rms_tail": tail_rms(traj, "tip_deflection"),
+        "torque_rms_tail": tail_rms(traj, "torque"),
     }

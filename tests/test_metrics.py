@@ -48,3 +48,22 @@ def test_exponential_approach_settles_at_analytic_time():
     y = 0.1 * (1 - np.exp(-t / 5.0))
     s = metrics.settling_time(make(y))
     assert s == pytest.approx(5.0 * np.log(50), abs=0.05)
+
+
+def test_tail_rms_is_the_residual_vibration_of_the_last_30_s():
+    # 150 s: a decaying transient, then a 2.3 rad/s ringing of amplitude A over
+    # the last 30 s (a whole number of periods there: RMS A / sqrt 2).
+    dt, A = 0.05, 3e-4
+    t = np.arange(3000) * dt
+    w = 2 * np.pi / (30.0 / 11)                      # 11 periods in 30 s
+    ring = np.where(t >= 120.0, A * np.sin(w * (t - 120.0)), 0.5 * np.exp(-t))
+    traj = make(np.zeros(3000), torque=2 * ring)
+    traj.tip_deflection = ring
+    assert metrics.tail_rms(traj, "tip_deflection") == pytest.approx(A / np.sqrt(2), rel=1e-6)
+    assert metrics.tail_rms(traj, "torque") == pytest.approx(2 * A / np.sqrt(2), rel=1e-6)
+    summary = metrics.summary(traj)
+    assert summary["tip_rms_tail"] == metrics.tail_rms(traj, "tip_deflection")
+    assert summary["torque_rms_tail"] == metrics.tail_rms(traj, "torque")
+    # a run shorter than the window: the whole run
+    short = make(np.zeros(4), torque=[1.0, -1.0, 1.0, -1.0])
+    assert metrics.tail_rms(short, "torque") == 1.0
