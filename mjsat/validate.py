@@ -31,6 +31,7 @@ from mjsat.experiment import simulate
 from mjsat.params import Params
 from mjsat.plants.base import Measurement, Plant
 from mjsat.plants.fe import FEModel, FEPlant
+from mjsat.plants.mujoco import MujocoPlant, frequencies
 from mjsat.trajectory import Trajectory
 
 MODE_COUNT = 4
@@ -79,7 +80,6 @@ class BangBang(Controller):
 
 
 def _plants(params: Params) -> dict[str, Plant]:
-    from mjsat.plants.mujoco import MujocoPlant
     return {"fe": FEPlant(params),
             "mujoco": MujocoPlant(params.replace(mujoco_model="links")),
             "flexcomp": MujocoPlant(params.replace(mujoco_model="flexcomp"))}
@@ -91,7 +91,6 @@ def _errors(omega: np.ndarray, reference: np.ndarray) -> list[float]:
 
 def mode_table(params: Params, count: int = MODE_COUNT) -> dict[str, Any]:
     """Frequencies [rad/s] of each model and relative errors vs analytic."""
-    from mjsat.plants.mujoco import frequencies
     analytic = modal.frequencies(params, count)
     omega = {"analytic": analytic, "fe": FEModel.build(params).frequencies(count),
              "mujoco": frequencies(params.replace(mujoco_model="links"), count),
@@ -105,7 +104,6 @@ def mode_table(params: Params, count: int = MODE_COUNT) -> dict[str, Any]:
 def convergence(params: Params, segments=CONVERGENCE_SEGMENTS,
                 count: int = 3) -> dict[str, Any]:
     """Relative mode errors vs analytic of both MuJoCo models per N."""
-    from mjsat.plants.mujoco import frequencies
     analytic = modal.frequencies(params, count)
     result: dict[str, Any] = {"segments": list(segments)}
     for kind in ("links", "flexcomp"):
@@ -140,7 +138,6 @@ def free_response(params: Params) -> tuple[dict[str, Any], dict[str, Trajectory]
 def large_angle(params: Params) -> dict[str, Any]:
     """The 1 rad slew on FE and MuJoCo (links), against the same slew at
     0.01 rad scaled by 100 (linear regime)."""
-    from mjsat.plants.mujoco import MujocoPlant
     result: dict[str, Any] = {"slew_angle": SLEW_ANGLE, "slew_time": SLEW_TIME,
                               "duration": SLEW_DURATION}
     for key, angle in (("large", SLEW_ANGLE), ("small", SMALL_SLEW)):
@@ -176,7 +173,7 @@ def validate(params: Params | None = None, rerun: str | None = None) -> dict[str
               "free_response": free, "convergence": convergence(params),
               "large_angle": large_angle(params)}
     if rerun is not None:
-        from mjsat import record
+        from mjsat import record  # rerun takes 1.1 s to import: only when asked
         record.record_validation(runs, rerun)
     return result
 
