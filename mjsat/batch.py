@@ -39,6 +39,7 @@ import numpy as np
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS, Measurement
+from mjsat.spec import steps_for
 
 #: Control periods per ``mujoco.rollout`` call: bounds the memory of the
 #: per-physics-step state output (B × chunk·substeps × nstate doubles).
@@ -230,8 +231,6 @@ def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarra
         disturbances: Optional (B, K, 2) process noise (hub torque [N·m],
             uniform beam load [N/m]) per episode and control step.
     """
-    from mjsat.experiment import steps_for
-
     for name, value in (("reference", reference), ("impulse", impulse)):
         if not math.isfinite(value):
             raise ParameterError(f"{name}={value!r} must be finite")

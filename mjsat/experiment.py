@@ -25,7 +25,7 @@ from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
 from mjsat.plants import make_plant
 from mjsat.plants.base import Plant
 from mjsat.scenarios import make_scenario, process_noise
-from mjsat.spec import MAX_STEPS, RunSpec
+from mjsat.spec import RunSpec, steps_for
 from mjsat.trajectory import Trajectory
 
 
@@ -47,18 +47,6 @@ class RunResult:
     trajectory: Trajectory
     metrics: dict[str, Any]
     diagnostics: dict[str, Any]
-
-
-def steps_for(duration: float, control_dt: float) -> int:
-    """Number of control steps in ``duration`` [s]; a ParameterError unless
-    ``duration`` is finite, positive and at most MAX_STEPS steps."""
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ParameterError(f"duration={duration!r} must be a finite number > 0 (seconds)")
-    steps = max(1, int(round(duration / control_dt)))
-    if steps > MAX_STEPS:
-        raise ParameterError(f"duration={duration!r} s is {steps} control steps; at most "
-                             f"{MAX_STEPS} are allowed")
-    return steps
 
 
 def simulate(plant: Plant, controller: Controller, duration: float,

@@ -364,15 +364,12 @@ class RunSpec(_Config):
         set_(self, "impulse", _number("", "impulse", self.impulse))
         set_(self, "duration", _number("", "duration", self.duration, positive=True))
         set_(self, "seed", _integer("", "seed", self.seed, 0))
-        steps = self.steps
-        if steps > MAX_STEPS:
-            raise ParameterError(f"duration={self.duration!r} s is {steps} control steps; "
-                                 f"at most {MAX_STEPS} are allowed")
+        steps_for(self.duration, self.params.control_dt)
 
     @property
     def steps(self) -> int:
         """Control steps of the run (>= 1)."""
-        return max(1, int(round(self.duration / self.params.control_dt)))
+        return steps_for(self.duration, self.params.control_dt)
 
     def to_dict(self) -> dict[str, Any]:
         """Every field as plain JSON (config, data and params as tables)."""
@@ -423,6 +420,19 @@ class RunSpec(_Config):
             out.update({f"{table}.{k}": v for k, v in mine[table].items()
                         if v != base[table][k]})
         return out
+
+
+def steps_for(duration: float, control_dt: float) -> int:
+    """Number of control steps in ``duration`` [s] (>= 1); a ParameterError
+    unless ``duration`` is finite, positive and at most MAX_STEPS steps."""
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
+            or not math.isfinite(duration) or duration <= 0:
+        raise ParameterError(f"duration={duration!r} must be a finite number > 0 (seconds)")
+    steps = max(1, int(round(duration / control_dt)))
+    if steps > MAX_STEPS:
+        raise ParameterError(f"duration={duration!r} s is {steps} control steps; at most "
+                             f"{MAX_STEPS} are allowed")
+    return steps
 
 
 def canonical_json(data: Any) -> str:
