@@ -38,7 +38,7 @@ import numpy as np
 
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.plants.base import Measurement
+from mjsat.plants.base import Measurement, check_points
 
 #: Control periods per ``mujoco.rollout`` call: bounds the memory of the
 #: per-physics-step state output (B × chunk·substeps × nstate doubles).
@@ -119,18 +119,34 @@ class FEBatch:
     def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
               tip_rate=0.0) -> Measurement:
         """Restart every episode (scalars or (B,) arrays, as FEPlant.reset)."""
-        B = self.episodes
-        args = [_per_episode(v, B, name) for v, name in (
-            (hub_angle, "hub_angle"), (hub_rate, "hub_rate"),
-            (tip_deflection, "tip_deflection"), (tip_rate, "tip_rate"))]
-        X = np.empty((B, 3 * self._n))
-        for i, p in enumerate(self.params):
-            plant = self._plants[p]
-            plant.reset(*(float(a[i]) for a in args))
-            X[i] = plant.state
-        self._X = X
+        self._X = self._initial_states(np.arange(self.episodes), hub_angle, hub_rate,
+                                       tip_deflection, tip_rate)
         self._k = 0
         return self.measure()
+
+    def reset_episodes(self, episodes, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
+                       tip_rate=0.0) -> None:
+        """Restart only the episodes ``episodes`` (m indices) from the
+        given states (scalars or (m,) arrays, as FEPlant.reset); the others
+        go on.  :attr:`time` keeps counting from the last :meth:`reset`: a
+        caller that restarts episodes at different times counts their steps."""
+        rows = np.asarray(episodes, dtype=int).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
+            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in "
+                                 f"[0, {self.episodes})")
+        self._X[rows] = self._initial_states(rows, hub_angle, hub_rate, tip_deflection,
+                                             tip_rate)
+
+    def _initial_states(self, rows: np.ndarray, *state) -> np.ndarray:
+        """(m, 3n) FEPlant.reset states of the episodes ``rows``."""
+        args = [_per_episode(v, rows.size, name) for v, name in zip(
+            state, ("hub_angle", "hub_rate", "tip_deflection", "tip_rate"))]
+        X = np.empty((rows.size, 3 * self._n))
+        for j, i in enumerate(rows):
+            plant = self._plants[self.params[i]]
+            plant.reset(*(float(a[j]) for a in args))
+            X[j] = plant.state
+        return X
 
     @property
     def state(self) -> np.ndarray:
@@ -172,6 +188,20 @@ class FEBatch:
         self._X = X
         self._k += 1
         return self.measure()
+
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        """(B, n, 3) inertial positions [m] along each appendage, root
+        first (FEPlant.beam_points for every episode)."""
+        n = check_points(n)
+        out = np.empty((self.episodes, n, 3))
+        for p, plant in self._plants.items():
+            rows = [i for i, q in enumerate(self.params) if q == p]
+            xs = np.linspace(0.0, p.L, n)
+            y = self._X[rows, :self._n] @ plant.model.interpolation(xs).T
+            theta = self._X[rows, self._n - 1][:, None]
+            c, s = np.cos(theta), np.sin(theta)
+            out[rows] = np.stack([xs * c - y * s, xs * s + y * c, np.zeros_like(y)], axis=2)
+        return out
 
     def measure(self) -> Measurement:
         """The current measurements, each field a (B,) array (time a float)."""

@@ -123,3 +123,32 @@ def test_rollout_rejects_bad_input():
         batch.rollout_mujoco(models[0], X0, np.zeros((3, 5)), 10)
     with pytest.raises(ParameterError, match="finite"):
         batch.rollout_mujoco(models[0], X0, np.full((2, 5), np.inf), 10)
+
+
+def test_fe_batch_restarts_single_episodes_and_draws_their_beams():
+    """reset_episodes restarts only the given rows, as FEPlant.reset would
+    (then they step as fresh plants); beam_points equals each plant's."""
+    params = [Params(), Params(J=2 * Params().J), Params(), Params(rho=30.0)]
+    plants = [FEPlant(p) for p in params]
+    fb = batch.FEBatch(params)
+    fb.reset(tip_deflection=0.2)
+    for plant in plants:
+        plant.reset(tip_deflection=0.2)
+    for k in range(5):
+        fb.step(np.arange(4.0))
+        for i, plant in enumerate(plants):
+            plant.step(float(i))
+    fb.reset_episodes([1, 3], hub_rate=[0.01, -0.02], tip_rate=0.1)
+    plants[1].reset(hub_rate=0.01, tip_rate=0.1)
+    plants[3].reset(hub_rate=-0.02, tip_rate=0.1)
+    for _ in range(3):
+        meas = fb.step(1.0)
+        expected = [plant.step(1.0) for plant in plants]
+    for i, plant in enumerate(plants):
+        for name in FIELDS:
+            assert getattr(meas, name)[i] == pytest.approx(getattr(expected[i], name),
+                                                           rel=1e-11, abs=1e-13), name
+        np.testing.assert_allclose(fb.beam_points(9)[i], plant.beam_points(9), rtol=0,
+                                   atol=1e-13)
+    with pytest.raises(ParameterError, match="episodes"):
+        fb.reset_episodes([4])

@@ -383,3 +383,29 @@ def test_returns_command_prints_one_json_object(capsys):
     # At rest the error is −0.1 rad for all 20 steps: return 20·(1 − 10/C).
     assert rows["none"]["return"] == pytest.approx(20 * (1 - 10 / flexsat.COST_MARGIN))
     assert rows["pd"]["return"] == pytest.approx(20 - rows["pd"]["cost"] / flexsat.COST_MARGIN)
+
+
+def test_suite_modules_import_each_other_without_cycles():
+    """The backend interface sits below both physics modules: among the
+    modules of mjsat.suite no import (module or function level) closes a
+    cycle."""
+    import ast
+    import graphlib
+    import pathlib
+
+    folder = pathlib.Path(suite.__file__).parent
+    names = {path.stem for path in folder.glob("*.py") if path.stem != "__init__"}
+    graph = {}
+    for name in names:
+        tree = ast.parse((folder / f"{name}.py").read_text(encoding="utf-8"))
+        imported = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                imported.add(node.module.removeprefix("mjsat.suite."))
+                if node.module == "mjsat.suite":
+                    imported.update(alias.name for alias in node.names)
+            elif isinstance(node, ast.Import):
+                imported.update(a.name.removeprefix("mjsat.suite.") for a in node.names)
+        graph[name] = imported & names - {name}
+    assert graph["flexsat"] >= {"backend", "fe_env"} and "flexsat" not in graph["fe_env"]
+    tuple(graphlib.TopologicalSorter(graph).static_order())  # CycleError on a cycle

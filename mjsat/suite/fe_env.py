@@ -17,12 +17,12 @@ from dm_control.rl import control
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque
 from mjsat.plants.fe import FEPlant
-from mjsat.suite.flexsat import Accessors
+from mjsat.suite.backend import Accessors
 
 
 class FEPhysics(Accessors, control.Physics):
     """The FE plant behind the flexsat backend interface (see
-    :mod:`mjsat.suite.flexsat`) and dm_control's ``control.Physics``."""
+    :mod:`mjsat.suite.backend`) and dm_control's ``control.Physics``."""
 
     def __init__(self, params: Params | None = None) -> None:
         self.plant = FEPlant(params or Params())

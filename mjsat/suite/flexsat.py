@@ -6,16 +6,9 @@ accessors built on the generated MuJoCo model (:mod:`mjsat.mjcf`), tasks
 ``SUITE``, each returning a ``control.Environment``.  The same tasks run on
 the FE plant (:mod:`mjsat.suite.fe_env`) when ``environment_kwargs`` holds
 ``plant="fe"``: the task logic only talks to the physics through the small
-backend interface below, which both physics classes implement.
-
-Backend interface (what a task needs of a physics):
-
-- ``params``: the :class:`~mjsat.params.Params` the physics was built from;
-- ``measurement() -> Measurement``: what the sensors give now;
-- ``reset_state(hub_angle, hub_rate, tip_deflection, tip_rate)``: the
-  plant's initial state (called inside ``reset_context``);
-- ``apply(torque, disturbance)``: hold ``torque`` [N·m] and an optional
-  :class:`~mjsat.plants.base.Disturbance` over the next control period.
+backend interface of :mod:`mjsat.suite.backend`, which both physics classes
+implement.  The same tasks are Gymnasium environments too
+(:mod:`mjsat.suite.gym_env`).
 
 Tasks (all tagged ``benchmarking``; time limit 150 s = 3000 control steps of
 0.05 s unless ``time_limit`` is given):
@@ -78,9 +71,12 @@ from dm_env import specs
 import numpy as np
 
 from mjsat import metrics
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque
+from mjsat.scenarios import make_scenario, process_noise
+from mjsat.suite.backend import Accessors
+from mjsat.suite.fe_env import FEPhysics
 
 DOMAIN = "flexsat"
 PLANTS = ("mujoco", "fe")
@@ -103,6 +99,9 @@ STABILIZE_TIP_RATE = 0.15
 #: Track: |reference| is uniform in this range [rad], its sign is random.
 TRACK_REFERENCE_RANGE = (0.05, 0.15)
 
+#: The task names, as in ``SUITE``.
+TASKS = ("slew", "slew_heavy", "slew_noisy", "stabilize", "track")
+
 OBSERVATIONS = ("tip_angle", "hub_angle", "hub_rate", "tip_deflection",
                 "root_curvature", "root_curvature_rate", "reference")
 
@@ -118,41 +117,18 @@ def stage_cost(error: float, torque: float) -> float:
 
 def reward_from_cost(cost: float) -> float:
     """1 − cost / COST_MARGIN, clipped at 0, via ``rewards.tolerance``."""
-    return float(rewards.tolerance(math.sqrt(cost), bounds=(0.0, 0.0),
-                                   margin=math.sqrt(COST_MARGIN),
-                                   sigmoid="quadratic", value_at_margin=0.0))
+    return float(rewards_from_costs(cost))
+
+
+def rewards_from_costs(costs):
+    """:func:`reward_from_cost` of a stage cost or an array of them, by the
+    same arithmetic (the vector environment's rewards)."""
+    return rewards.tolerance(np.sqrt(costs), bounds=(0.0, 0.0),
+                             margin=math.sqrt(COST_MARGIN),
+                             sigmoid="quadratic", value_at_margin=0.0)
 
 
 # -- the physics --------------------------------------------------------------
-class Accessors:
-    """Named accessors shared by the MuJoCo and FE physics, read from
-    ``measurement()`` so that both report the same quantities the same way."""
-
-    def hub_angle(self) -> float:
-        """Hub angle θ [rad]."""
-        return self.measurement().hub_angle
-
-    def hub_rate(self) -> float:
-        """Hub rate θ_t [rad/s]."""
-        return self.measurement().hub_rate
-
-    def tip_angle(self) -> float:
-        """Angle of the hub-to-tip line in the inertial frame [rad]."""
-        return self.measurement().tip_angle
-
-    def tip_deflection(self) -> float:
-        """Elastic tip deflection y(L) in the hub frame [m]."""
-        return self.measurement().tip_deflection
-
-    def root_curvature(self) -> float:
-        """Root curvature y_xx(0) [1/m]."""
-        return self.measurement().root_curvature
-
-    def root_curvature_rate(self) -> float:
-        """Root curvature rate y_xxt(0) [1/(m·s)]."""
-        return self.measurement().root_curvature_rate
-
-
 class Physics(Accessors, mujoco.Physics):
     """The generated MuJoCo model with the flexsat accessors.
 
@@ -286,6 +262,11 @@ class Slew(base.Task):
         """The tip-angle reference of the current episode [rad]."""
         return self._reference
 
+    def set_random(self, random: Any) -> None:
+        """Draw every later random number from ``random`` (a seed, a
+        RandomState or a Generator, whose bit generator is then shared)."""
+        self._random = _random_state(random)
+
     @property
     def max_torque(self) -> float:
         """Torque at action ±1 [N·m]."""
@@ -326,9 +307,19 @@ class Slew(base.Task):
         return self._noise is not None
 
     @property
+    def noise(self) -> ScenarioNoise | None:
+        """The task's process noise, or None."""
+        return self._noise
+
+    @property
     def torque(self) -> float:
         """The torque [N·m] applied over the last step."""
         return self._torque
+
+    @property
+    def last_cost(self) -> float | None:
+        """The stage cost c_k of the last step (None before the first)."""
+        return self._last_cost
 
     def get_observation(self, physics) -> collections.OrderedDict:
         """OBSERVATIONS as fresh (1,) float64 arrays (the environment infers
@@ -398,13 +389,22 @@ class ScenarioNoise:
 
     def start(self, random: np.random.RandomState, params: Params):
         """An endless iterator of Disturbances for one episode."""
-        from mjsat.scenarios import process_noise
+        for stretch in self.stretches(random, params):
+            for hub_torque, beam_load in stretch:
+                yield Disturbance(float(hub_torque), float(beam_load))
 
-        steps = max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
+    def stretches(self, random: np.random.RandomState, params: Params):
+        """The same sequence as :meth:`start`, one (steps, 2) array (hub
+        torque [N·m], beam load [N/m]) per stretch.  Lazy, as ``start``: a
+        stretch's seed is drawn from ``random`` when it is first needed."""
+        steps = self.stretch_steps(params)
         while True:
             seed = int(random.randint(0, 2**31 - 1))
-            for hub_torque, beam_load in process_noise(steps, seed):
-                yield Disturbance(float(hub_torque), float(beam_load))
+            yield process_noise(steps, seed)
+
+    def stretch_steps(self, params: Params) -> int:
+        """Control steps of one stretch of noise (``duration`` long)."""
+        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
 
 
 # -- factories ----------------------------------------------------------------
@@ -420,7 +420,6 @@ def make_physics(plant: str, params: Params):
     if plant == "mujoco":
         return Physics.from_params(params)
     if plant == "fe":
-        from mjsat.suite.fe_env import FEPhysics
         return FEPhysics(params)
     raise ParameterError(f"unknown plant {plant!r}; valid choices: {', '.join(PLANTS)}")
 
@@ -445,10 +444,39 @@ def make_environment(task: Slew, params: Params | None, time_limit: float,
                                **kwargs)
 
 
+def make_task(name: str, time_limit: float = DEFAULT_TIME_LIMIT, random: Any = None,
+              params: Params | None = None) -> tuple[Slew, Params, Params]:
+    """The task ``name`` (one of TASKS) without a physics.
+
+    Returns:
+        (task, plant_params, nominal_params): the task, the parameters of
+        the plant it runs on and those a model-based controller is told
+        (both ``params``, default the paper's, except for ``slew_heavy``).
+    """
+    check_choice("task", name, TASKS)
+    if params is not None and not isinstance(params, Params):
+        raise ParameterError(f"params={params!r} must be an mjsat Params")
+    params = params or Params()
+    if name == "slew_heavy":
+        scenario = make_scenario("uncertainty", params)
+        return Slew(random=random), scenario.plant_params, scenario.assumed_params
+    if name == "slew_noisy":
+        task = Slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
+    else:
+        task = {"slew": Slew, "stabilize": Stabilize, "track": Track}[name](random=random)
+    return task, params, params
+
+
+def _environment(name, time_limit, random, params, environment_kwargs):
+    task, plant_params, nominal = make_task(name, time_limit, random, params)
+    return make_environment(task, plant_params, time_limit, environment_kwargs,
+                            nominal=nominal)
+
+
 @SUITE.add("benchmarking")
 def slew(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
     """The paper's task: tip angle from rest at 0 to 0.1 rad (deterministic)."""
-    return make_environment(Slew(random=random), params, time_limit, environment_kwargs)
+    return _environment("slew", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
@@ -456,11 +484,7 @@ def slew_heavy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
                environment_kwargs=None):
     """``slew`` with the appendage density ρ and the hub inertia J doubled
     (the plant of the paper's uncertainty scenario)."""
-    from mjsat.scenarios import make_scenario
-
-    scenario = make_scenario("uncertainty", params)
-    return make_environment(Slew(random=random), scenario.plant_params, time_limit,
-                            environment_kwargs, nominal=scenario.assumed_params)
+    return _environment("slew_heavy", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
@@ -468,18 +492,17 @@ def slew_noisy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
                environment_kwargs=None):
     """``slew`` under the ``noise`` scenario's process noise (one random
     realization per episode, from ``random``)."""
-    task = Slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
-    return make_environment(task, params, time_limit, environment_kwargs)
+    return _environment("slew_noisy", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
 def stabilize(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
               environment_kwargs=None):
     """Damp a random initial vibration and hold the tip at angle 0."""
-    return make_environment(Stabilize(random=random), params, time_limit, environment_kwargs)
+    return _environment("stabilize", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
 def track(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
     """Slew to a random reference per episode (|r| in 0.05–0.15 rad)."""
-    return make_environment(Track(random=random), params, time_limit, environment_kwargs)
+    return _environment("track", time_limit, random, params, environment_kwargs)

@@ -1,0 +1,46 @@
+"""The backend interface of the flexsat tasks: what a task needs of a physics.
+
+Both physics classes (``flexsat.Physics`` on MuJoCo, ``fe_env.FEPhysics`` on
+the FE plant) implement it, so the task logic is written once:
+
+- ``params``: the :class:`~mjsat.params.Params` the physics was built from;
+- ``measurement() -> Measurement``: what the sensors give now;
+- ``reset_state(hub_angle, hub_rate, tip_deflection, tip_rate)``: the
+  plant's initial state (called inside ``reset_context``);
+- ``apply(torque, disturbance)``: hold ``torque`` [N·m] and an optional
+  :class:`~mjsat.plants.base.Disturbance` over the next control period.
+
+:class:`Accessors` adds dm_control's named accessors on top of
+``measurement()``.
+"""
+
+from __future__ import annotations
+
+
+class Accessors:
+    """Named accessors shared by the MuJoCo and FE physics, read from
+    ``measurement()`` so that both report the same quantities the same way."""
+
+    def hub_angle(self) -> float:
+        """Hub angle θ [rad]."""
+        return self.measurement().hub_angle
+
+    def hub_rate(self) -> float:
+        """Hub rate θ_t [rad/s]."""
+        return self.measurement().hub_rate
+
+    def tip_angle(self) -> float:
+        """Angle of the hub-to-tip line in the inertial frame [rad]."""
+        return self.measurement().tip_angle
+
+    def tip_deflection(self) -> float:
+        """Elastic tip deflection y(L) in the hub frame [m]."""
+        return self.measurement().tip_deflection
+
+    def root_curvature(self) -> float:
+        """Root curvature y_xx(0) [1/m]."""
+        return self.measurement().root_curvature
+
+    def root_curvature_rate(self) -> float:
+        """Root curvature rate y_xxt(0) [1/(m·s)]."""
+        return self.measurement().root_curvature_rate
