@@ -8,6 +8,9 @@ Spacecraft" (PD, a Lyapunov boundary law, DeePC with SVD reduction).
 
 from mjsat.errors import DataError, MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
+from mjsat.registration import register_when_gymnasium_loads
+
+register_when_gymnasium_loads()
 
 __version__ = "0.1.0"
 

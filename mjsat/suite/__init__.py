@@ -8,7 +8,10 @@ env = suite.load("flexsat", "slew", environment_kwargs={"plant": "fe"})  # FE
 
 Modelled on ``dm_control.suite``: ``load``, ``ALL_TASKS``, ``BENCHMARKING``,
 ``TASKS_BY_DOMAIN``.  The domain and its conventions (action scaling,
-observations, reward) are documented in :mod:`mjsat.suite.flexsat`.
+observations, reward) are documented in :mod:`mjsat.suite.flexsat`.  The
+same tasks are Gymnasium environments (:mod:`mjsat.suite.gym_env`, batched
+on the FE plant in :mod:`mjsat.suite.gym_vector`; ids in
+:mod:`mjsat.registration`).
 """
 
 from __future__ import annotations

@@ -1,0 +1,198 @@
+"""The flexsat tasks as native Gymnasium environments, on either plant.
+
+```python
+import gymnasium, mjsat
+env = gymnasium.make("mjsat/FlexSat-Slew-v0")                 # MuJoCo
+env = gymnasium.make("mjsat/FlexSat-Slew-v0", backend="fe")   # FE
+obs, info = env.reset(seed=0)
+obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+```
+
+:class:`FlexSatEnv` drives the dm_control environment of the task
+(:mod:`mjsat.suite.flexsat`, with no time limit of its own), so dynamics,
+actions and rewards are the suite's:
+
+- Action: Box [−1, 1] of shape (1,), float64; hub torque a · 10 N·m,
+  clipped outside [−1, 1].
+- Observation: Box of shape (7,), float64, the suite's observations in the
+  order of ``flexsat.OBSERVATIONS`` (tip_angle, hub_angle, hub_rate,
+  tip_deflection, root_curvature, root_curvature_rate, reference), bounded
+  by :func:`observation_bounds`.
+- Reward: the suite's, 1 − c_k / 40 clipped at 0 (c_k the paper's stage
+  cost); ``info`` holds ``cost`` (c_k) and ``torque`` [N·m] of the step.
+- Episodes: truncated after 3000 steps (150 s) by the registration's
+  ``max_episode_steps`` (Gymnasium's TimeLimit); terminated when the run
+  diverges, i.e. when an observation leaves the observation box (the limits
+  below).  The terminal observation of a diverged run is clipped into the
+  box.  Within the limits an episode is the suite's episode, and so is its
+  return.
+- Seeding: ``reset(seed=...)`` seeds ``self.np_random``; the task draws its
+  random numbers (initial vibration, reference, noise seeds) from that
+  generator's bit generator, so a seed fixes the episode, and episodes
+  after a seeded reset continue its stream.
+- Rendering (``render_mode="rgb_array"``): the MuJoCo plant renders its
+  camera (``top`` or ``oblique``) offscreen (MUJOCO_GL=egl or osmesa); the FE
+  plant has no MuJoCo model, and draws the same ``top`` view in NumPy
+  (:mod:`mjsat.suite.render`), which needs no OpenGL.
+
+Observation limits (every one finite; beyond any of them the run has
+diverged and the episode terminates):
+
+===================  =====================  ==========================================
+observation          bound                  why
+===================  =====================  ==========================================
+tip_angle, hub_angle ±ANGLE_LIMIT (1e3 rad)  the divergence criterion of mjsat's
+                                            closed-loop runs
+hub_rate             ±RATE_LIMIT (1e4 rad/s) the MuJoCo plant's divergence criterion
+                                            on every joint velocity
+tip_deflection       ±L/2 [m]               far outside the small-deflection beam
+                                            theory both plants rest on
+root_curvature       ±1/l [1/m]             a bend of 1 rad over one element (or one
+                                            link's hinge), l = L / segments
+root_curvature_rate  ±RATE_LIMIT/l          that element bending at RATE_LIMIT
+reference            ±0.15 rad              the largest reference of any task, so
+                                            every task has the same space
+===================  =====================  ==========================================
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from mjsat.errors import ParameterError, check_choice
+from mjsat.params import Params
+from mjsat.plants.mujoco import VELOCITY_LIMIT
+from mjsat.suite import flexsat, load
+from mjsat.suite.render import check_size, top_view
+
+#: Tip- and hub-angle limit [rad] (closed-loop runs call this diverged).
+ANGLE_LIMIT = 1e3
+#: Hub-rate limit [rad/s] (the MuJoCo plant's joint-velocity criterion).
+RATE_LIMIT = VELOCITY_LIMIT
+#: Tip-deflection limit as a fraction of L [-].
+DEFLECTION_FRACTION = 0.5
+#: Bend of one element at the root-curvature limit [rad].
+ELEMENT_BEND = 1.0
+#: Reference limit [rad]: the largest |reference| of any task.
+REFERENCE_LIMIT = max(flexsat.SLEW_REFERENCE, flexsat.TRACK_REFERENCE_RANGE[1])
+#: Cameras by backend (the FE plant draws the top view only).
+CAMERAS = {"mujoco": ("top", "oblique"), "fe": ("top",)}
+#: Beam points drawn in an FE frame.
+RENDER_POINTS = 41
+
+
+def observation_bounds(params: Params) -> np.ndarray:
+    """The (7,) upper bounds of the observations (the lower are their
+    negatives) for a plant with ``params``, in the order of OBSERVATIONS."""
+    element = params.element_length
+    high = {"tip_angle": ANGLE_LIMIT, "hub_angle": ANGLE_LIMIT, "hub_rate": RATE_LIMIT,
+            "tip_deflection": DEFLECTION_FRACTION * params.L,
+            "root_curvature": ELEMENT_BEND / element,
+            "root_curvature_rate": RATE_LIMIT / element, "reference": REFERENCE_LIMIT}
+    return np.array([high[name] for name in flexsat.OBSERVATIONS], dtype=np.float64)
+
+
+def spaces_for(params: Params) -> tuple[spaces.Box, spaces.Box]:
+    """(observation space, action space) of one environment."""
+    high = observation_bounds(params)
+    return (spaces.Box(-high, high, dtype=np.float64),
+            spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64))
+
+
+def diverged(observation: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Whether an observation (or each row of a batch) lies outside ±high
+    (NaN counts as outside)."""
+    return ~np.all(np.abs(observation) <= high, axis=-1)
+
+
+def check_options(options: dict | None) -> None:
+    """Reset takes no options; a ParameterError names any given."""
+    if options:
+        raise ParameterError(f"reset options {sorted(options)!r} are not supported "
+                             "(the flexsat environments take none)")
+
+
+def check_render(render_mode: str | None, backend: str, camera: str) -> None:
+    """A ParameterError for an unknown render mode or camera."""
+    if render_mode is not None:
+        check_choice("render_mode", render_mode, FlexSatEnv.metadata["render_modes"])
+    check_choice(f"camera for backend {backend!r}", camera, CAMERAS[backend])
+
+
+class FlexSatEnv(gymnasium.Env):
+    """One flexsat task as a Gymnasium environment (module doc: spaces,
+    reward, termination, seeding, rendering).
+
+    Args:
+        task: One of ``flexsat.TASKS``.
+        backend: ``mujoco`` (default) or ``fe``.
+        params: Nominal :class:`Params` of the task (default the paper's).
+        render_mode: None or ``rgb_array``.
+        width, height: Frame size [px].
+        camera: ``top`` or (MuJoCo only) ``oblique``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(self, task: str = "slew", backend: str = "mujoco",
+                 params: Params | None = None, render_mode: str | None = None,
+                 width: int = 320, height: int = 240, camera: str = "top") -> None:
+        check_choice("task", task, flexsat.TASKS)
+        check_choice("backend", backend, flexsat.PLANTS)
+        check_render(render_mode, backend, camera)
+        self._size = check_size(width, height)
+        self.task_name, self.backend, self.render_mode, self._camera = (
+            task, backend, render_mode, camera)
+        self._env = load(flexsat.DOMAIN, task,
+                         task_kwargs={"time_limit": math.inf, "params": params},
+                         environment_kwargs={"plant": backend})
+        self.params = self._env.physics.params
+        self.observation_space, self.action_space = spaces_for(self.params)
+        self._high = self.observation_space.high
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
+        self._bound_random = None
+
+    @property
+    def dm_env(self):
+        """The dm_control environment this one drives."""
+        return self._env
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        check_options(options)
+        if self._bound_random is not self.np_random:
+            self._env.task.set_random(self.np_random)
+            self._bound_random = self.np_random
+        return self._observation(self._env.reset().observation), {}
+
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        time_step = self._env.step(action)
+        obs = self._observation(time_step.observation)
+        terminated = bool(diverged(obs, self._high))
+        if terminated:
+            obs = np.clip(obs, -self._high, self._high)
+        task = self._env.task
+        return (obs, float(time_step.reward), terminated, False,
+                {"cost": float(task.last_cost), "torque": float(task.torque)})
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (height, width, 3) of the current state, or None
+        without ``render_mode``."""
+        if self.render_mode is None:
+            return None
+        width, height = self._size
+        physics = self._env.physics
+        if self.backend == "mujoco":
+            return physics.render(height=height, width=width, camera_id=self._camera)
+        return top_view(physics.beam_points(RENDER_POINTS), self.params.L, width, height)
+
+    @staticmethod
+    def _observation(observation) -> np.ndarray:
+        return np.array([observation[name][0] for name in flexsat.OBSERVATIONS],
+                        dtype=np.float64)

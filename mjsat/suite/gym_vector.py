@@ -1,0 +1,242 @@
+"""Many flexsat episodes on the FE plant as one Gymnasium vector environment.
+
+```python
+import gymnasium, mjsat
+envs = gymnasium.make_vec("mjsat/FlexSat-Track-v0", num_envs=64,
+                          vectorization_mode="vector_entry_point", backend="fe")
+obs, info = envs.reset(seed=0)            # sub-environment i is seeded seed + i
+obs, rewards, terminated, truncated, info = envs.step(envs.action_space.sample())
+```
+
+:class:`FlexSatVectorEnv` steps its ``num_envs`` episodes together as rows
+of one :class:`~mjsat.batch.FEBatch` (one control period is one matrix
+product), and reproduces, row by row, ``num_envs`` single environments
+(:class:`~mjsat.suite.gym_env.FlexSatEnv`, ``backend="fe"``) in a
+``SyncVectorEnv`` with the same seeds and actions: observations, rewards,
+terminations, truncations, infos and autoresets (to the rounding of the
+matrix product, ~1e-12; tests/test_gym.py).  Each row owns a task object
+and a generator seeded as the single environment's, and draws the same
+numbers in the same order (reference, initial state, noise seeds).
+
+Autoreset: Gymnasium's default NEXT_STEP mode, as ``SyncVectorEnv``: the
+step after a row terminates or truncates resets that row (its action is
+ignored; reward 0, not terminated, not truncated, no info).  Truncation
+after ``max_episode_steps`` steps (``make_vec`` passes the registration's
+3000); ``reset(options={"reset_mask": mask})`` resets only the masked rows.
+
+Only the FE plant can be batched this way; ``backend="mujoco"`` is an error
+(make MuJoCo vector environments with ``vectorization_mode="sync"``).
+Rendering (``render_mode="rgb_array"``) gives one NumPy-drawn top view per
+row (:mod:`mjsat.suite.render`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from mjsat.batch import FEBatch
+from mjsat.errors import ParameterError, check_choice
+from mjsat.params import Params
+from mjsat.suite import flexsat
+from mjsat.suite.gym_env import RENDER_POINTS, check_options, check_render, diverged, spaces_for
+from mjsat.suite.render import check_size, top_view
+
+#: The state arguments of ``reset_state`` (and FEBatch.reset_episodes).
+_STATE = ("hub_angle", "hub_rate", "tip_deflection", "tip_rate")
+
+
+def _check_count(name: str, value: Any, allow_none: bool = False) -> int | None:
+    if allow_none and (value is None or value == -1):
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ParameterError(f"{name}={value!r} must be an integer >= 1"
+                             + (" or None" if allow_none else ""))
+    return int(value)
+
+
+class FlexSatVectorEnv(VectorEnv):
+    """``num_envs`` flexsat episodes of one task on the batched FE plant.
+
+    Args:
+        num_envs: Number of sub-environments (rows).
+        task: One of ``flexsat.TASKS``.
+        backend: ``fe`` (the only batched plant).
+        params: Nominal :class:`Params` of the task (default the paper's).
+        max_episode_steps: Steps after which a row is truncated; None (or
+            -1) for never.
+        render_mode: None or ``rgb_array``.
+        width, height: Frame size [px].
+        camera: ``top``.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"],
+                "render_fps": 20}
+
+    def __init__(self, num_envs: int = 1, task: str = "slew", backend: str = "fe",
+                 params: Params | None = None, max_episode_steps: int | None = None,
+                 render_mode: str | None = None, width: int = 320, height: int = 240,
+                 camera: str = "top") -> None:
+        check_choice("backend", backend, flexsat.PLANTS)
+        if backend != "fe":
+            raise ParameterError(f"backend={backend!r}: the vector entry point batches the FE "
+                                 "plant only; use backend='fe', or make_vec(..., "
+                                 "vectorization_mode='sync') for MuJoCo")
+        check_render(render_mode, backend, camera)
+        self.num_envs = _check_count("num_envs", num_envs)
+        self.max_episode_steps = _check_count("max_episode_steps", max_episode_steps, True)
+        self.render_mode, self._size = render_mode, check_size(width, height)
+        built = [flexsat.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
+        self._tasks = [t for t, _, _ in built]
+        self.params = built[0][1]
+        self._batch = FEBatch(self.params, self.num_envs)
+        self.single_observation_space, self.single_action_space = spaces_for(self.params)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
+        self._high = self.single_observation_space.high
+        self._max_torque = self._tasks[0].max_torque
+        self._noisy = self._tasks[0].noisy
+        n = self.num_envs
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._reference = np.zeros(n)
+        self._tip = np.zeros(n)           # unclipped tip angle of each row's state [rad]
+        self._obs = np.zeros((n, len(flexsat.OBSERVATIONS)))
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        # Process noise: each row's current stretch (steps, 2) and position in it.
+        noise = self._tasks[0].noise
+        steps = noise.stretch_steps(self.params) if self._noisy else 0
+        self._stretch_iters: list = [None] * n
+        self._stretches = np.zeros((n, steps, 2))
+        self._cursor = np.full(n, steps, dtype=np.int64)
+
+    # -- reset ----------------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        """Reset every row (or those of ``options["reset_mask"]``); ``seed``
+        an int (row i gets seed + i), a list of per-row seeds, or None."""
+        seeds = self._seeds(seed)
+        options = dict(options or {})
+        mask = self._reset_mask(options.pop("reset_mask", None))
+        check_options(options)
+        rows = np.flatnonzero(mask)
+        self._reset_rows(rows, seeds)
+        self._autoreset[rows] = False
+        return self._obs.copy(), {}
+
+    def _seeds(self, seed) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ParameterError(f"{len(seeds)} seeds given for num_envs={self.num_envs}")
+        return seeds
+
+    def _reset_mask(self, mask) -> np.ndarray:
+        if mask is None:
+            return np.ones(self.num_envs, dtype=bool)
+        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
+                and mask.shape == (self.num_envs,) and mask.any()):
+            raise ParameterError(f"reset_mask={mask!r} must be a bool array of shape "
+                                 f"({self.num_envs},) with at least one True")
+        return mask
+
+    def _reset_rows(self, rows: np.ndarray, seeds: list[int | None]) -> None:
+        """Start a new episode in ``rows``, drawing as FlexSatEnv.reset does."""
+        states = {name: np.zeros(rows.size) for name in _STATE}
+        for j, i in enumerate(rows):
+            task = self._tasks[i]
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(seeds[i])
+                task.set_random(self._rngs[i])
+            # Slew.initialize_episode's order: reference, state, noise.
+            self._reference[i] = task.episode_reference()
+            for name, value in task.initial_state().items():
+                states[name][j] = value
+            if self._noisy:
+                self._stretch_iters[i] = task.noise.stretches(task.random, self.params)
+        self._cursor[rows] = self._stretches.shape[1]   # drawn at the first step
+        self._batch.reset_episodes(rows, **states)
+        self._elapsed[rows] = 0
+        obs = self._observe(self._batch.measure())
+        self._obs[rows] = obs[rows]
+        self._tip[rows] = obs[rows, 0]
+
+    # -- step -----------------------------------------------------------
+    def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        stepping = ~self._autoreset
+        everyone = bool(stepping.all())
+        torque = self._torques(actions, None if everyone else stepping)
+        cost = flexsat.stage_cost(self._tip - self._reference, torque)
+        rewards = flexsat.rewards_from_costs(cost)
+        if not everyone:
+            cost, rewards = np.where(stepping, cost, 0.0), np.where(stepping, rewards, 0.0)
+        hub, load = self._noise(stepping) if self._noisy else (None, None)
+        obs = self._observe(self._batch.step(torque, hub, load))
+        self._tip = obs[:, 0].copy()
+        terminated = stepping & diverged(obs, self._high)
+        if terminated.any():
+            obs[terminated] = np.clip(obs[terminated], -self._high, self._high)
+        self._elapsed += stepping
+        truncated = np.zeros(self.num_envs, dtype=bool) if self.max_episode_steps is None \
+            else stepping & (self._elapsed >= self.max_episode_steps)
+        self._obs = obs
+        if not everyone:
+            self._reset_rows(np.flatnonzero(~stepping), [None] * self.num_envs)
+        info = {} if not stepping.any() else {
+            "cost": cost, "_cost": stepping, "torque": torque, "_torque": stepping.copy()}
+        self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, info
+
+    def _torques(self, actions, stepping: np.ndarray | None) -> np.ndarray:
+        """Hub torques [N·m]: actions clipped to [−1, 1] and scaled, as the
+        task's ``before_step``; 0 in the rows not ``stepping`` (None: all
+        step)."""
+        a = np.asarray(actions, dtype=float)
+        if a.size != self.num_envs:
+            raise ParameterError(f"actions of shape {a.shape} must hold one value per "
+                                 f"sub-environment ({self.num_envs}, 1)")
+        a = a.reshape(self.num_envs)
+        if stepping is not None:
+            a = np.where(stepping, a, 0.0)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            raise ParameterError(f"actions of sub-environments {np.flatnonzero(bad)[:5].tolist()}"
+                                 " must be finite")
+        return np.clip(a, -1.0, 1.0) * self._max_torque
+
+    def _noise(self, stepping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """This step's (hub torque, beam load) per row, 0 where not stepping;
+        a row whose stretch is used up (or new) draws the next one, lazily,
+        as ScenarioNoise.start does."""
+        due = np.flatnonzero(stepping & (self._cursor >= self._stretches.shape[1]))
+        for i in due:
+            self._stretches[i] = next(self._stretch_iters[i])
+            self._cursor[i] = 0
+        rows = np.flatnonzero(stepping)
+        d = np.zeros((self.num_envs, 2))
+        d[rows] = self._stretches[rows, self._cursor[rows]]
+        self._cursor[rows] += 1
+        return d[:, 0], d[:, 1]
+
+    def _observe(self, m) -> np.ndarray:
+        """(num_envs, 7) observations from the batch's measurement ``m``."""
+        return np.stack([self._reference if name == "reference" else getattr(m, name)
+                         for name in flexsat.OBSERVATIONS], axis=1)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One RGB frame per row (FlexSatEnv.render of the FE plant), or
+        None without ``render_mode``."""
+        if self.render_mode is None:
+            return None
+        width, height = self._size
+        points = self._batch.beam_points(RENDER_POINTS)
+        return tuple(top_view(p, self.params.L, width, height) for p in points)

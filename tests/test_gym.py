@@ -1,0 +1,400 @@
+"""The flexsat tasks as Gymnasium environments, single and batched.
+
+Independent references: Gymnasium's own env checker; the dm_control suite
+environment seeded with the same generator (equal step by step); random
+draws recomputed from a fresh generator with the same seed; the analytic
+return of a zero-torque slew; the FE plant driven by the study's noise
+model; MuJoCo's renderer for the NumPy-drawn FE frames; and, for the vector
+environment, Gymnasium's SyncVectorEnv of single environments (the
+step-by-step version of the batched path).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import warnings
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # no display: never GLFW
+
+import gymnasium
+import numpy as np
+import pytest
+import scipy.ndimage
+from gymnasium.utils import seeding
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+import mjsat
+from mjsat import metrics, suite
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+from mjsat.plants.base import Disturbance
+from mjsat.plants.fe import FEPlant
+from mjsat.registration import GYM_IDS, MAX_EPISODE_STEPS
+from mjsat.scenarios import process_noise
+from mjsat.suite import flexsat, gym_env
+from tests.support import OTHER_PARAMS
+
+TASKS = list(GYM_IDS)
+BACKENDS = ["fe", "mujoco"]
+#: A light, soft plant whose tip passes L/2 within a few steps of full torque.
+DIVERGING = Params(EI=2.0, J=1.0, rho=2.0)
+
+
+def make(task, backend="fe", **kwargs):
+    return gymnasium.make(GYM_IDS[task], backend=backend, **kwargs)
+
+
+def rollout(env, actions, seed):
+    """(observations, rewards, terminated, truncated) of one episode."""
+    obs, _ = env.reset(seed=seed)
+    out = [(obs, None, False, False)]
+    for a in actions:
+        obs, reward, terminated, truncated, _ = env.step(np.array([a]))
+        out.append((obs, reward, terminated, truncated))
+        if terminated or truncated:
+            break
+    return out
+
+
+# -- registration ------------------------------------------------------------------
+def test_ids_are_registered_with_the_suite_episode_length():
+    assert set(GYM_IDS) == set(flexsat.TASKS)
+    assert MAX_EPISODE_STEPS == round(flexsat.DEFAULT_TIME_LIMIT / Params().control_dt)
+    for task, env_id in GYM_IDS.items():
+        spec = gymnasium.spec(env_id)
+        assert env_id.startswith("mjsat/FlexSat-")
+        assert spec.max_episode_steps == 3000 and spec.kwargs == {"task": task}
+        assert spec.vector_entry_point is not None
+
+
+@pytest.mark.parametrize("first", ["mjsat", "gymnasium"])
+def test_import_mjsat_registers_in_either_order_without_heavy_imports(first):
+    """``import mjsat`` loads none of numpy, gymnasium, mujoco, dm_control
+    (the CLI sets BLAS threads before numpy loads); the ids appear in
+    gymnasium's registry whichever is imported first."""
+    heavy = "('numpy', 'gymnasium', 'mujoco', 'dm_control')"
+    code = (
+        "import sys\n"
+        + ("import mjsat\n"
+           f"heavy = [m for m in {heavy} if m in sys.modules]\n"
+           "assert not heavy, heavy\n"
+           "import gymnasium\n" if first == "mjsat" else "import gymnasium, mjsat\n")
+        + "ids = sorted(k for k in gymnasium.registry if k.startswith('mjsat/'))\n"
+        "assert 'mujoco' not in sys.modules and 'dm_control' not in sys.modules\n"
+        "print(','.join(ids))\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=False, timeout=120,
+                            cwd=os.path.dirname(os.path.dirname(mjsat.__file__)))
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().split(",") == sorted(GYM_IDS.values())
+
+
+# -- the single environment ----------------------------------------------------------
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("task", TASKS)
+def test_gymnasium_env_checker_passes_without_warnings(task, backend):
+    env = make(task, backend, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+
+
+@pytest.mark.parametrize("params", [Params()] + OTHER_PARAMS)
+def test_spaces_are_the_documented_bounds(params):
+    env = make("track", params=params).unwrapped
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float64)
+    space = env.observation_space
+    assert space.dtype == np.float64 and space.shape == (len(flexsat.OBSERVATIONS),)
+    l = params.L / params.segments
+    expected = {"tip_angle": 1e3, "hub_angle": 1e3, "hub_rate": 1e4,
+                "tip_deflection": params.L / 2, "root_curvature": 1 / l,
+                "root_curvature_rate": 1e4 / l, "reference": 0.15}
+    np.testing.assert_allclose(space.high, [expected[n] for n in flexsat.OBSERVATIONS],
+                               rtol=1e-15)
+    np.testing.assert_array_equal(space.low, -space.high)
+    assert env.metadata["render_fps"] == pytest.approx(1 / params.control_dt)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("task", TASKS)
+def test_episode_equals_the_suite_episode_with_the_same_generator(task, backend):
+    """reset(seed=s) seeds np_random; the task draws from it: the suite
+    environment given that generator yields the same episode exactly."""
+    actions = np.random.default_rng(3).uniform(-1.2, 1.2, 12)
+    steps = rollout(make(task, backend), actions, seed=11)
+    reference = suite.load("flexsat", task,
+                           task_kwargs={"random": seeding.np_random(11)[0], "time_limit": 10.0},
+                           environment_kwargs={"plant": backend})
+    expected = [reference.reset()] + [reference.step([a]) for a in actions]
+    for (obs, reward, terminated, truncated), ts in zip(steps, expected, strict=True):
+        np.testing.assert_array_equal(
+            obs, [ts.observation[name][0] for name in flexsat.OBSERVATIONS])
+        assert reward == ts.reward and not terminated and not truncated
+
+
+@pytest.mark.parametrize("task", ["stabilize", "track"])
+def test_seeded_reset_draws_from_np_random(task):
+    """Initial vibration and reference of two consecutive episodes after
+    reset(seed) are the next draws of np_random(seed)'s bit generator."""
+    env = make(task)
+    first = env.reset(seed=21)[0]
+    second = env.reset()[0]
+    draws = np.random.RandomState(seeding.np_random(21)[0].bit_generator)
+    index = flexsat.OBSERVATIONS.index
+    for obs in (first, second):
+        if task == "stabilize":
+            delta = draws.uniform(-flexsat.STABILIZE_TIP_DEFLECTION,
+                                  flexsat.STABILIZE_TIP_DEFLECTION)
+            draws.uniform(-flexsat.STABILIZE_TIP_RATE, flexsat.STABILIZE_TIP_RATE)
+            assert obs[index("tip_deflection")] == pytest.approx(delta, rel=1e-12)
+            assert obs[index("reference")] == 0.0
+        else:
+            magnitude = draws.uniform(*flexsat.TRACK_REFERENCE_RANGE)
+            sign = 1.0 if draws.rand() < 0.5 else -1.0
+            assert obs[index("reference")] == sign * magnitude
+    assert not np.array_equal(first, second)
+    np.testing.assert_array_equal(env.reset(seed=21)[0], first)
+
+
+def test_noisy_slew_applies_the_noise_seeded_from_np_random():
+    env = make("slew_noisy")
+    steps = rollout(env, np.zeros(30), seed=4)
+    draws = np.random.RandomState(seeding.np_random(4)[0].bit_generator)
+    noise_seed = draws.randint(0, 2**31 - 1)
+    plant = FEPlant(Params())
+    expected = [plant.step(0.0, Disturbance(*row)).tip_angle
+                for row in process_noise(30, int(noise_seed))]
+    got = [obs[flexsat.OBSERVATIONS.index("tip_angle")] for obs, *_ in steps[1:]]
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_full_zero_torque_slew_truncates_at_3000_with_the_analytic_return():
+    """Zero torque leaves the tip at 0 with reference 0.1 rad: every step
+    costs Q · 0.01, so the return is 3000 (1 − Q · 0.01 / COST_MARGIN)."""
+    steps = rollout(make("slew"), np.zeros(4000), seed=0)
+    assert len(steps) == 3001
+    assert [s[3] for s in steps[1:]] == [False] * 2999 + [True]
+    assert not any(s[2] for s in steps)
+    total = sum(s[1] for s in steps[1:])
+    assert total == pytest.approx(3000 * (1 - metrics.COST_Q * 0.01 / flexsat.COST_MARGIN),
+                                  rel=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_divergence_terminates_with_the_observation_clipped_into_the_box(backend):
+    """Full torque on a light, soft plant: the step whose tip deflection
+    passes L/2 (per the suite's unclipped observation) terminates; the
+    steps before it are the suite's; the terminal observation is clipped."""
+    env = make("slew", backend, params=DIVERGING)
+    reference = suite.load("flexsat", "slew", task_kwargs={"params": DIVERGING},
+                           environment_kwargs={"plant": backend})
+    env.reset(seed=0)
+    reference.reset()
+    high = env.observation_space.high
+    for k in range(100):
+        obs, reward, terminated, truncated, info = env.step(np.array([1.0]))
+        ts = reference.step([1.0])
+        raw = np.array([ts.observation[name][0] for name in flexsat.OBSERVATIONS])
+        outside = np.abs(raw) > high
+        assert terminated == outside.any() and not truncated and reward == ts.reward
+        assert info["torque"] == 10.0 and info["cost"] == reference.task.last_cost
+        if terminated:
+            break
+    assert terminated and k > 0
+    np.testing.assert_array_equal(obs, np.clip(raw, -high, high))
+    assert obs in env.observation_space
+
+
+def test_info_holds_the_stage_cost_of_the_step():
+    env = make("track")
+    obs, _ = env.reset(seed=2)
+    _, reward, _, _, info = env.step(np.array([0.3]))
+    error = obs[0] - obs[flexsat.OBSERVATIONS.index("reference")]
+    assert info["cost"] == pytest.approx(metrics.COST_Q * error**2 + metrics.COST_R * 3.0**2,
+                                         rel=1e-14)
+    assert info["torque"] == pytest.approx(3.0, rel=1e-15)
+    assert reward == pytest.approx(1 - info["cost"] / flexsat.COST_MARGIN, rel=1e-14)
+
+
+def _lit(frame):
+    return frame.max(axis=2) > 40
+
+
+def test_fe_frames_match_mujoco_frames():
+    """The NumPy-drawn FE top view and MuJoCo's top camera show the same
+    appendage: every lit pixel of one lies within 3 px of a lit pixel of
+    the other (a deflected, rotated state)."""
+    frames = []
+    for backend in BACKENDS:
+        env = make("stabilize", backend, render_mode="rgb_array", width=200, height=150)
+        env.reset(seed=3)
+        for _ in range(40):
+            env.step(np.array([1.0]))
+        frames.append(env.render())
+    for frame in frames:
+        assert frame.shape == (150, 200, 3) and frame.dtype == np.uint8
+    a, b = (_lit(f) for f in frames)
+    assert a.sum() > 50 and b.sum() > 50
+    for one, other in ((a, b), (b, a)):
+        distance = scipy.ndimage.distance_transform_edt(~other)
+        assert distance[one].max() <= 3.0
+
+
+def test_render_without_render_mode_is_none():
+    env = make("slew")
+    env.reset(seed=0)
+    assert env.render() is None
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"backend": "ode"}, ["'ode'", "fe", "mujoco"]),
+    ({"task": "swingup"}, ["'swingup'", "slew", "track"]),
+    ({"render_mode": "human"}, ["'human'", "rgb_array"]),
+    ({"backend": "fe", "camera": "oblique"}, ["'oblique'", "top"]),
+    ({"width": 0}, ["width=0"]),
+])
+def test_bad_arguments_are_rejected_naming_the_value(kwargs, words):
+    with pytest.raises(ParameterError) as info:
+        gym_env.FlexSatEnv(**kwargs)
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_bad_actions_and_options_are_rejected():
+    env = make("slew").unwrapped
+    with pytest.raises(ParameterError, match="options"):
+        env.reset(options={"state": 1})
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match="finite"):
+        env.step(np.array([np.nan]))
+
+
+# -- the vector environment ------------------------------------------------------------
+def make_pair(task, num_envs, **kwargs):
+    vector = gymnasium.make_vec(GYM_IDS[task], num_envs=num_envs,
+                                vectorization_mode="vector_entry_point", backend="fe", **kwargs)
+    sync = gymnasium.make_vec(GYM_IDS[task], num_envs=num_envs, vectorization_mode="sync",
+                              backend="fe", **kwargs)
+    return vector, sync
+
+
+def assert_same_step(got, expected, tol=1e-9):
+    obs, rewards, terminated, truncated, info = got
+    obs_s, rewards_s, terminated_s, truncated_s, info_s = expected
+    np.testing.assert_allclose(obs, obs_s, rtol=tol, atol=tol)
+    np.testing.assert_allclose(rewards, rewards_s, rtol=tol, atol=tol)
+    np.testing.assert_array_equal(terminated, terminated_s)
+    np.testing.assert_array_equal(truncated, truncated_s)
+    assert info.keys() == info_s.keys()
+    for key in info:
+        assert info[key].dtype == info_s[key].dtype, key
+        np.testing.assert_allclose(info[key], info_s[key], rtol=tol, atol=tol)
+
+
+def run_pair(vector, sync, actions, seed):
+    """Step both in lockstep; returns the numbers of terminations,
+    truncations and autoresets."""
+    obs_v, info_v = vector.reset(seed=seed)
+    obs_s, info_s = sync.reset(seed=seed)
+    np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
+    assert info_v == info_s == {}
+    counts = np.zeros(3, dtype=int)
+    pending = np.zeros(vector.num_envs, dtype=bool)
+    for a in actions:
+        got, expected = vector.step(a), sync.step(a)
+        assert_same_step(got, expected)
+        counts += [got[2].sum(), got[3].sum(), pending.sum()]
+        pending = got[2] | got[3]
+    return tuple(counts)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_vector_env_equals_64_single_envs_over_several_episodes(task):
+    """Same seed, same actions (some beyond ±1): the batched environment
+    gives what SyncVectorEnv of 64 FlexSatEnvs gives, autoresets included,
+    over more than two episodes per row."""
+    vector, sync = make_pair(task, 64, max_episode_steps=9)
+    actions = np.random.default_rng(5).uniform(-1.3, 1.3, (25, 64, 1))
+    assert run_pair(vector, sync, actions, seed=100) == (0, 2 * 64, 2 * 64)
+
+
+def test_vector_env_equals_single_envs_when_rows_diverge_at_different_steps():
+    vector, sync = make_pair("stabilize", 64, max_episode_steps=12, params=DIVERGING)
+    actions = np.sign(np.random.default_rng(6).uniform(-1, 1, (40, 64, 1))) * \
+        np.random.default_rng(7).uniform(0.5, 1.0, (40, 64, 1))
+    terminated, truncated, resets = run_pair(vector, sync, actions, seed=1)
+    assert terminated >= 20 and truncated >= 20 and resets >= terminated + truncated - 64
+
+
+def test_vector_env_partial_reset_and_seed_lists_match_sync():
+    vector, sync = make_pair("track", 8, max_episode_steps=50)
+    seeds = [3, None, 5, 7, None, 1, 2, 9]
+    mask = np.array([True, False, True, True, False, False, True, True])
+    actions = np.random.default_rng(8).uniform(-1, 1, (6, 8, 1))
+    vector.reset(seed=0)
+    sync.reset(seed=0)
+    for a in actions[:3]:
+        assert_same_step(vector.step(a), sync.step(a))
+    options = {"reset_mask": mask}
+    obs_v, _ = vector.reset(seed=seeds, options=dict(options))
+    obs_s, _ = sync.reset(seed=seeds, options=dict(options))
+    np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
+    for a in actions[3:]:
+        assert_same_step(vector.step(a), sync.step(a))
+
+
+def test_vector_env_spaces_metadata_and_default_episode_length():
+    envs = gymnasium.make_vec(GYM_IDS["slew"], num_envs=3,
+                              vectorization_mode="vector_entry_point", backend="fe")
+    single = make("slew").unwrapped
+    assert envs.num_envs == 3 and envs.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert envs.single_observation_space == single.observation_space
+    assert envs.single_action_space == single.action_space
+    assert envs.observation_space == batch_space(single.observation_space, 3)
+    assert envs.action_space == batch_space(single.action_space, 3)
+    assert envs.unwrapped.max_episode_steps == MAX_EPISODE_STEPS
+    envs.reset(seed=0)
+    truncated = [envs.step(np.zeros((3, 1)))[3] for _ in range(MAX_EPISODE_STEPS)]
+    assert not np.any(truncated[:-1]) and np.all(truncated[-1])
+
+
+def test_vector_env_frames_are_the_single_env_frames():
+    vector = gymnasium.make_vec(GYM_IDS["stabilize"], num_envs=2,
+                                vectorization_mode="vector_entry_point", backend="fe",
+                                render_mode="rgb_array", width=120, height=90)
+    vector.reset(seed=4)
+    for _ in range(10):
+        vector.step(np.full((2, 1), 0.7))
+    frames = vector.render()
+    for i, frame in enumerate(frames):
+        single = make("stabilize", render_mode="rgb_array", width=120, height=90)
+        single.reset(seed=4 + i)
+        for _ in range(10):
+            single.step(np.array([0.7]))
+        assert np.mean(np.any(frame != single.render(), axis=2)) < 0.002
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"backend": "mujoco"}, ["'mujoco'", "vectorization_mode='sync'"]),
+    ({"num_envs": 0}, ["num_envs=0"]),
+    ({"max_episode_steps": 0}, ["max_episode_steps=0"]),
+])
+def test_vector_env_rejects_bad_arguments(kwargs, words):
+    with pytest.raises(ParameterError) as info:
+        gymnasium.make_vec(GYM_IDS["slew"], vectorization_mode="vector_entry_point",
+                           **{"num_envs": 2, "backend": "fe", **kwargs})
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_vector_env_rejects_non_finite_actions_of_stepping_rows():
+    envs = gymnasium.make_vec(GYM_IDS["slew"], num_envs=2,
+                              vectorization_mode="vector_entry_point", backend="fe")
+    envs.reset(seed=0)
+    with pytest.raises(ParameterError, match=r"sub-environments \[1\]"):
+        envs.step(np.array([[0.0], [math.inf]]))
