@@ -4,7 +4,8 @@ Entry points are strings, so registering imports neither MuJoCo nor
 dm_control; ``gymnasium.make`` imports :mod:`mjsat.suite.gym_env` (one
 environment, ``backend="mujoco"`` or ``"fe"``) and ``gymnasium.make_vec``
 with ``vectorization_mode="vector_entry_point"`` imports
-:mod:`mjsat.suite.gym_vector` (many FE episodes as one matrix product).
+:mod:`mjsat.suite.gym_vector` (many FE episodes as one matrix product; for
+MuJoCo, which cannot be batched so, a SyncVectorEnv).
 
 ``import mjsat`` does not import gymnasium either, because gymnasium imports
 NumPy and the ``mjsat`` command must set the BLAS thread count before NumPy
@@ -30,7 +31,7 @@ GYM_IDS = {
 #: Episode length [control steps]: the suite's 150 s at the 0.05 s control period.
 MAX_EPISODE_STEPS = 3000
 ENTRY_POINT = "mjsat.suite.gym_env:FlexSatEnv"
-VECTOR_ENTRY_POINT = "mjsat.suite.gym_vector:FlexSatVectorEnv"
+VECTOR_ENTRY_POINT = "mjsat.suite.gym_vector:make_vector_env"
 
 
 def register_gym_envs() -> None:

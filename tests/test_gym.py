@@ -379,10 +379,24 @@ def test_vector_env_frames_are_the_single_env_frames():
         assert np.mean(np.any(frame != single.render(), axis=2)) < 0.002
 
 
+def test_vector_entry_point_falls_back_to_sync_for_mujoco():
+    """Without backend (MuJoCo, as for make) the vector entry point gives
+    SyncVectorEnv of MuJoCo environments, equal to the sync mode's."""
+    envs = gymnasium.make_vec(GYM_IDS["track"], num_envs=2, max_episode_steps=3)
+    assert isinstance(envs, gymnasium.vector.SyncVectorEnv)
+    assert [e.unwrapped.backend for e in envs.envs] == ["mujoco", "mujoco"]
+    sync = gymnasium.make_vec(GYM_IDS["track"], num_envs=2, max_episode_steps=3,
+                              vectorization_mode="sync")
+    actions = np.random.default_rng(9).uniform(-1, 1, (7, 2, 1))
+    terminated, truncated, resets = run_pair(envs, sync, actions, seed=3)
+    assert (terminated, truncated, resets) == (0, 4, 2)
+
+
 @pytest.mark.parametrize("kwargs, words", [
-    ({"backend": "mujoco"}, ["'mujoco'", "vectorization_mode='sync'"]),
+    ({"backend": "ode"}, ["'ode'", "fe", "mujoco"]),
     ({"num_envs": 0}, ["num_envs=0"]),
     ({"max_episode_steps": 0}, ["max_episode_steps=0"]),
+    ({"backend": "mujoco", "max_episode_steps": 0}, ["max_episode_steps=0"]),
 ])
 def test_vector_env_rejects_bad_arguments(kwargs, words):
     with pytest.raises(ParameterError) as info:

@@ -24,9 +24,11 @@ ignored; reward 0, not terminated, not truncated, no info).  Truncation
 after ``max_episode_steps`` steps (``make_vec`` passes the registration's
 3000); ``reset(options={"reset_mask": mask})`` resets only the masked rows.
 
-Only the FE plant can be batched this way; ``backend="mujoco"`` is an error
-(make MuJoCo vector environments with ``vectorization_mode="sync"``).
-Rendering (``render_mode="rgb_array"``) gives one NumPy-drawn top view per
+Only the FE plant can be batched this way.  The ids' vector entry point is
+:func:`make_vector_env`: for ``backend="fe"`` this class; for ``mujoco``
+(the default backend, as for ``gymnasium.make``) it falls back to the
+``SyncVectorEnv`` of single environments that ``vectorization_mode="sync"``
+gives.  Rendering (``render_mode="rgb_array"``) gives one NumPy-drawn top view per
 row (:mod:`mjsat.suite.render`).
 """
 
@@ -37,14 +39,16 @@ from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
+from gymnasium.wrappers import TimeLimit
 
 from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.suite import flexsat
-from mjsat.suite.gym_env import RENDER_POINTS, check_options, check_render, diverged, spaces_for
+from mjsat.suite.gym_env import (
+    RENDER_POINTS, FlexSatEnv, check_options, check_render, diverged, spaces_for)
 from mjsat.suite.render import check_size, top_view
 
 #: The state arguments of ``reset_state`` (and FEBatch.reset_episodes).
@@ -60,13 +64,39 @@ def _check_count(name: str, value: Any, allow_none: bool = False) -> int | None:
     return int(value)
 
 
+def make_vector_env(num_envs: int = 1, backend: str = "mujoco",
+                    max_episode_steps: int | None = None, **kwargs: Any) -> VectorEnv:
+    """The vector entry point of the mjsat ids (``gymnasium.make_vec``).
+
+    Args:
+        num_envs: Number of sub-environments.
+        backend: ``fe``: a :class:`FlexSatVectorEnv`; ``mujoco``: a
+            ``SyncVectorEnv`` of ``num_envs`` :class:`FlexSatEnv` (MuJoCo
+            cannot be batched as a matrix product), each under a TimeLimit
+            of ``max_episode_steps``.
+        max_episode_steps: Truncation length [steps]; None (or -1): never.
+        **kwargs: The other arguments of either class (task, params,
+            render_mode, width, height, camera).
+    """
+    check_choice("backend", backend, flexsat.PLANTS)
+    if backend == "fe":
+        return FlexSatVectorEnv(num_envs, max_episode_steps=max_episode_steps, **kwargs)
+    count = _check_count("num_envs", num_envs)
+    steps = _check_count("max_episode_steps", max_episode_steps, True)
+
+    def single():
+        env = FlexSatEnv(backend=backend, **kwargs)
+        return env if steps is None else TimeLimit(env, steps)
+
+    return SyncVectorEnv([single] * count)
+
+
 class FlexSatVectorEnv(VectorEnv):
     """``num_envs`` flexsat episodes of one task on the batched FE plant.
 
     Args:
         num_envs: Number of sub-environments (rows).
         task: One of ``flexsat.TASKS``.
-        backend: ``fe`` (the only batched plant).
         params: Nominal :class:`Params` of the task (default the paper's).
         max_episode_steps: Steps after which a row is truncated; None (or
             -1) for never.
@@ -78,16 +108,10 @@ class FlexSatVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"],
                 "render_fps": 20}
 
-    def __init__(self, num_envs: int = 1, task: str = "slew", backend: str = "fe",
-                 params: Params | None = None, max_episode_steps: int | None = None,
-                 render_mode: str | None = None, width: int = 320, height: int = 240,
-                 camera: str = "top") -> None:
-        check_choice("backend", backend, flexsat.PLANTS)
-        if backend != "fe":
-            raise ParameterError(f"backend={backend!r}: the vector entry point batches the FE "
-                                 "plant only; use backend='fe', or make_vec(..., "
-                                 "vectorization_mode='sync') for MuJoCo")
-        check_render(render_mode, backend, camera)
+    def __init__(self, num_envs: int = 1, task: str = "slew", params: Params | None = None,
+                 max_episode_steps: int | None = None, render_mode: str | None = None,
+                 width: int = 320, height: int = 240, camera: str = "top") -> None:
+        check_render(render_mode, "fe", camera)
         self.num_envs = _check_count("num_envs", num_envs)
         self.max_episode_steps = _check_count("max_episode_steps", max_episode_steps, True)
         self.render_mode, self._size = render_mode, check_size(width, height)
