@@ -16,10 +16,16 @@ the FE plant) implement it, so the task logic is written once:
 
 from __future__ import annotations
 
+from mjsat.plants.base import Measurement
+
 
 class Accessors:
     """Named accessors shared by the MuJoCo and FE physics, read from
     ``measurement()`` so that both report the same quantities the same way."""
+
+    def measurement(self) -> Measurement:
+        """What the sensors give now (each physics implements it)."""
+        raise NotImplementedError
 
     def hub_angle(self) -> float:
         """Hub angle θ [rad]."""

@@ -109,9 +109,9 @@ SUITE = containers.TaggedTasks()
 
 
 # -- the reward ---------------------------------------------------------------
-def stage_cost(error: float, torque: float) -> float:
+def stage_cost(error, torque):
     """The paper's stage cost Q e² + R τ² for tip-angle error e [rad] and
-    torque τ [N·m]."""
+    torque τ [N·m] (floats, or arrays elementwise)."""
     return metrics.COST_Q * error**2 + metrics.COST_R * torque**2
 
 

@@ -155,7 +155,7 @@ class FlexSatEnv(gymnasium.Env):
         self.observation_space, self.action_space = spaces_for(self.params)
         self._high = self.observation_space.high
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
-        self._bound_random = None
+        self._bound_random: np.random.Generator | None = None
 
     @property
     def dm_env(self):

@@ -55,12 +55,18 @@ from mjsat.suite.render import check_size, top_view
 _STATE = ("hub_angle", "hub_rate", "tip_deflection", "tip_rate")
 
 
-def _check_count(name: str, value: Any, allow_none: bool = False) -> int | None:
-    if allow_none and (value is None or value == -1):
+def _check_count(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ParameterError(f"{name}={value!r} must be an integer >= 1")
+    return int(value)
+
+
+def _check_steps(value: Any) -> int | None:
+    """max_episode_steps: None (or -1, as gymnasium.make) for no limit."""
+    if value is None or (isinstance(value, int) and value == -1):
         return None
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ParameterError(f"{name}={value!r} must be an integer >= 1"
-                             + (" or None" if allow_none else ""))
+        raise ParameterError(f"max_episode_steps={value!r} must be an integer >= 1 or None")
     return int(value)
 
 
@@ -82,7 +88,7 @@ def make_vector_env(num_envs: int = 1, backend: str = "mujoco",
     if backend == "fe":
         return FlexSatVectorEnv(num_envs, max_episode_steps=max_episode_steps, **kwargs)
     count = _check_count("num_envs", num_envs)
-    steps = _check_count("max_episode_steps", max_episode_steps, True)
+    steps = _check_steps(max_episode_steps)
 
     def single():
         env = FlexSatEnv(backend=backend, **kwargs)
@@ -113,7 +119,7 @@ class FlexSatVectorEnv(VectorEnv):
                  width: int = 320, height: int = 240, camera: str = "top") -> None:
         check_render(render_mode, "fe", camera)
         self.num_envs = _check_count("num_envs", num_envs)
-        self.max_episode_steps = _check_count("max_episode_steps", max_episode_steps, True)
+        self.max_episode_steps = _check_steps(max_episode_steps)
         self.render_mode, self._size = render_mode, check_size(width, height)
         built = [flexsat.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
         self._tasks = [t for t, _, _ in built]
@@ -125,7 +131,6 @@ class FlexSatVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
         self._high = self.single_observation_space.high
         self._max_torque = self._tasks[0].max_torque
-        self._noisy = self._tasks[0].noisy
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._reference = np.zeros(n)
@@ -135,7 +140,8 @@ class FlexSatVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=bool)
         # Process noise: each row's current stretch (steps, 2) and position in it.
         noise = self._tasks[0].noise
-        steps = noise.stretch_steps(self.params) if self._noisy else 0
+        self._noisy = noise is not None
+        steps = 0 if noise is None else noise.stretch_steps(self.params)
         self._stretch_iters: list = [None] * n
         self._stretches = np.zeros((n, steps, 2))
         self._cursor = np.full(n, steps, dtype=np.int64)
