@@ -38,21 +38,22 @@ actions and rewards are the suite's:
 Observation limits (every one finite; beyond any of them the run has
 diverged and the episode terminates):
 
-===================  =====================  ==========================================
-observation          bound                  why
-===================  =====================  ==========================================
-tip_angle, hub_angle ±ANGLE_LIMIT (1e3 rad)  the divergence criterion of mjsat's
-                                            closed-loop runs
-hub_rate             ±RATE_LIMIT (1e4 rad/s) the MuJoCo plant's divergence criterion
-                                            on every joint velocity
-tip_deflection       ±L/2 [m]               far outside the small-deflection beam
-                                            theory both plants rest on
-root_curvature       ±1/l [1/m]             a bend of 1 rad over one element (or one
-                                            link's hinge), l = L / segments
-root_curvature_rate  ±RATE_LIMIT/l          that element bending at RATE_LIMIT
-reference            ±0.15 rad              the largest reference of any task, so
-                                            every task has the same space
-===================  =====================  ==========================================
+====================  =======================  ==========================================
+observation           bound                    why
+====================  =======================  ==========================================
+tip_angle, hub_angle  ±ANGLE_LIMIT (1e3 rad)   the divergence criterion of mjsat's
+                                               closed-loop runs
+hub_rate              ±RATE_LIMIT (1e4 rad/s)  the MuJoCo plant's divergence criterion
+                                               on every joint velocity
+tip_deflection        ±L/2 [m]                 far outside the small-deflection beam
+                                               theory both plants rest on
+root_curvature        ±1/l [1/m]               a bend of 1 rad over one element (or one
+                                               link's hinge), l = L / segments
+root_curvature_rate   ±RATE_LIMIT/l            that element bending at RATE_LIMIT
+                      [1/(m·s)]
+reference             ±0.15 rad                the largest reference of any task, so
+                                               every task has the same space
+====================  =======================  ==========================================
 """
 
 from __future__ import annotations
