@@ -105,6 +105,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("figures", parents=[common], help="PNG figures of the paper's kind")
     p.add_argument("directory", metavar="DIR", help="folder for the PNG files")
+
+    p = sub.add_parser("sweep", parents=[common], help="a study of many episodes",
+                       usage="mjsat sweep SPEC.toml --out DIR [--engine local|ray] "
+                             "[--workers N] [--address ADDR] [--json]\n"
+                             "       mjsat sweep summary|export|figures DIR [-o PATH] "
+                             "[--json]")
+    p.add_argument("target", metavar="SPEC.toml|summary|export|figures",
+                   help="a sweep spec file to run, or what to read from a sweep's folder")
+    p.add_argument("directory", nargs="?", metavar="DIR",
+                   help="the sweep's folder (summary, export, figures)")
+    p.add_argument("--out", metavar="DIR", help="folder of the results store (created)")
+    p.add_argument("--engine", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray tasks")
+    p.add_argument("--workers", type=_positive_int, help="worker processes (default: CPUs)")
+    p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
+    p.add_argument("-o", "--output", metavar="PATH",
+                   help="export: FILE.csv or FILE.parquet; figures: folder (default DIR)")
     return parser
 
 
@@ -250,6 +267,16 @@ def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     return {"files": figures.make_figures(args.directory, params=params)}
 
 
+def _cmd_sweep(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat.sweep import command
+    return command.command(args, params)
+
+
+def _print_sweep(result: dict[str, Any]) -> None:
+    from mjsat.sweep import command
+    command.show(result)
+
+
 COMMANDS = {
     "modes": (_cmd_modes, _print_modes),
     "run": (_cmd_run, _print_mapping),
@@ -258,6 +285,7 @@ COMMANDS = {
     "table": (_cmd_table, _print_table),
     "mjcf": (_cmd_mjcf, lambda r: print(f"wrote {r['path']}")),
     "figures": (_cmd_figures, lambda r: print("\n".join(f"wrote {f}" for f in r["files"]))),
+    "sweep": (_cmd_sweep, _print_sweep),
 }
 
 

@@ -1,0 +1,125 @@
+"""One episode in a worker process: a RunSpec in, a row of numbers out.
+
+Workers never touch the store: they return a plain dict (the metrics, not
+the trajectory, so a study of thousands of episodes stays small) and the
+driver writes it.  A diverged run (:class:`mjsat.errors.SimulationError`) is
+a ``diverged`` row and any other exception an ``error`` row with its
+message; only a worker process that dies loses its episode (the engines
+retry it).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+from typing import Any
+
+from mjsat import experiment
+from mjsat import metrics as scores
+from mjsat.control.lyapunov import LyapunovGains
+from mjsat.errors import SimulationError
+from mjsat.spec import RunSpec
+
+#: One BLAS/OpenMP thread per worker: several workers share the cores, and
+#: the same thread count in every engine keeps summation order, hence the
+#: last bits of every row, the same.
+THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+#: Fault injection for the tests: a folder; a worker given an episode whose
+#: key names a file there exits at once (os._exit), as a worker killed
+#: mid-episode would.  It deletes the file first, so the retry runs, unless
+#: the file says ``always``.
+FAULT_ENV = "MJSAT_SWEEP_FAULT_DIR"
+
+STATUSES = ("ok", "diverged", "error")
+
+
+def worker_env() -> dict[str, str]:
+    """Environment variables every worker process gets."""
+    env = dict(THREAD_ENV)
+    if os.environ.get(FAULT_ENV):
+        env[FAULT_ENV] = os.environ[FAULT_ENV]
+    return env
+
+
+def run_episode(key: str, spec_json: str) -> dict[str, Any]:
+    """Run the episode ``spec_json`` (RunSpec JSON whose key is ``key``);
+    returns its row: ``key``, ``status``, ``message``, ``metrics``,
+    ``diagnostics``, ``wall_time`` [s] and ``worker`` (host:pid)."""
+    _inject_fault(key)
+    start = time.perf_counter()
+    metrics: dict[str, Any] = {}
+    diagnostics: dict[str, Any] = {}
+    status, message = "ok", None
+    try:
+        spec = RunSpec.from_json(spec_json)
+        if spec.key != key:
+            raise RuntimeError(f"spec key {spec.key} != {key}: driver and worker run "
+                               "different versions of mjsat")
+        metrics, diagnostics = execute(spec)
+    except SimulationError as exc:
+        status, message = "diverged", str(exc)
+    except Exception as exc:  # noqa: BLE001 - any failure is the episode's row
+        status, message = "error", f"{type(exc).__name__}: {exc}"
+    return {"key": key, "status": status, "message": message,
+            "metrics": plain(metrics), "diagnostics": plain(diagnostics),
+            "wall_time": time.perf_counter() - start,
+            "worker": f"{socket.gethostname()}:{os.getpid()}"}
+
+
+def execute(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(metrics, diagnostics) of the run ``spec``.
+
+    Adapter to ``experiment.run``'s keyword form until ``run(spec)`` lands;
+    the whole translation from a RunSpec is here.
+    """
+    options = spec.config.to_dict()
+    if spec.controller == "lyapunov":
+        gains = LyapunovGains(**{k: options.pop(k) for k in ("a1", "a2", "k1", "k2")})
+        options["gains"] = gains
+    if options.get("torque_bounds") is not None:
+        options["torque_bounds"] = tuple(options["torque_bounds"])
+    data = spec.data.to_dict()
+    data_from = data.pop("source")
+    data["angles"], data["dwell"] = tuple(data["angles"]), tuple(data["dwell"])
+    start = time.perf_counter()
+    traj = experiment.run(plant=spec.plant, controller=spec.controller,
+                          scenario=spec.scenario, params=spec.params,
+                          reference=spec.reference, duration=spec.duration,
+                          impulse=spec.impulse, seed=spec.seed, preset=spec.preset,
+                          options=options, data_from=data_from, data_options=data)
+    diagnostics = {"wall_time": time.perf_counter() - start}
+    for name in ("solver_failures",):
+        if name in traj.settings:
+            diagnostics[name] = traj.settings[name]
+    return scores.summary(traj), diagnostics
+
+
+def plain(values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` with numpy scalars as Python numbers and non-finite floats
+    as None (the store and ``--json`` hold strict JSON)."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        if hasattr(value, "item") and not isinstance(value, (list, dict)):
+            value = value.item()
+        if isinstance(value, float) and not math.isfinite(value):
+            value = None
+        out[name] = value
+    return out
+
+
+def _inject_fault(key: str) -> None:
+    folder = os.environ.get(FAULT_ENV)
+    if not folder:
+        return
+    path = os.path.join(folder, key)
+    try:
+        with open(path) as handle:
+            always = handle.read().strip() == "always"
+        if not always:
+            os.unlink(path)
+    except FileNotFoundError:
+        return
+    os._exit(1)
