@@ -153,7 +153,7 @@ def test_rows_are_the_runs_and_local_equals_ray_bit_for_bit(pairs, ray_cluster, 
     # every row is exactly what the run gives in this process
     for e in specfile.load(spec).episodes:
         metrics, _ = worker.execute(e.spec)
-        assert rows[e.key] == ("ok", worker.plain(metrics))
+        assert rows[e.key] == ("ok", metrics)
     on_ray = driver.run_sweep(spec, str(tmp_path / "ray"), engine="ray", workers=2,
                               progress=False)
     assert on_ray["ran"] == 9

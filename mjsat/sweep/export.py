@@ -63,7 +63,7 @@ def records_of(rows: list[dict[str, Any]], swept: list[str]) -> list[dict[str, A
             if name not in record:
                 record[name] = spec_value(spec, name)
         record.update(row["metrics"])
-        record.update({f"diagnostics.{k}": v for k, v in row["diagnostics"].items()})
+        record.update(_flat(row["diagnostics"], "diagnostics."))
         record.update({k: row[k] for k in ("wall_time", "worker", "finished")})
         record["spec"] = canonical_json(spec)
         records.append(record)
@@ -80,6 +80,17 @@ def spec_value(spec: dict[str, Any], name: str) -> Any:
     else:
         value = spec["params"].get(name, spec.get(name))
     return json.dumps(value) if isinstance(value, (list, dict)) else value
+
+
+def _flat(values: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """Nested dicts as dotted names, lists as JSON text (one value per cell)."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{name}."))
+        else:
+            out[prefix + name] = json.dumps(value) if isinstance(value, list) else value
+    return out
 
 
 def _columns(records: list[dict[str, Any]]) -> list[str]:

@@ -17,8 +17,6 @@ import time
 from typing import Any
 
 from mjsat import experiment
-from mjsat import metrics as scores
-from mjsat.control.lyapunov import LyapunovGains
 from mjsat.errors import SimulationError
 from mjsat.spec import RunSpec
 
@@ -64,50 +62,30 @@ def run_episode(key: str, spec_json: str) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 - any failure is the episode's row
         status, message = "error", f"{type(exc).__name__}: {exc}"
     return {"key": key, "status": status, "message": message,
-            "metrics": plain(metrics), "diagnostics": plain(diagnostics),
+            "metrics": metrics, "diagnostics": diagnostics,
             "wall_time": time.perf_counter() - start,
             "worker": f"{socket.gethostname()}:{os.getpid()}"}
 
 
 def execute(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(metrics, diagnostics) of the run ``spec``.
-
-    Adapter to ``experiment.run``'s keyword form until ``run(spec)`` lands;
-    the whole translation from a RunSpec is here.
-    """
-    options = spec.config.to_dict()
-    if spec.controller == "lyapunov":
-        gains = LyapunovGains(**{k: options.pop(k) for k in ("a1", "a2", "k1", "k2")})
-        options["gains"] = gains
-    if options.get("torque_bounds") is not None:
-        options["torque_bounds"] = tuple(options["torque_bounds"])
-    data = spec.data.to_dict()
-    data_from = data.pop("source")
-    data["angles"], data["dwell"] = tuple(data["angles"]), tuple(data["dwell"])
-    start = time.perf_counter()
-    traj = experiment.run(plant=spec.plant, controller=spec.controller,
-                          scenario=spec.scenario, params=spec.params,
-                          reference=spec.reference, duration=spec.duration,
-                          impulse=spec.impulse, seed=spec.seed, preset=spec.preset,
-                          options=options, data_from=data_from, data_options=data)
-    diagnostics = {"wall_time": time.perf_counter() - start}
-    for name in ("solver_failures",):
-        if name in traj.settings:
-            diagnostics[name] = traj.settings[name]
-    return scores.summary(traj), diagnostics
+    """(metrics, diagnostics) of the run ``spec``, as plain JSON values;
+    the trajectory is dropped here."""
+    result = experiment.run(spec)
+    return plain(result.metrics), plain(result.diagnostics)
 
 
-def plain(values: dict[str, Any]) -> dict[str, Any]:
-    """``values`` with numpy scalars as Python numbers and non-finite floats
-    as None (the store and ``--json`` hold strict JSON)."""
-    out: dict[str, Any] = {}
-    for name, value in values.items():
-        if hasattr(value, "item") and not isinstance(value, (list, dict)):
-            value = value.item()
-        if isinstance(value, float) and not math.isfinite(value):
-            value = None
-        out[name] = value
-    return out
+def plain(value: Any) -> Any:
+    """``value`` as strict JSON values: numpy scalars and arrays as Python
+    numbers and lists, tuples as lists, non-finite floats as None."""
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if hasattr(value, "tolist"):
+        return plain(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _inject_fault(key: str) -> None:
