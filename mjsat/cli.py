@@ -1,4 +1,4 @@
-"""The ``mjsat`` command (see DESIGN.md's command-line contract).
+"""The ``mjsat`` command.
 
 Every command takes ``--param NAME=VALUE`` (repeatable) and ``--json``.  Bad
 input exits with status 2 and one line on stderr naming the value; a run that
@@ -18,6 +18,11 @@ from typing import Any, Sequence
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.spec import DATA_SOURCES, DEFAULT_PRESET, PRESETS, SCENARIOS, RunSpec, make_spec
+
+
+# Each command imports what it needs inside its function: rerun (1.1 s to
+# import here), dm_control (1.3 s) and mujoco (0.3 s) load only for the
+# commands that use them, so `mjsat modes` or a bad flag answers at once.
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,22 +59,8 @@ def _add_preset(parser: argparse.ArgumentParser, default: str | None = DEFAULT_P
                              f"default {DEFAULT_PRESET}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every command."""
-    common = _Parser(add_help=False)
-    common.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter (repeatable), e.g. --param J=800")
-    common.add_argument("--json", action="store_true",
-                        help="print one JSON object on stdout and nothing else")
-    parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
-                     "FE and MuJoCo plants, Lyapunov and DeePC control.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    p = sub.add_parser("modes", parents=[common], help="natural frequencies")
-    p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
-    p.add_argument("--count", type=_positive_int, default=4,
-                   help="number of flexible modes (default 4)")
-
+def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat run``: flags for every RunSpec field a user sets by hand."""
     p = sub.add_parser("run", parents=[common], help="one closed-loop run")
     p.add_argument("--spec", metavar="F.json", action="append", default=[],
                    help="a run spec file (mjsat run --json's 'spec'); flags given "
@@ -89,14 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save", metavar="F.npz", help="save the trajectory")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
-    p = sub.add_parser("score", parents=[common],
-                       help="metrics of a trajectory saved by 'mjsat run --save'")
-    p.add_argument("trajectory", metavar="F.npz", help="a saved trajectory")
-    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording of it")
 
-    p = sub.add_parser("validate", parents=[common], help="FE vs MuJoCo vs analytic")
-    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
-
+def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat table``: the plants and scenarios of Table I."""
     p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
     p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
     p.add_argument("--scenarios", default=",".join(SCENARIOS),
@@ -105,12 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
-    p = sub.add_parser("mjcf", parents=[common], help="write the generated MJCF")
-    p.add_argument("-o", "--output", metavar="PATH", help="output file (default: assets/)")
 
-    p = sub.add_parser("figures", parents=[common], help="PNG figures of the paper's kind")
-    p.add_argument("directory", metavar="DIR", help="folder for the PNG files")
-
+def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat sweep SPEC.toml --out DIR`` and ``mjsat sweep summary|export|figures DIR``."""
     p = sub.add_parser("sweep", parents=[common], help="a study of many episodes",
                        usage="mjsat sweep SPEC.toml --out DIR [--engine local|ray] "
                              "[--workers N] [--address ADDR] [--json]\n"
@@ -127,6 +110,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
     p.add_argument("-o", "--output", metavar="PATH",
                    help="export: FILE.csv or FILE.parquet; figures: folder (default DIR)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    common = _Parser(add_help=False)
+    common.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter (repeatable), e.g. --param J=800")
+    common.add_argument("--json", action="store_true",
+                        help="print one JSON object on stdout and nothing else")
+    parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
+                     "FE and MuJoCo plants, Lyapunov and DeePC control.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("modes", parents=[common], help="natural frequencies")
+    p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
+    p.add_argument("--count", type=_positive_int, default=4,
+                   help="number of flexible modes (default 4)")
+
+    _add_run_parser(sub, common)
+
+    p = sub.add_parser("score", parents=[common],
+                       help="metrics of a trajectory saved by 'mjsat run --save'")
+    p.add_argument("trajectory", metavar="F.npz", help="a saved trajectory")
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording of it")
+
+    p = sub.add_parser("validate", parents=[common], help="FE vs MuJoCo vs analytic")
+    p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
+
+    _add_table_parser(sub, common)
+
+    p = sub.add_parser("mjcf", parents=[common], help="write the generated MJCF")
+    p.add_argument("-o", "--output", metavar="PATH", help="output file (default: assets/)")
+
+    p = sub.add_parser("figures", parents=[common], help="PNG figures of the paper's kind")
+    p.add_argument("directory", metavar="DIR", help="folder for the PNG files")
+
+    p = sub.add_parser("linearize", parents=[common],
+                       help="the plant's discrete linear model (A, B, C, D) at control_dt")
+    p.add_argument("--plant", default="fe", help="fe or mujoco")
+
+    _add_sweep_parser(sub, common)
     return parser
 
 
@@ -298,6 +322,32 @@ def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     return {"files": figures.make_figures(args.directory, params=params)}
 
 
+def _cmd_linearize(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import linearize, modal
+    model = linearize.linearize(args.plant, params)
+    omega = model.frequencies()[:4]
+    return model.to_dict() | {
+        "substeps": model.substeps, "unit_eigenvalues": model.unit_eigenvalues(),
+        "omega": omega.tolist(),
+        "omega_analytic": modal.frequencies(params, omega.size).tolist()}
+
+
+def _print_linearize(result: dict[str, Any]) -> None:
+    states, outputs = result["states"], result["outputs"]
+    print(f"linear model of the {result['plant']} plant: x[k+1] = A x[k] + B tau[k], "
+          f"y[k] = C x[k] + D tau[k]")
+    print(f"  states   {len(states)} ({states[0]} ... {states[-1]})")
+    print("  input    hub torque tau [N·m], held over each period")
+    print(f"  outputs  {len(outputs)} ({', '.join(outputs)})")
+    steps = result["substeps"]
+    print(f"  dt       {result['dt']:g} s ({steps} integrator step{'s' * (steps > 1)} a period)")
+    print(f"  rigid rotation: {result['unit_eigenvalues']} eigenvalues at 1")
+    print("  flexible modes from the eigenvalues of one integrator step h, |log(lambda)|/h:")
+    print("  mode  omega [rad/s]  analytic [rad/s]  difference")
+    for i, (w, a) in enumerate(zip(result["omega"], result["omega_analytic"]), 1):
+        print(f"  {i:4d}  {w:13.6f}  {a:16.6f}  {100 * (w / a - 1):+9.3f} %")
+
+
 def _cmd_sweep(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat.sweep import command
     return command.command(args, params)
@@ -316,6 +366,7 @@ COMMANDS = {
     "table": (_cmd_table, _print_table),
     "mjcf": (_cmd_mjcf, lambda r: print(f"wrote {r['path']}")),
     "figures": (_cmd_figures, lambda r: print("\n".join(f"wrote {f}" for f in r["files"]))),
+    "linearize": (_cmd_linearize, _print_linearize),
     "sweep": (_cmd_sweep, _print_sweep),
 }
 
