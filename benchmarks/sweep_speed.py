@@ -1,7 +1,7 @@
 """Sweep throughput: the local engine on 1 and 2 workers, Ray against local,
 and the driver's own cost per episode.
 
-    python benchmarks/sweep_speed.py [--episodes N] [--duration D] [--trivial M]
+    python benchmarks/sweep_speed.py [--episodes N] [--duration D] [--trivial M] [--repeats R]
 
 prints one JSON object, everything under the key ``sweep``:
 
@@ -9,7 +9,8 @@ prints one JSON object, everything under the key ``sweep``:
   (distinct plants from a Latin hypercube over EI and J); ``episodes_per_s``
   is the steady rate, (N - 1) / (time of the last row - time of the first),
   so that starting the workers is left out; ``wall_s`` is the whole sweep,
-  and for Ray ``startup_s`` is ``ray.init`` alone.
+  and for Ray ``startup_s`` is ``ray.init`` alone.  Each engine runs R times,
+  interleaved; the best run is reported, with every rate beside it.
 - ``speedup_2_vs_1`` (target >= 1.8) and ``ray_vs_local`` (target >= 0.9).
 - ``driver``: M trivially short episodes (one control step).
   ``store_ms_per_episode`` is the driver alone (an engine that returns
@@ -40,10 +41,10 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from mjsat.sweep import driver, specfile  # noqa: E402
-from mjsat.sweep.local import LocalEngine  # noqa: E402
-from mjsat.sweep.rayengine import RayEngine  # noqa: E402
-from mjsat.sweep.store import Store  # noqa: E402
+from mjsat.sweep import driver, specfile
+from mjsat.sweep.local import LocalEngine
+from mjsat.sweep.rayengine import RayEngine
+from mjsat.sweep.store import Store
 
 STUDY = """
 [base]
@@ -100,14 +101,25 @@ def timed_sweep(engine, spec: str, out: str) -> dict:
     return {"episodes": n, "episodes_per_s": rate, "wall_s": wall}
 
 
-def throughput(folder: str, episodes: int, duration: float) -> dict:
+def throughput(folder: str, episodes: int, duration: float, repeats: int) -> dict:
+    """Each engine ``repeats`` times, interleaved (the machine's load drifts);
+    the best rate of each, and every rate."""
     spec = spec_file(folder, "fe", controller="lyapunov", duration=duration,
                      samples=episodes)
-    out = {"local_1": timed_sweep(LocalEngine(1), spec, os.path.join(folder, "l1")),
-           "local_2": timed_sweep(LocalEngine(2), spec, os.path.join(folder, "l2"))}
-    ray = RayEngine(2)
-    out["ray_2"] = timed_sweep(ray, spec, os.path.join(folder, "r2"))
-    out["ray_2"]["startup_s"] = ray.startup
+    engines = {"local_1": lambda: LocalEngine(1), "local_2": lambda: LocalEngine(2),
+               "ray_2": lambda: RayEngine(2)}
+    runs: dict[str, list[dict]] = {name: [] for name in engines}
+    for repeat in range(repeats):
+        for name, make in engines.items():
+            engine = make()
+            run = timed_sweep(engine, spec, os.path.join(folder, f"{name}_{repeat}"))
+            if name.startswith("ray"):
+                run["startup_s"] = engine.startup
+            runs[name].append(run)
+    out: dict = {}
+    for name, results in runs.items():
+        best = max(results, key=lambda r: r["episodes_per_s"])
+        out[name] = {**best, "all_episodes_per_s": [r["episodes_per_s"] for r in results]}
     out["speedup_2_vs_1"] = out["local_2"]["episodes_per_s"] / out["local_1"]["episodes_per_s"]
     out["ray_vs_local"] = out["ray_2"]["episodes_per_s"] / out["local_2"]["episodes_per_s"]
     return out
@@ -137,15 +149,16 @@ def overhead(folder: str, episodes: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=200, help="FE episodes per engine")
-    parser.add_argument("--duration", type=float, default=30.0, help="episode length [s]")
+    parser.add_argument("--duration", type=float, default=150.0, help="episode length [s]")
     parser.add_argument("--trivial", type=int, default=1000, help="one-step episodes")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each engine")
     args = parser.parse_args()
     load_start = os.getloadavg()
     with tempfile.TemporaryDirectory() as folder:
         result = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
                   "load_average_start": load_start,
                   "duration_s": args.duration,
-                  **throughput(folder, args.episodes, args.duration),
+                  **throughput(folder, args.episodes, args.duration, args.repeats),
                   "driver": overhead(folder, args.trivial),
                   "load_average_end": os.getloadavg()}
     result["targets"] = {"speedup_2_vs_1": 1.8, "ray_vs_local": 0.9,

@@ -168,7 +168,7 @@ def test_rerun_recomputes_nothing(pairs):
 
 
 def test_store_refuses_another_study_but_not_a_new_comment(pairs, tmp_path, capsys):
-    spec, local, _ = pairs
+    local = pairs[1]
     other = write(tmp_path, STUDY.replace("seed = 7", "seed = 8"), "other.toml")
     assert cli.main(["sweep", other, "--out", str(local)]) == 2
     assert "another study" in capsys.readouterr().err
@@ -260,7 +260,7 @@ def test_cli_ray_engine_starts_its_own_cluster_and_keeps_stdout_json(pairs, tmp_
     out = tmp_path / "ray"
     proc = subprocess.run([sys.executable, "-m", "mjsat", "sweep", spec, "--out", str(out),
                            "--engine", "ray", "--workers", "2", "--json"],
-                          capture_output=True, text=True, timeout=300,
+                          check=False, capture_output=True, text=True, timeout=300,
                           env={**os.environ, worker.FAULT_ENV: str(faults)})
     assert proc.returncode == 0, proc.stderr
     # Ray reports the killed workers, on stderr: stdout is the JSON object alone

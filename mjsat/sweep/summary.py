@@ -123,8 +123,8 @@ def win_rate(rows: Iterable[dict[str, Any]], challenger: str, baseline: str
 def format_summary(result: dict[str, Any]) -> str:
     """The summary as a few lines of text."""
     lines = [f"sweep {result['sweep']}: {result['episodes']} episodes ({result['store']})",
-             f"{'controller':<10} {'runs':>5} {'ok':>5} {'div':>4} {'err':>4} "
-             f"{'settle':>7} {'cost median':>12}  95% interval"]
+             (f"{'controller':<10} {'runs':>5} {'ok':>5} {'div':>4} {'err':>4} "
+              f"{'settle':>7} {'cost median':>12}  95% interval")]
     for name, c in result["controllers"].items():
         rate = "-" if c["settle_rate"] is None else f"{100 * c['settle_rate']:.1f}%"
         med = "-" if c["cost_median"] is None else f"{c['cost_median']:.6g}"
