@@ -70,6 +70,15 @@ def stored(directory):
         return {r["key"]: (r["status"], r["metrics"]) for r in store.rows()}
 
 
+def alive(pid):
+    """Whether process ``pid`` runs (a zombie has exited)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 @pytest.fixture(scope="module")
 def ray_cluster():
     ray = pytest.importorskip("ray")
@@ -200,10 +209,10 @@ def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     assert 5 <= len(partial) < 48
     # the orphaned pool workers notice their driver's death and exit
     pids = {int(w.rsplit(":", 1)[1]) for w in workers}
-    time.sleep(3.0)
-    for pid in pids:
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+    deadline = time.monotonic() + 15
+    while any(map(alive, pids)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(map(alive, pids))
     resumed = driver.run_sweep(spec, str(killed), workers=2, progress=False)
     assert (resumed["ran"], resumed["reused"]) == (48 - len(partial), len(partial))
     whole = driver.run_sweep(spec, str(tmp_path / "whole"), workers=2, progress=False)
@@ -277,7 +286,7 @@ def test_cli_ray_engine_starts_its_own_cluster_and_keeps_stdout_json(pairs, tmp_
 
 
 def test_diverged_and_failed_episodes_are_rows(tmp_path):
-    text = ('[base]\nplant = "fe"\nduration = 5.0\ncontroller = "lyapunov"\n'
+    text = ('[base]\nduration = 5.0\ncontroller = "lyapunov"\n'
             '[grid]\npreset = ["reproduce", "as_written"]\n')
     result = driver.run_sweep(write(tmp_path, text), str(tmp_path / "out"), workers=1,
                               progress=False)
@@ -286,6 +295,22 @@ def test_diverged_and_failed_episodes_are_rows(tmp_path):
     # the printed law diverges under the 0.05 s hold (docs/REPRODUCTION.md)
     assert diverged["status"] == "diverged" and "diverged at t=" in diverged["message"]
     assert diverged["metrics"] == {} and result["failed"] == 1
+
+
+def test_an_exception_in_an_episode_is_an_error_row_and_param_sets_base(tmp_path, capsys):
+    # a MuJoCo step that does not divide the control period fails when the model is built
+    text = '[base]\nplant = "mujoco"\nduration = 1.0\n[grid]\nmujoco_timestep = [0.005, 0.003]\n'
+    spec = write(tmp_path, text)
+    argv = ["sweep", spec, "--out", str(tmp_path / "out"), "--workers", "1", "--json",
+            "--param", "J=500"]
+    assert cli.main(argv) == 0
+    fine, failed = json.loads(capsys.readouterr().out)["rows"]
+    assert fine["status"] == "ok" and fine["spec"]["params"]["J"] == 500.0
+    assert failed["status"] == "error"
+    assert failed["message"].startswith("ParameterError: mujoco_timestep=0.003 must divide")
+    # --param may not set a field the file sweeps
+    assert cli.main(argv[:-1] + ["mujoco_timestep=0.01"]) == 2
+    assert "mujoco_timestep" in capsys.readouterr().err
 
 
 def test_json_output_of_a_sweep(pairs, capsys):

@@ -256,7 +256,8 @@ def _episodes(base: Mapping[str, Any], points: list[tuple[int, dict[str, Any]]]
             spec = make_spec(**{**base, **point})
         except ParameterError as exc:
             where = ", ".join(f"{k}={v!r}" for k, v in point.items())
-            raise ParameterError(f"episode ({where or 'base'}): {exc}") from None
+            raise ParameterError(f"episode ({where}): {exc}" if where else f"[base] {exc}"
+                                 ) from None
         if spec.key not in episodes:
             episodes[spec.key] = Episode(len(episodes), sample, point, spec)
     return tuple(episodes.values())

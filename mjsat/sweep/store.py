@@ -21,7 +21,7 @@ import datetime
 import json
 import os
 import sqlite3
-from typing import Any, Iterable
+from typing import Any
 
 from mjsat.errors import ParameterError
 from mjsat.sweep.specfile import Episode, Study
@@ -139,16 +139,12 @@ class Store:
         with self.db:
             return self.db.execute(_INSERT, values).rowcount == 1
 
-    def rows(self, keys: Iterable[str] | None = None) -> list[dict[str, Any]]:
-        """Stored rows (JSON columns decoded), in study order; only those of
-        ``keys`` if given."""
+    def rows(self) -> list[dict[str, Any]]:
+        """Stored rows (JSON columns decoded), in study order."""
         cursor = self.db.execute(f"SELECT {', '.join(COLUMNS)} FROM episodes ORDER BY idx")
-        wanted = None if keys is None else set(keys)
         out = []
         for values in cursor:
             row = dict(zip(COLUMNS, values))
-            if wanted is not None and row["key"] not in wanted:
-                continue
             for name in _JSON:
                 row[name] = json.loads(row[name])
             out.append(row)
