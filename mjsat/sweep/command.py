@@ -10,6 +10,7 @@ spec file.
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from mjsat.errors import ParameterError
@@ -36,9 +37,14 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
         raise ParameterError("--out DIR (the folder of the results store) is required")
     names = [text.partition("=")[0].strip() for text in args.param]
     overrides = {name: getattr(params, name) for name in names}
-    return driver.run_sweep(args.target, args.out, engine=args.engine,
-                            workers=args.workers, address=args.address,
-                            overrides=overrides, progress=not args.json)
+    try:
+        return driver.run_sweep(args.target, args.out, engine=args.engine,
+                                workers=args.workers, address=args.address,
+                                overrides=overrides, progress=not args.json)
+    except KeyboardInterrupt:
+        print("mjsat sweep: interrupted; every row stored so far is kept: run the same "
+              "command again to resume", file=sys.stderr)
+        raise SystemExit(130) from None
 
 
 def _read(args: argparse.Namespace) -> dict[str, Any]:

@@ -8,6 +8,9 @@ episode killed it): the pool is rebuilt and every episode that had not
 returned is resubmitted.  An episode caught in two such breaks is rerun
 alone, so that a further death is its own; after ``MAX_RETRIES`` deaths it
 is an ``error`` row.
+
+As with any ``spawn`` pool, a script that runs a sweep must do so under
+``if __name__ == "__main__":`` (each worker imports the script's module).
 """
 
 from __future__ import annotations
@@ -127,9 +130,19 @@ def _environment(env: Mapping[str, str]) -> Iterator[None]:
 
 
 def _init_worker(parent: int, env: Mapping[str, str]) -> None:
-    """Worker start-up: the environment, and an exit when the driver dies
-    (a driver killed by SIGKILL would otherwise leave idle workers behind)."""
+    """Worker start-up: the environment, a session of its own, and an exit
+    when the driver dies (a driver killed by SIGKILL would otherwise leave
+    idle workers behind).
+
+    A session of its own, as Ray's workers have: where the kernel schedules
+    by session ("autogroup", the default on desktop Linux), workers left in
+    the driver's session share one session's CPU time between them (2
+    workers on 2 busy cores ran 20 FE episodes in 1.09-1.25 s, and in
+    0.87-0.89 s each in its own session).  A Ctrl-C at the terminal then
+    reaches the driver alone, which stops the pool.
+    """
     os.environ.update(env)
+    os.setsid()
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
 
