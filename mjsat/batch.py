@@ -38,7 +38,8 @@ import numpy as np
 
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.plants.base import Measurement
+from mjsat.plants.base import MEASUREMENT_FIELDS, Measurement, check_points
+from mjsat.spec import steps_for
 
 #: Control periods per ``mujoco.rollout`` call: bounds the memory of the
 #: per-physics-step state output (B × chunk·substeps × nstate doubles).
@@ -119,18 +120,34 @@ class FEBatch:
     def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
               tip_rate=0.0) -> Measurement:
         """Restart every episode (scalars or (B,) arrays, as FEPlant.reset)."""
-        B = self.episodes
-        args = [_per_episode(v, B, name) for v, name in (
-            (hub_angle, "hub_angle"), (hub_rate, "hub_rate"),
-            (tip_deflection, "tip_deflection"), (tip_rate, "tip_rate"))]
-        X = np.empty((B, 3 * self._n))
-        for i, p in enumerate(self.params):
-            plant = self._plants[p]
-            plant.reset(*(float(a[i]) for a in args))
-            X[i] = plant.state
-        self._X = X
+        self._X = self._initial_states(np.arange(self.episodes), hub_angle, hub_rate,
+                                       tip_deflection, tip_rate)
         self._k = 0
         return self.measure()
+
+    def reset_episodes(self, episodes, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
+                       tip_rate=0.0) -> None:
+        """Restart only the episodes ``episodes`` (m indices) from the
+        given states (scalars or (m,) arrays, as FEPlant.reset); the others
+        go on.  :attr:`time` keeps counting from the last :meth:`reset`: a
+        caller that restarts episodes at different times counts their steps."""
+        rows = np.asarray(episodes, dtype=int).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
+            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in "
+                                 f"[0, {self.episodes})")
+        self._X[rows] = self._initial_states(rows, hub_angle, hub_rate, tip_deflection,
+                                             tip_rate)
+
+    def _initial_states(self, rows: np.ndarray, *state) -> np.ndarray:
+        """(m, 3n) FEPlant.reset states of the episodes ``rows``."""
+        args = [_per_episode(v, rows.size, name) for v, name in zip(
+            state, ("hub_angle", "hub_rate", "tip_deflection", "tip_rate"))]
+        X = np.empty((rows.size, 3 * self._n))
+        for j, i in enumerate(rows):
+            plant = self._plants[self.params[i]]
+            plant.reset(*(float(a[j]) for a in args))
+            X[j] = plant.state
+        return X
 
     @property
     def state(self) -> np.ndarray:
@@ -172,6 +189,20 @@ class FEBatch:
         self._X = X
         self._k += 1
         return self.measure()
+
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        """(B, n, 3) inertial positions [m] along each appendage, root
+        first (FEPlant.beam_points for every episode)."""
+        n = check_points(n)
+        out = np.empty((self.episodes, n, 3))
+        for p, plant in self._plants.items():
+            rows = [i for i, q in enumerate(self.params) if q == p]
+            xs = np.linspace(0.0, p.L, n)
+            y = self._X[rows, :self._n] @ plant.model.interpolation(xs).T
+            theta = self._X[rows, self._n - 1][:, None]
+            c, s = np.cos(theta), np.sin(theta)
+            out[rows] = np.stack([xs * c - y * s, xs * s + y * c, np.zeros_like(y)], axis=2)
+        return out
 
     def measure(self) -> Measurement:
         """The current measurements, each field a (B,) array (time a float)."""
@@ -215,8 +246,7 @@ class BatchTrajectory:
         return cost(self)
 
 
-_FIELDS = ("hub_angle", "hub_rate", "tip_deflection", "tip_angle", "root_curvature",
-           "root_curvature_rate")
+_FIELDS = tuple(name for name in MEASUREMENT_FIELDS if name != "time")
 
 
 def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarray],
@@ -231,8 +261,6 @@ def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarra
         disturbances: Optional (B, K, 2) process noise (hub torque [N·m],
             uniform beam load [N/m]) per episode and control step.
     """
-    from mjsat.experiment import steps_for
-
     for name, value in (("reference", reference), ("impulse", impulse)):
         if not math.isfinite(value):
             raise ParameterError(f"{name}={value!r} must be finite")
@@ -297,7 +325,8 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
             (``mjSTATE_FULLPHYSICS``), e.g. from :func:`mujoco_initial_states`.
         torques: (B, K) hub torque [N·m] per episode and control period,
             held over its ``substeps`` physics steps.
-        substeps: Physics steps per control period (control_dt / timestep).
+        substeps: Physics steps per control period (control_dt / timestep,
+            ``mjsat.mjcf.substeps``); all models must share one time step.
         threads: Worker threads of the rollout pool (0 or 1: the caller's).
         chunk: Control periods per rollout call (bounds memory).
 
@@ -319,6 +348,13 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
     B, K = torques.shape
     single = not isinstance(models, (list, tuple))
     first = models if single else models[0]
+    steps_used = {float(m.opt.timestep) for m in ([first] if single else models)}
+    if len(steps_used) > 1:
+        # one substeps count for all episodes: different steps would give
+        # different control periods
+        raise ParameterError(
+            f"the models' physics time steps differ ({', '.join(f'{t:g}' for t in sorted(steps_used))} s); "
+            f"give the episodes one explicit mujoco_timestep")
     ndata = max(1, int(threads))
     datas = [mujoco.MjData(first) for _ in range(ndata)]
     out = np.empty((B, K, X0.shape[1]))

@@ -140,6 +140,8 @@ def suite_spec(name: str, env, seed: int = 0, preset: str | None = None,
     task, params = env.task, env.physics.params
     nominal = getattr(task, "nominal_params", None) or params
     noisy = getattr(task, "noisy", False)
+    # The physics holds its resolved MuJoCo step; the task's parameters may say "auto".
+    params = params.replace(mujoco_timestep=nominal.mujoco_timestep)
     if params == nominal:
         scenario = "noise" if noisy else "nominal"
     elif params == make_scenario("uncertainty", nominal).plant_params and not noisy:
