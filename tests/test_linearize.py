@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from mjsat import modal
+from mjsat import mjcf, modal
 from mjsat.errors import ParameterError
 from mjsat.linearize import OUTPUTS, fe_continuous, linearize, state_of
 from mjsat.params import Params
@@ -143,7 +143,7 @@ def test_mujoco_frequencies(kind):
     model = linearize("mujoco", p)
     assert model.unit_eigenvalues() == 2
     # semi-implicit Euler turns a mode ω into cos(ω̃h) = 1 − (ωh)²/2
-    h = p.mujoco_timestep
+    h = mjcf.resolve_timestep(p).mujoco_timestep
     omega = mujoco_plant.frequencies(p, 5)
     expected = np.arccos(1.0 - (omega * h) ** 2 / 2.0) / h
     np.testing.assert_allclose(model.frequencies(5), expected, rtol=1e-7)
