@@ -92,6 +92,26 @@ def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
 
+def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat sweep SPEC.toml --out DIR`` and ``mjsat sweep summary|export|figures DIR``."""
+    p = sub.add_parser("sweep", parents=[common], help="a study of many episodes",
+                       usage="mjsat sweep SPEC.toml --out DIR [--engine local|ray] "
+                             "[--workers N] [--address ADDR] [--json]\n"
+                             "       mjsat sweep summary|export|figures DIR [-o PATH] "
+                             "[--json]")
+    p.add_argument("target", metavar="SPEC.toml|summary|export|figures",
+                   help="a sweep spec file to run, or what to read from a sweep's folder")
+    p.add_argument("directory", nargs="?", metavar="DIR",
+                   help="the sweep's folder (summary, export, figures)")
+    p.add_argument("--out", metavar="DIR", help="folder of the results store (created)")
+    p.add_argument("--engine", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray tasks")
+    p.add_argument("--workers", type=_positive_int, help="worker processes (default: CPUs)")
+    p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
+    p.add_argument("-o", "--output", metavar="PATH",
+                   help="export: FILE.csv or FILE.parquet; figures: folder (default DIR)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     common = _Parser(add_help=False)
@@ -129,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("linearize", parents=[common],
                        help="the plant's discrete linear model (A, B, C, D) at control_dt")
     p.add_argument("--plant", default="fe", help="fe or mujoco")
+
+    _add_sweep_parser(sub, common)
     return parser
 
 
@@ -326,6 +348,16 @@ def _print_linearize(result: dict[str, Any]) -> None:
         print(f"  {i:4d}  {w:13.6f}  {a:16.6f}  {100 * (w / a - 1):+9.3f} %")
 
 
+def _cmd_sweep(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat.sweep import command
+    return command.command(args, params)
+
+
+def _print_sweep(result: dict[str, Any]) -> None:
+    from mjsat.sweep import command
+    command.show(result)
+
+
 COMMANDS = {
     "modes": (_cmd_modes, _print_modes),
     "run": (_cmd_run, _print_mapping),
@@ -335,6 +367,7 @@ COMMANDS = {
     "mjcf": (_cmd_mjcf, lambda r: print(f"wrote {r['path']}")),
     "figures": (_cmd_figures, lambda r: print("\n".join(f"wrote {f}" for f in r["files"]))),
     "linearize": (_cmd_linearize, _print_linearize),
+    "sweep": (_cmd_sweep, _print_sweep),
 }
 
 
