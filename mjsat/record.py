@@ -12,6 +12,11 @@ entity, so a 3000-step run logs in milliseconds):
   an arrow along the body x axis (static);
 - ``info``: parameters, settings and metrics as a static markdown document.
 
+Every blueprint opens on the whole run: each time-series view's x axis is
+fixed on the runs' span (the viewer's default follows the time cursor and
+shows only a recent window), each 3D view's camera on the box the appendage
+sweeps, over a GRID_SPACING grid (:class:`ViewFrame`).
+
 Runs meant to be compared go in one recording (one ``.rrd`` file), since
 rerun overlays only entities of the same recording.  Each function here
 writes through its own :class:`rerun.RecordingStream`, never the global one,
