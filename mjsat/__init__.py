@@ -6,10 +6,16 @@ controllers of Wang et al., "Data-Enabled Predictive Control for Flexible
 Spacecraft" (PD, a Lyapunov boundary law, DeePC with SVD reduction).
 """
 
+from importlib.metadata import PackageNotFoundError, version
+
 from mjsat.errors import DataError, MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 
-__version__ = "0.1.0"
+try:
+    # pyproject.toml's version is the only one written down; installs carry it.
+    __version__ = version("mjsat")
+except PackageNotFoundError:  # a checkout on sys.path that was never installed
+    __version__ = "0+unknown"
 
 __all__ = ["DataError", "MjsatError", "ParameterError", "Params", "SimulationError",
            "__version__"]

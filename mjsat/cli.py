@@ -15,6 +15,7 @@ import os
 import sys
 from typing import Any, Sequence
 
+from mjsat import __version__
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 
@@ -63,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="print one JSON object on stdout and nothing else")
     parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
                      "FE and MuJoCo plants, Lyapunov and DeePC control.")
+    parser.add_argument("--version", action="version", version=f"mjsat {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("modes", parents=[common], help="natural frequencies")

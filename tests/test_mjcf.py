@@ -114,6 +114,8 @@ def test_assets_are_up_to_date(name):
     """The committed assets are what ``mjsat mjcf`` writes for the paper's
     parameters; regenerate with ``mjsat mjcf`` and ``mjsat mjcf --param
     mujoco_model=flexcomp`` from the repository root."""
+    if not os.path.isfile(os.path.join(ROOT, "pyproject.toml")):
+        pytest.skip("no checkout beside these tests (run from an installed wheel)")
     params = Params(mujoco_model=name)
     path = os.path.join(ROOT, mjcf.default_path(params))
     with open(path, encoding="utf-8") as handle:

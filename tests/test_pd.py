@@ -38,7 +38,10 @@ def test_pd_loop_is_stable_and_ends_at_the_setpoint(params):
     K = np.zeros(2 * n)
     K[n - 1], K[2 * n - 1] = -20.0, -200.0
     poles = np.linalg.eigvals(A + B @ K[None, :])
-    assert poles.real.max() < 0
+    # The stiffest FE modes barely move the hub, so their damping is ~1e-14 of their
+    # frequency: the sign of that real part is LAPACK round-off (it flips between
+    # OpenBLAS builds). Allow round-off relative to the largest pole, no more.
+    assert poles.real.max() < 1e-12 * abs(poles).max()
     # The slowest rigid-body root of (J + rho L^3/3) s^2 + kd s + kp is a pole
     # of the flexible loop to within 10 % (the beam is not rigid).
     rigid = min(np.roots([params.total_inertia, 200.0, 20.0]), key=abs)
