@@ -17,5 +17,4 @@ try:
 except PackageNotFoundError:  # a checkout on sys.path that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["DataError", "MjsatError", "ParameterError", "Params", "SimulationError",
-           "__version__"]
+__all__ = ["DataError", "MjsatError", "ParameterError", "Params", "SimulationError", "__version__"]

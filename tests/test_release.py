@@ -47,8 +47,9 @@ def _installed_from_here() -> None:
 def test_version_flag_prints_the_installed_version():
     expected = f"mjsat {importlib.metadata.version('mjsat')}"
     assert mjsat.__version__ == importlib.metadata.version("mjsat")
-    done = subprocess.run([sys.executable, "-m", "mjsat", "--version"], capture_output=True,
-                          text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "mjsat", "--version"], capture_output=True, text=True, timeout=60
+    )
     assert (done.returncode, done.stdout.strip(), done.stderr) == (0, expected, "")
 
 
@@ -58,8 +59,13 @@ def test_console_script_prints_the_same_version():
         pytest.skip(f"no console script beside {sys.executable}")
     # The script imports the installed mjsat, which is not the one under test when
     # these tests run from a checkout beside an install of another copy.
-    where = subprocess.run([sys.executable, "-I", "-c", "import mjsat; print(mjsat.__file__)"],
-                           capture_output=True, text=True, timeout=60, cwd=os.path.dirname(script))
+    where = subprocess.run(
+        [sys.executable, "-I", "-c", "import mjsat; print(mjsat.__file__)"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=os.path.dirname(script),
+    )
     if where.stdout.strip() != mjsat.__file__:
         pytest.skip(f"{script} runs the mjsat at {where.stdout.strip() or '?'}, not this one")
     done = subprocess.run([script, "--version"], capture_output=True, text=True, timeout=60)
