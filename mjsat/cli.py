@@ -17,7 +17,8 @@ from typing import Any, Sequence
 
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.spec import DATA_SOURCES, DEFAULT_PRESET, PRESETS, SCENARIOS, RunSpec, make_spec
+from mjsat.spec import (DATA_SOURCES, DEFAULT_PRESET, PAPER_SCENARIOS, PRESETS, SCENARIOS,
+                         RunSpec, make_spec)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -76,12 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
                         "override its fields; repeatable, later files override earlier")
     p.add_argument("--plant", help="fe or mujoco (default fe)")
     p.add_argument("--controller", help="none, pd, lyapunov or deepc (default none)")
-    p.add_argument("--scenario", help="nominal, uncertainty or noise (default nominal)")
+    p.add_argument("--scenario", help="nominal, uncertainty, noise or saturation "
+                                      "(default nominal)")
     p.add_argument("--reference", type=_finite, help="tip-angle reference [rad] (default 0.1)")
     p.add_argument("--duration", type=_finite, help="run length [s] (default 150)")
     p.add_argument("--impulse", type=_finite,
                    help="hub torque [N·m] during the first control period (default 0)")
     p.add_argument("--seed", type=int, help="seed of the run's randomness (default 0)")
+    p.add_argument("--torque-limit", type=_finite, metavar="U",
+                   help="actuator limit ±U [N·m], U > 0 (default: the scenario's; "
+                        "saturation 0.5, else unlimited)")
     _add_preset(p, default=None)
     p.add_argument("--data-from", choices=DATA_SOURCES,
                    help="DeePC's data: collected on the plant it controls (own, the "
@@ -99,8 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
     p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
-    p.add_argument("--scenarios", default=",".join(SCENARIOS),
-                   help=f"comma-separated scenarios (default {','.join(SCENARIOS)})")
+    p.add_argument("--scenarios", default=",".join(PAPER_SCENARIOS),
+                   help=f"comma-separated scenarios of {','.join(SCENARIOS)} "
+                        f"(default {','.join(PAPER_SCENARIOS)})")
     p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
     _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
@@ -177,7 +183,7 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
         spec = RunSpec.from_json(_read_text(path, "--spec"))
     flags = {name: getattr(args, name) for name in (
         "plant", "controller", "scenario", "reference", "duration", "impulse", "seed",
-        "preset") if getattr(args, name) is not None}
+        "preset", "torque_limit") if getattr(args, name) is not None}
     if args.data_from is not None:
         flags["data.source"] = args.data_from
     if args.param:

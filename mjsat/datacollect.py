@@ -16,10 +16,25 @@ The setpoints are piecewise constant, drawn uniformly in ``angles`` [rad]
 and held for a uniform random ``dwell`` [s]; the dither is white Gaussian
 with standard deviation ``dither`` [N·m], added to the PD torque.  Both come
 from ``numpy.random.default_rng(seed)``: same seed, same data, bit for bit.
+
+Two ways to the same samples (``method``): ``step`` drives the plant one
+control period at a time through :func:`mjsat.loop.drive`, the reference;
+``fast`` (the default) uses what each plant offers.  The FE plant is linear
+and time invariant, so one *sample* is the affine map
+x' = Φʰ x + τ c_h (+ the noise's Σ Φ^(h−1−i) (w_τ,i c_τ + w_q,i c_w)) built
+from :meth:`~mjsat.plants.fe.FEPlant.period_map`: one matrix-vector product
+per sample instead of ``hold`` plant steps and Measurements (the same data
+to round-off, ~1e-15; tests/test_datacollect.py).  On MuJoCo a sample is one
+``mj_step`` call of hold·substeps physics steps
+(:meth:`~mjsat.plants.mujoco.MujocoPlant.hold`; one per control period with
+noise) and one kinematics pass; the physics is the same, step for step.
+The pulse response behind ``sample_period="auto"`` goes the same way, and
+on MuJoCo without noise through ``mujoco.rollout`` (:mod:`mjsat.batch`).
 """
 
 from __future__ import annotations
 
+import collections
 import functools
 from typing import Callable
 
@@ -27,7 +42,7 @@ import numpy as np
 
 from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, hold_steps, numerical_rank
 from mjsat.control.pd import PD
-from mjsat.errors import ParameterError, SimulationError
+from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.loop import ProgressObserver, drive
 from mjsat.params import Params
 from mjsat.plants import make_plant
@@ -46,8 +61,13 @@ DITHER = DataSpec.dither
 #: under ``sample_period="auto"``.
 AUTO_HORIZON = 20
 
-#: Collected data sets kept per process (each about 64 kB at T = 4000).
+#: Collected data sets kept per process (each about 64 kB at T = 4000) ...
 CACHE_SIZE = 32
+#: ... and at most this many bytes of them [B].
+CACHE_BYTES = 64 * 2**20
+
+#: How a collection or pulse response is computed (module docstring).
+METHODS = ("fast", "step")
 
 
 def excitation_report(data: Dataset, depth: int, state_dim: int | None = None,
@@ -87,15 +107,35 @@ def setpoint_schedule(count: int, sample_period: float, rng: np.random.Generator
 
 
 def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0,
-                    disturbances: np.ndarray | None = None) -> float:
+                    disturbances: np.ndarray | None = None, method: str = "fast") -> float:
     """The period [s] of the strongest oscillation of the elastic tip angle
     (tip angle − hub angle) after a hub torque pulse of ``impulse`` N·m over
-    one control period, from the plant at rest: the peak of a Hann-windowed,
-    8× zero-padded FFT over ``duration`` [s].  A data-driven estimate of the
-    first flexible mode's period (the plant is reset here)."""
+    one control period (a disturbance, beside the actuator), from the plant
+    at rest: the peak of a Hann-windowed, 8× zero-padded FFT over
+    ``duration`` [s].  A data-driven estimate of the first flexible mode's
+    period (the plant is reset here; ``method``: module docstring)."""
     dt = plant.params.control_dt
     steps = int(round(duration / dt))
+    signal = pulse_response(plant, steps, impulse, disturbances, method)
+    signal = (signal - signal.mean()) * np.hanning(steps)
+    spectrum = np.abs(np.fft.rfft(signal, 8 * steps))
+    freqs = np.fft.rfftfreq(8 * steps, dt)
+    peak = int(np.argmax(spectrum[1:])) + 1
+    return float(1.0 / freqs[peak])
+
+
+def pulse_response(plant: Plant, steps: int, impulse: float = 10.0,
+                   disturbances: np.ndarray | None = None, method: str = "fast") -> np.ndarray:
+    """The elastic tip angle (tip angle − hub angle) [rad] after each of
+    ``steps`` control periods of zero torque from rest, with ``impulse``
+    [N·m] on the hub in the first and the optional (steps, 2) process noise
+    ``disturbances``."""
+    check_choice("collection method", method, METHODS)
     plant.reset()
+    if method == "fast" and plant.name == "fe":
+        return _fe_pulse(plant, steps, impulse, disturbances)
+    if method == "fast" and plant.name == "mujoco":
+        return _mujoco_pulse(plant, steps, impulse, disturbances)
     signal = np.empty(steps)
 
     def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
@@ -103,11 +143,95 @@ def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0
 
     drive(plant, lambda meas, reference: 0.0, steps, impulse=impulse,
           disturbances=disturbances, observers=[record])
-    signal = (signal - signal.mean()) * np.hanning(steps)
-    spectrum = np.abs(np.fft.rfft(signal, 8 * steps))
-    freqs = np.fft.rfftfreq(8 * steps, dt)
-    peak = int(np.argmax(spectrum[1:])) + 1
-    return float(1.0 / freqs[peak])
+    return signal
+
+
+def _fe_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | None) -> np.ndarray:
+    """:func:`pulse_response` on the FE plant: from rest, the tip deflection
+    after period k is Σ_l m_(k−l) · w_l with the Markov parameters
+    m_i = e_tip Φⁱ [c_τ, c_w] and the loads w_l (the impulse in w_0)."""
+    phi, c_tau, c_w = plant.period_map()
+    n, L = plant.model.size, plant.params.L
+    markov = markov_parameters(phi, np.eye(3 * n)[n - 3], np.stack([c_tau, c_w], axis=1),
+                               steps)
+    if disturbances is None:
+        tip = impulse * markov[:, 0, 0]
+    else:
+        loads = np.array(disturbances, dtype=float)
+        loads[0, 0] += impulse
+        tip = convolve(markov, loads)[:, 0]
+    _check_finite(tip, "pulse response")
+    return np.arctan2(tip, L)
+
+
+def markov_parameters(A: np.ndarray, C: np.ndarray, B: np.ndarray, count: int,
+                      block: int = 64) -> np.ndarray:
+    """(count, p, m) Markov parameters C Aⁱ B, i = 0..count−1, of the
+    (s, s) matrix A, (p, s) outputs C and (s, m) inputs B, in blocks of
+    ``block`` lags: one product by the stacked C Aⁱ (i < block) and one by
+    A^block per block, instead of a matrix-vector product per lag."""
+    C, B = np.atleast_2d(C), np.array(B, dtype=float).reshape(A.shape[0], -1)
+    p = C.shape[0]
+    rows = np.empty((block, p, A.shape[0]))
+    rows[0] = C
+    for i in range(1, block):
+        rows[i] = rows[i - 1] @ A
+    rows = rows.reshape(block * p, -1)
+    jump = np.linalg.matrix_power(A, block)
+    out = np.empty((count, p, B.shape[1]))
+    for start in range(0, count, block):
+        stop = min(count, start + block)
+        out[start:stop] = (rows[:(stop - start) * p] @ B).reshape(stop - start, p, -1)
+        B = jump @ B
+    return out
+
+
+def convolve(kernels: np.ndarray, signals: np.ndarray) -> np.ndarray:
+    """Causal convolutions of equal-length columns, by FFT: out[k, o] =
+    Σ_c Σ_(l ≤ k) kernels[k − l, o, c] · signals[l, c] (length of the inputs)."""
+    count = signals.shape[0]
+    size = 1 << (2 * count - 1).bit_length()
+    spectra = np.einsum("foc,fc->fo", np.fft.rfft(kernels, size, axis=0),
+                        np.fft.rfft(signals, size, axis=0))
+    return np.fft.irfft(spectra, size, axis=0)[:count]
+
+
+def _mujoco_pulse(plant, steps: int, impulse: float,
+                  disturbances: np.ndarray | None) -> np.ndarray:
+    """:func:`pulse_response` on MuJoCo: the pulse period stepped, the rest
+    through ``mujoco.rollout`` (without noise) or one ``mj_step`` call per
+    period (the beam load's direction follows the hub)."""
+    import mujoco
+
+    from mjsat import batch
+    signal = np.empty(steps)
+    first = np.zeros((1, 2)) if disturbances is None else np.array(disturbances[:1], float)
+    first[0, 0] += impulse
+    plant.hold(0.0, 1, first)
+    theta, _, tip = plant.hub_and_tip()
+    signal[0] = tip - theta
+    if disturbances is not None:
+        for k in range(1, steps):
+            plant.hold(0.0, 1, disturbances[k:k + 1])
+            theta, _, tip = plant.hub_and_tip()
+            signal[k] = tip - theta
+        return signal
+    if steps > 1:
+        m, d = plant.model, plant.data
+        kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.empty(mujoco.mj_stateSize(m, kind))
+        mujoco.mj_getState(m, d, state, kind)
+        states = batch.rollout_mujoco(m, state[None], np.zeros((1, steps - 1)), plant.nstep)[0]
+        for k, x in enumerate(states, 1):
+            mujoco.mj_setState(m, d, x, kind)
+            theta, _, tip = plant.hub_and_tip()
+            signal[k] = tip - theta
+    return signal
+
+
+def _check_finite(values: np.ndarray, what: str) -> None:
+    if not np.all(np.isfinite(values)):
+        raise SimulationError(f"the {what} is not finite: the plant diverged")
 
 
 class DitheredPD:
@@ -132,10 +256,12 @@ class DitheredPD:
 
 def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int = 0,
             disturbances: np.ndarray | None = None,
-            progress: Callable[[int, int], None] | None = None) -> Dataset:
+            progress: Callable[[int, int], None] | None = None,
+            method: str = "fast") -> Dataset:
     """Run the PD law with a dither on ``plant`` (reset here, at rest) and
     record ``spec.samples`` input/output pairs, one per ``hold`` control
-    periods.
+    periods; the inputs are the torques the actuator applied (saturated at
+    the plant's ``torque_limit``, if any).
 
     Args:
         spec: The collection's design (:class:`mjsat.spec.DataSpec`; its
@@ -143,9 +269,13 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
         seed: Seed of the setpoints and the dither.
         disturbances: Optional (samples·hold, 2) process noise (hub torque
             [N·m], beam load [N/m]) per control period.
-        progress: Called as ``progress(k, samples·hold)`` per control period.
+        progress: Called as ``progress(k, samples·hold)`` per control period
+            (per sample on the fast path).
+        method: ``fast`` or ``step`` (module docstring); the fast FE path
+            leaves the plant where it was reset.
     """
     spec = spec or DataSpec()
+    check_choice("collection method", method, METHODS)
     if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
         raise ParameterError(f"hold={hold!r} must be an integer >= 1 (control periods)")
     samples, steps = spec.samples, spec.samples * hold
@@ -156,16 +286,14 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
     period = hold * plant.params.control_dt
     targets = setpoint_schedule(samples, period, rng, spec.angles, spec.dwell)
     noise = spec.dither * rng.standard_normal(samples)
-    u, y = np.empty(samples), np.empty(samples)
-
-    def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
-        if (k + 1) % hold == 0:
-            u[k // hold], y[k // hold] = torque, after.tip_angle
-
-    observers = [record] + ([ProgressObserver(progress, steps)] if progress else [])
     plant.reset()
-    drive(plant, DitheredPD(PD(spec.kp, spec.kd), targets, noise, hold), steps,
-          disturbances=disturbances, observers=observers, check=False)
+    design = (targets, noise, hold, spec.kp, spec.kd)
+    if method == "fast" and plant.name == "fe":
+        u, y = _fe_collect(plant, design, disturbances, progress)
+    elif method == "fast" and plant.name == "mujoco":
+        u, y = _mujoco_collect(plant, design, disturbances, progress)
+    else:
+        u, y = _step_collect(plant, design, disturbances, progress)
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise SimulationError("collected data are not finite: the PD loop diverged")
     settings = {"samples": int(samples), "hold": int(hold), "seed": int(seed),
@@ -173,7 +301,103 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
                 "dwell": list(spec.dwell), "dither": spec.dither,
                 "noisy": disturbances is not None, "plant": plant.name,
                 "params": plant.params.to_dict()}
+    if plant.torque_limit is not None:
+        settings["torque_limit"] = plant.torque_limit
     return Dataset(u, y, period, settings)
+
+
+def _step_collect(plant: Plant, design: tuple, disturbances: np.ndarray | None,
+                  progress: Callable[[int, int], None] | None) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect` through the driver, one period at a time."""
+    targets, noise, hold, kp, kd = design
+    samples = targets.size
+    u, y = np.empty(samples), np.empty(samples)
+
+    def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
+        if (k + 1) % hold == 0:
+            u[k // hold], y[k // hold] = torque, after.tip_angle
+
+    steps = samples * hold
+    observers = [record] + ([ProgressObserver(progress, steps)] if progress else [])
+    drive(plant, DitheredPD(PD(kp, kd), targets, noise, hold), steps,
+          disturbances=disturbances, observers=observers, check=False)
+    return u, y
+
+
+def _fe_collect(plant, design: tuple, disturbances: np.ndarray | None,
+                progress: Callable[[int, int], None] | None) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect` on the FE plant, one affine map per sample."""
+    targets, dither, hold, kp, kd = design
+    phi, c_tau, c_w = plant.period_map()
+    n, L, samples = plant.model.size, plant.params.L, targets.size
+    # Φ^(h−1−i) c for the periods i of a sample: their sum is the held
+    # torque's column; with the loads they carry the noise of each period.
+    tau_cols, load_cols = [c_tau], [c_w]
+    for _ in range(hold - 1):
+        tau_cols.insert(0, phi @ tau_cols[0])
+        load_cols.insert(0, phi @ load_cols[0])
+    c_hold = np.sum(tau_cols, axis=0)
+    phi_hold = np.linalg.matrix_power(phi, hold)
+    forcing = None
+    if disturbances is not None:
+        basis = np.stack([c for pair in zip(tau_cols, load_cols) for c in pair])
+        forcing = np.reshape(disturbances, (samples, 2 * hold)) @ basis
+    if disturbances is None and plant.torque_limit is None and progress is None:
+        return _fe_collect_linear(plant, design, phi_hold, c_hold)
+    x = plant.state
+    u, theta, tip = np.empty(samples), np.empty(samples), np.empty(samples)
+    limited = plant.torque_limit is not None
+    for j in range(samples):
+        # The PD law of DitheredPD, in its order of operations.
+        tau = -kp * (x[n - 1] - targets[j]) - kd * x[2 * n - 1] + dither[j]
+        if limited:
+            tau = plant.actuator_torque(tau)
+        x = phi_hold @ x + tau * c_hold
+        if forcing is not None:
+            x += forcing[j]
+        u[j], theta[j], tip[j] = tau, x[n - 1], x[n - 3]
+        if progress is not None:
+            progress((j + 1) * hold, samples * hold)
+    return u, theta + np.arctan2(tip, L)
+
+
+def _fe_collect_linear(plant, design: tuple, phi_hold: np.ndarray,
+                       c_hold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect` on the FE plant without noise or torque
+    limit: the PD loop is then linear, x_(j+1) = (Φʰ + c_h k) x_j + c_h v_j
+    with the feedback row k (−kp on θ, −kd on θ_t) and v_j = kp θ_d,j + the
+    dither, from x_0 = 0; its outputs are convolutions of v with the loop's
+    Markov parameters, for all samples at once."""
+    targets, dither, _, kp, kd = design
+    n, L = plant.model.size, plant.params.L
+    feedback = np.zeros(3 * n)
+    feedback[n - 1], feedback[2 * n - 1] = -kp, -kd
+    closed = phi_hold + np.outer(c_hold, feedback)
+    outputs = np.stack([feedback, np.eye(3 * n)[n - 1], np.eye(3 * n)[n - 3]])
+    v = kp * targets + dither
+    # Row r of x_(j+1) is Σ_(l ≤ j) r A^(j−l) c_h v_l.
+    after = convolve(markov_parameters(closed, outputs, c_hold, v.size), v[:, None])
+    u = v.copy()
+    u[1:] += after[:-1, 0]
+    return u, after[:, 1] + np.arctan2(after[:, 2], L)
+
+
+def _mujoco_collect(plant, design: tuple, disturbances: np.ndarray | None,
+                    progress: Callable[[int, int], None] | None) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect` on MuJoCo, one ``hold`` call per sample."""
+    targets, dither, hold, kp, kd = design
+    samples = targets.size
+    u, y = np.empty(samples), np.empty(samples)
+    theta, rate, _ = plant.hub_and_tip()
+    for j in range(samples):
+        tau = -kp * (theta - targets[j]) - kd * rate + dither[j]
+        block = None if disturbances is None else disturbances[j * hold:(j + 1) * hold]
+        plant.hold(tau, hold, block)
+        theta, rate, y[j] = plant.hub_and_tip()
+        u[j] = plant.actuator_torque(tau)
+        if progress is not None:
+            progress((j + 1) * hold, samples * hold)
+    return u, y
 
 
 # -- DeePC's data for a run -------------------------------------------------------
@@ -187,27 +411,83 @@ def data_params(spec: RunSpec) -> tuple[Params, bool]:
     return scenario.assumed_params, False
 
 
+def data_torque_limit(spec: RunSpec) -> float | None:
+    """The actuator limit [N·m] DeePC's data are taken through: the run's
+    (``own``: the plant DeePC controls) or none (``nominal``)."""
+    if spec.data.source != "own":
+        return None
+    return make_scenario(spec.scenario, spec.params, spec.torque_limit).torque_limit
+
+
 def deepc_data(spec: RunSpec) -> Dataset:
     """DeePC's data for the DeePC run ``spec``, sampled every
     ``spec.config.sample_period`` [s] (``auto``: :func:`auto_sample_period`);
-    collected once per process for the same plant, parameters, noise, seed
-    and data spec (an LRU cache of :data:`CACHE_SIZE` sets)."""
+    collected once per process for the same plant, parameters, noise,
+    actuator limit, seed and data spec (:data:`CACHE`)."""
     params, noisy = data_params(spec)
     period = spec.config.sample_period
     if period == "auto":
         period = auto_sample_period(spec.plant, params, noisy, spec.seed,
                                     spec.data.pulse_duration)
     hold = hold_steps(period, params.control_dt)
-    return _collected(spec.plant, params, noisy, hold, spec.seed, spec.data)
+    limit = data_torque_limit(spec)
+    key = (spec.plant, params, noisy, limit, hold, spec.seed, spec.data.key)
+    data = CACHE.get(key)
+    if data is None:
+        data = CACHE.put(key, _collect_for(spec.plant, params, noisy, limit, hold, spec.seed,
+                                           spec.data))
+    return data
 
 
-@functools.lru_cache(maxsize=CACHE_SIZE)
-def _collected(plant: str, params: Params, noisy: bool, hold: int, seed: int,
-               spec: DataSpec) -> Dataset:
+def _collect_for(plant: str, params: Params, noisy: bool, limit: float | None, hold: int,
+                 seed: int, spec: DataSpec) -> Dataset:
     steps = spec.samples * hold
     dist = process_noise(steps, seed, STREAM_DATA_NOISE) if noisy else None
-    return collect(make_plant(plant, params), spec, hold=hold, seed=data_seed(seed),
+    return collect(make_plant(plant, params, limit), spec, hold=hold, seed=data_seed(seed),
                    disturbances=dist)
+
+
+class DataCache:
+    """A least-recently-used store of collected data sets, bounded in count
+    (``size``) and in the bytes of their arrays (``budget``); a set larger
+    than the budget is returned but not kept."""
+
+    def __init__(self, size: int = CACHE_SIZE, budget: int = CACHE_BYTES) -> None:
+        self.size, self.budget = size, budget
+        self._items: collections.OrderedDict = collections.OrderedDict()
+        self.hits = self.misses = 0
+
+    def get(self, key) -> Dataset | None:
+        data = self._items.get(key)
+        if data is None:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self._items.move_to_end(key)
+        return data
+
+    def put(self, key, data: Dataset) -> Dataset:
+        self._items[key] = data
+        self._items.move_to_end(key)
+        while self._items and (len(self._items) > self.size or self.nbytes > self.budget):
+            self._items.popitem(last=False)
+        return data
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the arrays kept."""
+        return sum(d.u.nbytes + d.y.nbytes for d in self._items.values())
+
+    def clear(self) -> None:
+        self._items.clear()
+        self.hits = self.misses = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+
+#: The process's collected data (:func:`deepc_data`).
+CACHE = DataCache()
 
 
 @functools.lru_cache(maxsize=CACHE_SIZE)

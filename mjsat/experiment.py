@@ -106,10 +106,11 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         SimulationError: When the run diverges (the time is in the message).
     """
     t0 = time.perf_counter()
-    scenario = make_scenario(spec.scenario, spec.params)
+    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
     data = deepc_data(spec) if spec.controller == "deepc" else None
-    controller = build_controller(spec.config, scenario.assumed_params, data)
-    plant = make_plant(spec.plant, scenario.plant_params)
+    controller = build_controller(spec.config, scenario.assumed_params, data,
+                                  scenario.torque_limit)
+    plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
     plant.reset()
     disturbances = process_noise(spec.steps, spec.seed) if scenario.noisy else None
     traj = simulate(plant, controller, spec.duration, reference=spec.reference,
@@ -129,5 +130,6 @@ def _record(spec: RunSpec, scenario) -> dict[str, Any]:
     """What the trajectory file keeps of its spec (to score and label it)."""
     return {"plant": spec.plant, "scenario": spec.scenario, "seed": spec.seed,
             "preset": spec.preset, "spec": spec.to_dict(), "key": spec.key,
+            "torque_limit": scenario.torque_limit,
             "plant_params": scenario.plant_params.to_dict(),
             "assumed_params": scenario.assumed_params.to_dict()}

@@ -69,10 +69,14 @@ def drive(plant: Plant, policy: Policy, steps: int, reference: float = 0.0,
             :class:`~mjsat.control.base.Controller`).
         reference: Tip-angle reference [rad] given to the policy.
         impulse: Extra hub torque [N·m] in the first control period: an
-            unmeasured disturbance (the observers' torque includes it).
+            unmeasured disturbance, given to the plant with the process
+            noise (so an actuator limit does not clip it); the observers'
+            torque includes it.
         disturbances: Optional (steps, 2) process noise per step (hub torque
             [N·m], uniform beam load [N/m]).
-        observers: Called as ``observer(k, m_k, τ_k, m_{k+1})``.
+        observers: Called as ``observer(k, m_k, τ_k, m_{k+1})``, τ_k the
+            torque the plant held (saturated by its actuator limit, impulse
+            included).
         check: Raise a SimulationError naming the time when the policy's
             torque is not finite or the state leaves the physical bounds
             (:data:`DIVERGED`, :data:`DEFLECTION_LIMIT`).
@@ -91,24 +95,31 @@ def drive(plant: Plant, policy: Policy, steps: int, reference: float = 0.0,
 
     def step(k: int, tau: float) -> Measurement:
         dist = None if disturbances is None else Disturbance(*disturbances[k])
-        meas = plant.step(tau + impulse if k == 0 else tau, dist)
+        if k == 0 and impulse:
+            # The impulse is a disturbance: it acts beside the actuator and
+            # its limit.
+            dist = Disturbance(impulse + (dist.hub_torque if dist else 0.0),
+                               dist.beam_load if dist else 0.0)
+        meas = plant.step(tau, dist)
         if check:
             check_state(meas, limit)
         return meas
 
     observed = list(observers)
-    if impulse:
-        # Observers see the torque the plant held, impulse included.
-        observed = [_with_impulse(o, impulse) for o in observed]
+    if impulse or plant.torque_limit is not None:
+        # Observers see the torque the plant held: the actuator's (saturated)
+        # torque, impulse included.
+        observed = [_as_held(o, plant, impulse) for o in observed]
     # Overflows end in a non-finite state, detected by check_state and the
     # plants; numpy's warnings would only add lines to stderr.
     with np.errstate(over="ignore", invalid="ignore"):
         return drive_steps(plant.measure(), step, act, steps, observed)
 
 
-def _with_impulse(observer: Observer, impulse: float) -> Observer:
+def _as_held(observer: Observer, plant: Plant, impulse: float) -> Observer:
     def observe(k: int, before: Any, tau: float, after: Any) -> None:
-        observer(k, before, tau + impulse if k == 0 else tau, after)
+        held = plant.actuator_torque(tau)
+        observer(k, before, held + impulse if k == 0 else held, after)
     return observe
 
 

@@ -1,4 +1,5 @@
-"""The paper's three scenarios (Sec. IV-C): nominal, uncertainty, noise.
+"""The paper's three scenarios (Sec. IV-C): nominal, uncertainty, noise; and
+``saturation``, ours.
 
 - ``nominal``: the plant has the nominal parameters; the model-based
   controller (Lyapunov) assumes them too.
@@ -13,6 +14,13 @@
   the period.  The realization is a function of the seed only, so every
   controller meets the same one.  DeePC's data collection runs in the same
   noisy environment (an independent stream of the same model).
+- ``saturation``: the nominal plant with an actuator limited to
+  ±:data:`SATURATION_LIMIT` N·m (both controllers exceed it unlimited: the
+  Lyapunov law peaks at 1.28 N·m, DeePC at 3.5 N·m).  The plant saturates
+  the commanded torque; the controllers know the limit (DeePC as its input
+  bounds, the Lyapunov and PD laws as a clip), and DeePC's data are taken
+  through the same actuator.  A run's ``torque_limit`` overrides the
+  scenario's, and gives any scenario a limited actuator.
 
 The paper gives no noise model or size.  The sizes here are our choice: the
 hub torque's std is about 4 % of the Lyapunov law's peak torque (1.28 N·m)
@@ -29,8 +37,12 @@ import numpy as np
 
 from mjsat.errors import ParameterError
 from mjsat.params import Params
+from mjsat.plants.base import check_torque_limit
 
-SCENARIOS = ("nominal", "uncertainty", "noise")
+SCENARIOS = ("nominal", "uncertainty", "noise", "saturation")
+
+#: The actuator limit of the saturation scenario [N·m].
+SATURATION_LIMIT = 0.5
 
 #: Process noise: std of the hub torque [N·m] and of the uniform beam load
 #: [N/m], white, independent per control period.
@@ -55,12 +67,14 @@ class Scenario:
         plant_params: The parameters of the simulated plant.
         assumed_params: The parameters a model-based controller assumes.
         noisy: Whether process noise acts (in the run and in DeePC's data).
+        torque_limit: The actuator's limit [N·m], or None (unlimited).
     """
 
     name: str
     plant_params: Params
     assumed_params: Params
     noisy: bool
+    torque_limit: float | None = None
 
 
 def check_scenario(name: str) -> str:
@@ -70,15 +84,21 @@ def check_scenario(name: str) -> str:
     return name
 
 
-def make_scenario(name: str, params: Params | None = None) -> Scenario:
-    """The scenario ``name`` around the nominal ``params`` (default: the paper's)."""
+def make_scenario(name: str, params: Params | None = None,
+                  torque_limit: float | None = None) -> Scenario:
+    """The scenario ``name`` around the nominal ``params`` (default: the
+    paper's); ``torque_limit`` [N·m], if given, is the actuator's limit
+    instead of the scenario's."""
     check_scenario(name)
     nominal = params or Params()
     plant = nominal
     if name == "uncertainty":
         plant = nominal.replace(rho=UNCERTAINTY_FACTOR * nominal.rho,
                                 J=UNCERTAINTY_FACTOR * nominal.J)
-    return Scenario(name, plant, nominal, noisy=name == "noise")
+    if torque_limit is None and name == "saturation":
+        torque_limit = SATURATION_LIMIT
+    return Scenario(name, plant, nominal, noisy=name == "noise",
+                    torque_limit=check_torque_limit(torque_limit))
 
 
 def process_noise(steps: int, seed: int, stream: int = STREAM_RUN_NOISE,

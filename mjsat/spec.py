@@ -30,7 +30,9 @@ SCHEMA = 1
 
 PLANTS = ("fe", "mujoco")
 CONTROLLERS = ("none", "pd", "lyapunov", "deepc")
-SCENARIOS = ("nominal", "uncertainty", "noise")
+SCENARIOS = ("nominal", "uncertainty", "noise", "saturation")
+#: The scenarios of the paper's Table I (the default rows of ``mjsat table``).
+PAPER_SCENARIOS = SCENARIOS[:3]
 PRESETS = ("as_written", "reproduce")
 DEFAULT_PRESET = "reproduce"
 DATA_SOURCES = ("own", "nominal")
@@ -38,7 +40,7 @@ DATA_SOURCES = ("own", "nominal")
 CURVATURE_SOURCES = ("sensor", "hub_balance", "difference", "none")
 ERROR_DEFINITIONS = ("hub", "tip")
 RANK_CHOICES = ("full", "turning", "none")
-SOLVER_CHOICES = ("osqp", "linear")
+SOLVER_CHOICES = ("auto", "osqp", "linear")
 START_CHOICES = ("paper", "rest")
 
 #: Longest run in control steps (the beam points alone take 0.5 GB there).
@@ -180,7 +182,9 @@ class DeePCConfig(_Config):
             period, measured from a pulse response).
         start: ``paper`` (Algorithm 1: zero torque for T_ini samples) or
             ``rest`` (the system was at rest before t = 0).
-        solver: ``osqp`` or ``linear`` (the exact map without bounds).
+        solver: ``auto`` (the exact KKT map; OSQP only when its plan
+            breaks the torque bounds), ``osqp`` (OSQP at every step) or
+            ``linear`` (the exact map, no bounds).
         torque_bounds: Optional (min, max) [N·m] on the planned inputs.
     """
 
@@ -194,7 +198,7 @@ class DeePCConfig(_Config):
     rank: str | int = "full"
     sample_period: float | str = 0.05
     start: str = "paper"
-    solver: str = "osqp"
+    solver: str = "auto"
     torque_bounds: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
@@ -224,7 +228,7 @@ class DeePCConfig(_Config):
             if self.solver == "linear":
                 raise ParameterError(
                     "DeePC solver='linear' solves the problem without inequalities; "
-                    f"torque_bounds={list(self.torque_bounds)!r} need 'osqp'")
+                    f"torque_bounds={list(self.torque_bounds)!r} need 'auto' or 'osqp'")
 
 
 CONFIGS: dict[str, type[_Config]] = {"none": NoneConfig, "pd": PDConfig,
@@ -313,7 +317,8 @@ class RunSpec(_Config):
             ``controller``).
         data: DeePC's data (ignored by the other controllers, but part of
             the key only for DeePC).
-        scenario: ``nominal``, ``uncertainty`` or ``noise``.
+        scenario: ``nominal``, ``uncertainty``, ``noise`` or ``saturation``
+            (mjsat.scenarios).
         params: The nominal parameters; the plant's follow from the
             scenario.
         reference: Tip-angle reference [rad].
@@ -323,6 +328,12 @@ class RunSpec(_Config):
         seed: Seed of everything random in the run (>= 0).
         preset: The preset the config was built from (a label: the config
             holds the values).
+        torque_limit: The actuator's limit U [N·m] (> 0), or None: the
+            scenario's (±0.5 N·m for ``saturation``, else unlimited).  The
+            plant saturates its torque at ±U (the impulse, a disturbance,
+            is not limited) and the controllers are told (DeePC's input
+            bounds unless its config sets its own, a clip on the Lyapunov
+            and PD laws).  Hashed into :attr:`key` only when set.
     """
 
     KIND: ClassVar[str] = "run spec"
@@ -337,6 +348,7 @@ class RunSpec(_Config):
     impulse: float = 0.0
     seed: int = 0
     preset: str = DEFAULT_PRESET
+    torque_limit: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -364,6 +376,9 @@ class RunSpec(_Config):
         set_(self, "impulse", _number("", "impulse", self.impulse))
         set_(self, "duration", _number("", "duration", self.duration, positive=True))
         set_(self, "seed", _integer("", "seed", self.seed, 0))
+        if self.torque_limit is not None:
+            set_(self, "torque_limit", _number("", "torque_limit", self.torque_limit,
+                                               positive=True))
         steps = self.steps
         if steps > MAX_STEPS:
             raise ParameterError(f"duration={self.duration!r} s is {steps} control steps; "
@@ -406,10 +421,13 @@ class RunSpec(_Config):
     @property
     def key(self) -> str:
         """The spec's content hash (16 hex digits).  DeePC's data spec is
-        hashed only for DeePC runs, which alone use it."""
+        hashed only for DeePC runs, which alone use it; ``torque_limit``
+        only when set (so the keys of unlimited runs stay as they were)."""
         payload = self.to_dict()
         if self.controller != "deepc":
             payload.pop("data")
+        if payload["torque_limit"] is None:
+            payload.pop("torque_limit")
         return content_key(payload)
 
     def describe(self) -> dict[str, Any]:

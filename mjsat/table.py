@@ -13,7 +13,7 @@ from typing import Callable, Sequence
 
 from mjsat import experiment
 from mjsat.errors import ParameterError, SimulationError, check_choice
-from mjsat.spec import PLANTS, SCENARIOS, RunSpec, make_spec
+from mjsat.spec import PAPER_SCENARIOS, PLANTS, SCENARIOS, RunSpec, make_spec
 
 TABLE_CONTROLLERS = ("lyapunov", "deepc")
 
@@ -29,7 +29,7 @@ PAPER = {
 
 
 def table_specs(plants: Sequence[str], base: RunSpec | None = None,
-                scenarios: Sequence[str] = SCENARIOS,
+                scenarios: Sequence[str] = PAPER_SCENARIOS,
                 configs: dict[str, dict] | None = None) -> list[RunSpec]:
     """The RunSpecs of the table's cells: plant × controller × scenario.
 
@@ -37,7 +37,8 @@ def table_specs(plants: Sequence[str], base: RunSpec | None = None,
         plants: Plants to run, e.g. ``["fe", "mujoco"]``.
         base: Everything else (parameters, seed, preset, duration, reference,
             DeePC's data spec); default the paper's.
-        scenarios: The scenarios' rows (default the paper's three).
+        scenarios: The scenarios' rows (default the paper's three; the
+            paper has no figures for ``saturation``).
         configs: Per-controller config overrides, e.g.
             ``{"deepc": {"rank": 60}}``.
     """
@@ -57,7 +58,7 @@ def table_specs(plants: Sequence[str], base: RunSpec | None = None,
 
 
 def table(plants: Sequence[str], base: RunSpec | None = None,
-          scenarios: Sequence[str] = SCENARIOS, configs: dict[str, dict] | None = None,
+          scenarios: Sequence[str] = PAPER_SCENARIOS, configs: dict[str, dict] | None = None,
           rerun: str | None = None,
           progress: Callable[[int, int], None] | None = None) -> dict:
     """Run every cell of Table I on each plant in ``plants``.

@@ -76,3 +76,67 @@ def test_hold_steps():
     for bad in (0.07, 0.02):
         with pytest.raises(ParameterError, match=f"sample_period={bad}"):
             hold_steps(bad, 0.05)
+
+
+@pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noise"])
+@pytest.mark.parametrize("limit", [None, 0.5], ids=["free", "limited"])
+def test_fast_fe_collection_equals_the_step_by_step_one(noisy, limit):
+    # The FE plant's affine sample map (and, without noise or limit, the
+    # loop's convolution form) against the driver's period-by-period loop.
+    hold = 11
+    dist = process_noise(500 * hold, seed=2, stream=3) if noisy else None
+    spec = DataSpec(samples=500)
+    step = collect(FEPlant(Params(), limit), spec, hold, seed=4, disturbances=dist, method="step")
+    fast = collect(FEPlant(Params(), limit), spec, hold, seed=4, disturbances=dist)
+    for a, b in ((fast.u, step.u), (fast.y, step.y)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.abs(b).max())
+    if limit:
+        assert np.abs(fast.u).max() == limit == np.abs(step.u).max()
+    assert fast.settings == step.settings
+
+
+@pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noise"])
+def test_fast_mujoco_collection_is_the_step_by_step_one(noisy):
+    # One mj_step call per sample does the same physics steps: bit for bit.
+    from mjsat.plants.mujoco import MujocoPlant
+    hold = 3
+    dist = process_noise(120 * hold, seed=2, stream=3) if noisy else None
+    spec = DataSpec(samples=120, dwell=(1.0, 3.0))
+    step = collect(MujocoPlant(Params(), 0.5), spec, hold, seed=4, disturbances=dist,
+                   method="step")
+    fast = collect(MujocoPlant(Params(), 0.5), spec, hold, seed=4, disturbances=dist)
+    np.testing.assert_array_equal(fast.u, step.u)
+    np.testing.assert_array_equal(fast.y, step.y)
+    assert np.abs(fast.u).max() == 0.5
+
+
+@pytest.mark.parametrize("plant", ["fe", "mujoco"])
+@pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noise"])
+def test_fast_pulse_response_equals_the_step_by_step_one(plant, noisy):
+    from mjsat.datacollect import pulse_response
+    from mjsat.plants import make_plant
+    dist = process_noise(400, seed=1, stream=4) if noisy else None
+    step = pulse_response(make_plant(plant), 400, 10.0, dist, method="step")
+    fast = pulse_response(make_plant(plant), 400, 10.0, dist)
+    np.testing.assert_allclose(fast, step, rtol=0, atol=1e-11 * np.abs(step).max())
+    if plant == "mujoco":  # the same physics steps (rollout or one call per period)
+        np.testing.assert_array_equal(fast, step)
+
+
+def test_data_cache_is_bounded_and_keyed_by_the_data_spec():
+    from mjsat.datacollect import CACHE, DataCache, deepc_data
+    from mjsat.spec import make_spec
+    CACHE.clear()
+    spec = make_spec(controller="deepc", **{"data.samples": 300, "data.pulse_duration": 60.0})
+    first = deepc_data(spec)
+    assert deepc_data(spec) is first and CACHE.hits == 1
+    other = deepc_data(make_spec(spec, **{"data.dither": 0.4}))
+    assert other is not first and len(CACHE) == 2
+    limited = deepc_data(make_spec(spec, scenario="saturation"))
+    assert np.abs(limited.u).max() == 0.5 and limited.settings["torque_limit"] == 0.5
+    small = DataCache(size=2, budget=3 * first.u.nbytes * 2)
+    for key in "abc":
+        small.put(key, first)
+    assert len(small) == 2 and small.get("a") is None and small.get("c") is first
+    tight = DataCache(size=10, budget=first.u.nbytes)  # no set fits: none is kept
+    assert tight.put("a", first) is first and len(tight) == 0

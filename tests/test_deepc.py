@@ -158,7 +158,7 @@ def test_not_persistently_exciting_data_raise():
 
 def test_solver_failure_falls_back_and_is_counted():
     sys, data = lti_data(T=300)
-    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest",
+    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest", solver="osqp",
                  osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
     torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
     assert all(np.isfinite(torques))
@@ -221,5 +221,105 @@ def test_linear_solver_equals_osqp_and_refuses_bounds():
                                    rtol=1e-5, atol=1e-7)
     with pytest.raises(ParameterError, match="torque_bounds"):
         make(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **kw)
-    with pytest.raises(ParameterError, match="valid choices: osqp, linear"):
+    with pytest.raises(ParameterError, match="valid choices: auto, osqp, linear"):
         make(data, DT, solver="qpoases", **kw)
+
+
+TIGHT = {"eps_abs": 1e-11, "eps_rel": 1e-11, "polishing": True, "max_iter": 200000}
+
+
+def _pasts(count, seed=3, t_ini=10):
+    rng = np.random.default_rng(seed)
+    return [(rng.standard_normal(t_ini), rng.standard_normal(t_ini), rng.uniform(-1, 1))
+            for _ in range(count)]
+
+
+def test_auto_equals_osqp_with_and_without_active_bounds():
+    sys, data = lti_data(T=300)
+    kw = dict(t_ini=10, horizon=10)
+    pasts = _pasts(12)
+    free = DeePCProblem(data, DT, DeePCConfig(**kw))
+    peaks = [np.abs(free.solve(*past)).max() for past in pasts]
+    bound = float(np.median(peaks))  # about half the plans break it
+    for bounds in (None, (-bound, bound)):
+        auto = DeePCProblem(data, DT, DeePCConfig(torque_bounds=bounds, **kw), TIGHT)
+        osqp = DeePCProblem(data, DT, DeePCConfig(solver="osqp", torque_bounds=bounds, **kw),
+                            TIGHT)
+        for past in pasts:
+            a, b = auto.solve(*past), osqp.solve(*past)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 * np.abs(b).max())
+            if bounds:
+                assert np.abs(a).max() <= bound
+        stats = auto.stats
+        if bounds is None:
+            assert (stats.exact, stats.qp) == (12, 0)
+        else:
+            assert stats.qp == sum(p > bound for p in peaks) and 0 < stats.qp < 12
+            assert stats.exact == 12 - stats.qp
+
+
+def test_exact_path_is_the_unconstrained_optimum():
+    # The KKT conditions of min ½gᵀPg + qᵀg s.t. U_p g = u_ini, solved here
+    # independently (least squares on the KKT system): the exact path's plan
+    # is U_f g* and g*'s residual vanishes.
+    sys, data = lti_data(T=300)
+    problem = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10))
+    P, Up = problem.P, problem.Up
+    n, m = P.shape[0], Up.shape[0]
+    K = np.block([[P, Up.T], [Up, np.zeros((m, m))]])
+    for u_ini, y_ini, r in _pasts(5, seed=8):
+        q = -2 * (problem.q * problem.Yf.T @ np.full(10, r) + problem.lambda_y * problem.Yp.T @ y_ini)
+        rhs = np.concatenate([-q, u_ini])
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        g, nu = sol[:n], sol[n:]
+        assert np.linalg.norm(P @ g + q + Up.T @ nu) <= 1e-9 * np.linalg.norm(q)
+        assert np.linalg.norm(Up @ g - u_ini) <= 1e-9 * np.linalg.norm(u_ini)
+        plan = problem.solve(u_ini, y_ini, r)
+        np.testing.assert_allclose(plan, problem.Uf @ g, rtol=0,
+                                   atol=1e-9 * np.abs(plan).max())
+    assert problem.stats.exact == 5 and problem.stats.qp == 0
+
+
+def test_auto_failure_on_an_active_bound_step_is_handled():
+    # OSQP stopped after one iteration (injected through osqp_settings): the
+    # steps whose exact plan keeps the bounds are unaffected, those that need
+    # the QP fall back to the previous plan (finite torque) and are counted.
+    sys, data = lti_data(T=300)
+    free = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10))
+    peak = np.abs(free.solve(np.zeros(10), np.zeros(10), 0.1)).max()
+    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest",
+                torque_bounds=(-0.5 * peak, 0.5 * peak), osqp_settings={"max_iter": 1})
+    torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
+    assert all(np.isfinite(torques)) and torques == [0.0] * 5
+    diagnostics = ctrl.diagnostics()
+    assert diagnostics["solver_failures"] == 5 == diagnostics["solves_qp"]
+    assert diagnostics["solves_exact"] == 0
+    pasts = _pasts(12)
+    plans = [free.solve(*past) for past in pasts]
+    bound = float(np.median([np.abs(p).max() for p in plans]))
+    failing = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10,
+                                                 torque_bounds=(-bound, bound)), {"max_iter": 1})
+    for past, plan in zip(pasts, plans):
+        got = failing.solve(*past)
+        if np.abs(plan).max() <= bound:
+            np.testing.assert_array_equal(got, plan)
+        else:
+            assert got is None
+    assert failing.stats.exact == 6 and failing.stats.qp == 6
+
+
+def test_identical_builds_are_shared_and_reset_restores_a_run():
+    from mjsat.control.deepc import clear_build_cache
+    sys, data = lti_data(T=300)
+    clear_build_cache()
+    config = DeePCConfig(t_ini=10, horizon=10, torque_bounds=(-0.2, 0.2))
+    a = DeePCProblem(data, DT, config)
+    b = DeePCProblem(data, DT, config.replace(solver="osqp"))
+    assert b.P is a.P and b.Uf is a.Uf  # one build of the matrices
+    c = DeePCProblem(Dataset(data.u.copy(), data.y, DT, {}), DT, config)
+    assert c.P is not a.P  # another data set: built afresh ...
+    np.testing.assert_array_equal(c.P, a.P)  # ... to the same matrices
+    pasts = _pasts(4)
+    first = [a.solve(*past) for past in pasts]
+    a.reset()
+    np.testing.assert_array_equal(np.array([a.solve(*past) for past in pasts]), np.array(first))

@@ -41,6 +41,10 @@ BAD_CLI = [
     (["modes", "--plant", "fe", "--count", "1000"], "count=1000"),
     (["run", "--duration", "inf"], "'inf'"),
     (["run", "--duration", "1e9"], "duration=1000000000.0"),
+    (["run", "--torque-limit", "0"], "torque_limit=0.0"),
+    (["run", "--torque-limit=-2"], "torque_limit=-2.0"),
+    (["run", "--torque-limit", "nan"], "--torque-limit"),
+    (["run", "--torque-limit", "inf"], "--torque-limit"),
 ]
 
 

@@ -22,7 +22,8 @@ __all__ = ["CONTROLLERS", "Controller", "DEFAULT_PRESET", "PRESETS", "ZeroTorque
            "build_controller", "preset_config"]
 
 
-def build_controller(config, assumed: Params, data: Dataset | None = None) -> Controller:
+def build_controller(config, assumed: Params, data: Dataset | None = None,
+                     torque_limit: float | None = None) -> Controller:
     """The controller ``config`` describes.
 
     Args:
@@ -31,15 +32,24 @@ def build_controller(config, assumed: Params, data: Dataset | None = None) -> Co
         assumed: The parameters a model-based law assumes (the Lyapunov
             law's EI and J); their control period is DeePC's too.
         data: DeePC's data (required for DeePC, ignored otherwise).
+        torque_limit: The actuator's limit [N·m] the controller is told:
+            a clip on the PD and Lyapunov laws, DeePC's input bounds
+            (−U, U) unless its config sets its own.
     """
     if isinstance(config, NoneConfig):
         return ZeroTorque()
     if isinstance(config, PDConfig):
-        return PD.from_config(config)
+        return PD.from_config(config, torque_limit)
     if isinstance(config, LyapunovConfig):
-        return Lyapunov.from_config(config, assumed)
+        return Lyapunov.from_config(config, assumed, torque_limit)
     if isinstance(config, DeePCConfig):
         if data is None:
             raise ParameterError("DeePC needs its data (a Dataset) to be built")
+        if torque_limit is not None and config.torque_bounds is None:
+            if config.solver == "linear":
+                raise ParameterError(
+                    f"DeePC solver='linear' cannot respect torque_limit={torque_limit!r} "
+                    "(it solves without bounds); use 'auto' or 'osqp'")
+            config = config.replace(torque_bounds=(-torque_limit, torque_limit))
         return DeePC.build(data, assumed.control_dt, config)
     raise ParameterError(f"{config!r} is not a controller config")

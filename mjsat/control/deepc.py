@@ -32,20 +32,38 @@ workspace or the exact linear map) and :meth:`DeePCProblem.solve` plans the
 inputs for one (u_ini, y_ini, reference); :class:`DeePC` is the controller
 that sequences those solves in closed loop.
 
-Solvers (``solver``): ``osqp`` (the default) solves the QP with OSQP at every
-step.  Without torque bounds the QP has only the equality U_p g = u_ini, so
-its optimum is a fixed linear map of (u_ini, y_ini, y_r), obtained once from
-the KKT system; ``linear`` applies that map instead (the same inputs to
-~1e-9 N·m, about 100× faster; benchmarks/README.md), and refuses bounds.
+Solvers (``solver``).  Without torque bounds the QP has only the equality
+U_p g = u_ini, so its optimum is a fixed linear map of (u_ini, y_ini, y_r),
+obtained once from the KKT system: u* = M [u_ini; y_ini; y_r].  ``auto``
+(the default) applies that map at every step.  With torque bounds, a plan
+u* that respects them is also the bounded QP's optimum (the bounds are
+inactive); otherwise OSQP solves the bounded QP condensed onto the planned
+inputs u = U_f g:
 
-Solver failures: the status is checked at every solve; unless OSQP reports
-*solved* (or *solved inaccurate* with a finite solution) the torque is the
-previous plan's next input (zero if there is none), and the step is counted
-in ``solver_failures``.  A NaN torque is never returned.
+    min_u ½ (u − u*)ᵀ W⁻¹ (u − u*)   s.t.  u_min ≤ u ≤ u_max,
+
+where W = U_f K_gg U_fᵀ (N × N) and K_gg is the (g, g) block of the KKT
+system's inverse: minimizing the QP over g for a fixed U_f g = u leaves
+this quadratic in u, so both problems have the same optimal inputs.  It has
+N variables and N box rows instead of r variables and T_ini + N rows (the
+full g problem took ~10× longer per solve under OSQP, and with eps 1e-7 its
+active-bound plans were ~1e-3 N·m off, the condensed ones ~1e-6;
+benchmarks/README.md); the workspace is set up once and warm started from
+the previous solve.  ``osqp`` solves the g problem with OSQP at every step
+(warm started from its previous solve); ``linear`` applies the map and
+refuses bounds.  Without bounds the exact map and OSQP agree to OSQP's
+tolerance (~1e-9 N·m on the paper's problem).  The solves of each path are
+counted (``solves_exact``, ``solves_qp``).
+
+Solver failures: the status is checked at every OSQP solve; unless OSQP
+reports *solved* (or *solved inaccurate* with a finite solution) the torque
+is the previous plan's next input (zero if there is none), and the step is
+counted in ``solver_failures``.  A NaN torque is never returned.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import time
@@ -56,7 +74,8 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from mjsat.control.base import Controller
-from mjsat.control.hankel import Dataset, check_persistent_excitation, hankel, hold_steps
+from mjsat.control.hankel import (Dataset, check_persistent_excitation, hankel, hold_steps,
+                                  left_svd)
 from mjsat.errors import DataError, ParameterError
 from mjsat.plants.base import Measurement
 from mjsat.spec import DeePCConfig
@@ -92,12 +111,15 @@ def turning_point(singular_values: np.ndarray) -> int:
 class SolveStats:
     """What the solves of one run cost and how they ended (results, never
     inputs): ``solves`` [-], ``solve_time`` [s] summed, ``inaccurate``
-    (OSQP *solved inaccurate* but used), ``last_status``."""
+    (OSQP *solved inaccurate* but used), ``last_status`` (OSQP's), and the
+    solves by path: ``exact`` (the KKT map) and ``qp`` (OSQP)."""
 
     solves: int = 0
     solve_time: float = 0.0
     inaccurate: int = 0
     last_status: str | None = None
+    exact: int = 0
+    qp: int = 0
 
 
 class DeePCProblem:
@@ -124,12 +146,25 @@ class DeePCProblem:
         self.torque_bounds = config.torque_bounds
         self.solver_name = config.solver
         self.depth = self.t_ini + self.horizon
-        self._build(config.rank)
+        built = _built(data, config)
+        if "P" not in built:
+            self._build(config.rank)
+            built.update({name: getattr(self, name) for name in _BUILT_FIELDS})
+        self.__dict__.update({name: built[name] for name in _BUILT_FIELDS})
+        self.A = np.vstack([self.Up, self.Uf]) if self.torque_bounds else self.Up
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
-        if self.solver_name == "osqp":
+        # OSQP only where it can be needed: every step (osqp), or the steps
+        # whose exact plan breaks the bounds (auto with bounds).
+        self._uses_osqp = self.solver_name == "osqp" or (
+            self.solver_name == "auto" and self.torque_bounds is not None)
+        if self.solver_name != "osqp":
+            if "kkt" not in built:
+                built["kkt"] = self._kkt_map()
+            self._linear_map, self._box_hessian = built["kkt"]
+            if self.torque_bounds is not None:
+                self._lo, self._hi = self.torque_bounds
+        if self._uses_osqp:
             self._setup_solver()
-        else:
-            self._linear_map = self._kkt_map()
         self.stats = SolveStats()
 
     # -- construction ----------------------------------------------------
@@ -140,7 +175,7 @@ class DeePCProblem:
         if rank == "none":
             Hr, self.singular_values, self.rank_kept = H, None, H.shape[1]
         else:
-            W, s, _ = np.linalg.svd(H, full_matrices=False)
+            W, s = left_svd(H)
             self.singular_values = s
             self.rank_kept = _kept_rank(rank, s)
             Hr = W[:, :self.rank_kept] * s[:self.rank_kept]  # H V1 = W1 Σ1
@@ -151,7 +186,6 @@ class DeePCProblem:
         P = 2 * (self.q * self.Yf.T @ self.Yf + self.r * self.Uf.T @ self.Uf
                  + self.lambda_y * self.Yp.T @ self.Yp + self.lambda_g * np.eye(n))
         self.P = 0.5 * (P + P.T)
-        self.A = np.vstack([self.Up, self.Uf]) if self.torque_bounds else self.Up
 
     def _hankel(self) -> np.ndarray:
         """[H_L(u); H_L(y)] of the data, after checking length and excitation."""
@@ -168,22 +202,32 @@ class DeePCProblem:
         return H
 
     def _setup_solver(self) -> None:
-        n = self.P.shape[1]
+        """The OSQP workspace: the g problem (``osqp``) or the bounded
+        problem condensed onto the planned inputs (``auto``)."""
         self.solver = osqp.OSQP()
-        l, u = self._bounds(np.zeros(self.t_ini))
-        self.solver.setup(sp.triu(sp.csc_matrix(self.P), format="csc"), np.zeros(n),
-                          sp.csc_matrix(self.A), l, u, **self._settings)
+        if self.solver_name == "osqp":
+            P, A = self.P, self.A
+            l, u = self._bounds(np.zeros(self.t_ini))
+        else:
+            P, A = self._box_hessian, np.eye(self.horizon)
+            l, u = np.full(self.horizon, self._lo), np.full(self.horizon, self._hi)
+        self.solver.setup(sp.triu(sp.csc_matrix(P), format="csc"), np.zeros(A.shape[1]),
+                          sp.csc_matrix(A), l, u, **self._settings)
 
-    def _kkt_map(self) -> np.ndarray:
-        """M with U_f g* = M [u_ini; y_ini; r] for the equality-constrained QP
-        (min ½gᵀPg + qᵀg s.t. U_p g = u_ini), from its KKT system."""
+    def _kkt_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """(M, W⁻¹): U_f g* = M z for z = [u_ini; y_ini; r], the optimum of
+        the equality-constrained QP (min ½gᵀPg + qᵀg s.t. U_p g = u_ini)
+        from its KKT system, and the Hessian W⁻¹ of the QP condensed onto
+        the planned inputs (module docstring)."""
         n, m = self.P.shape[0], self.Up.shape[0]
         kkt = np.block([[self.P, self.Up.T], [self.Up, np.zeros((m, m))]])
         inverse = scipy.linalg.solve(kkt, np.eye(n + m), assume_a="sym")[:n]
         G = self.Uf @ inverse  # planned inputs per unit (−q, u_ini)
         from_y = G[:, :n] @ (2 * self.lambda_y * self.Yp.T)
         from_r = (G[:, :n] @ (2 * self.q * self.Yf.T)).sum(axis=1, keepdims=True)
-        return np.hstack([G[:, n:], from_y, from_r])
+        W = G[:, :n] @ self.Uf.T
+        hessian = np.linalg.inv(0.5 * (W + W.T))
+        return np.hstack([G[:, n:], from_y, from_r]), 0.5 * (hessian + hessian.T)
 
     def _bounds(self, u_ini: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.torque_bounds:
@@ -195,8 +239,10 @@ class DeePCProblem:
     def reset(self) -> None:
         """Forget the previous run's solves and OSQP iterates: a reused
         problem must repeat a run bit for bit, as a fresh one does."""
-        if self.solver_name == "osqp":
-            self.solver.warm_start(x=np.zeros(self.P.shape[0]), y=np.zeros(self.A.shape[0]))
+        if self._uses_osqp and self.stats.qp:
+            # A new workspace: OSQP adapts its step size (rho) as it solves,
+            # so zeroing the iterates alone would not repeat a run.
+            self._setup_solver()
         self.stats = SolveStats()
 
     def solve(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray | None:
@@ -204,36 +250,93 @@ class DeePCProblem:
         constant reference [rad]; the planned inputs U_f g (N,) [N·m], or
         None if the solver failed."""
         stats = self.stats
-        if self.solver_name == "linear":
-            t0 = time.perf_counter()
-            planned = self._linear_map @ np.concatenate([u_ini, y_ini, [float(reference)]])
-            stats.solve_time += time.perf_counter() - t0
-            stats.solves += 1
-            return planned if np.all(np.isfinite(planned)) else None
+        t0 = time.perf_counter()
+        if self.solver_name == "osqp":
+            planned = self._solve_qp(u_ini, y_ini, reference)
+        else:
+            planned = self._linear_map @ np.concatenate([u_ini, y_ini, (float(reference),)])
+            if not np.all(np.isfinite(planned)):
+                planned = None
+            elif self.torque_bounds is not None and not (
+                    planned.min() >= self._lo and planned.max() <= self._hi):
+                planned = self._solve_box(planned)
+            else:
+                stats.exact += 1
+        stats.solve_time += time.perf_counter() - t0
+        stats.solves += 1
+        return planned
+
+    def _solve_qp(self, u_ini: np.ndarray, y_ini: np.ndarray,
+                  reference: float) -> np.ndarray | None:
+        """One OSQP solve of the g problem (``osqp``)."""
+        self.stats.qp += 1
         y_r = np.full(self.horizon, float(reference))
         qv = -2 * (self.q * self.Yf.T @ y_r + self.lambda_y * self.Yp.T @ y_ini)
         l, u = self._bounds(u_ini)
         self.solver.update(q=qv, l=l, u=u)
-        t0 = time.perf_counter()
+        x = self._osqp_result()
+        return None if x is None else self.Uf @ x
+
+    def _solve_box(self, unbounded: np.ndarray) -> np.ndarray | None:
+        """One OSQP solve of the condensed bounded QP around the unbounded
+        plan ``unbounded`` (``auto``); the plan, clipped to the bounds (it
+        may leave them by OSQP's tolerance), or None."""
+        self.stats.qp += 1
+        self.solver.update(q=-(self._box_hessian @ unbounded))
+        x = self._osqp_result()
+        return None if x is None else np.clip(x, self._lo, self._hi)
+
+    def _osqp_result(self) -> np.ndarray | None:
+        """OSQP's solution after ``solve``, or None unless it is *solved*
+        (or *solved inaccurate*, counted) and finite."""
+        stats = self.stats
         res = self.solver.solve(raise_error=False)
-        stats.solve_time += time.perf_counter() - t0
-        stats.solves += 1
         status = res.info.status_val
         stats.last_status = res.info.status
         x = res.x
-        ok = x is not None and np.all(np.isfinite(x))
-        if status == _SOLVED and ok:
-            return self.Uf @ x
-        if status == _INACCURATE and ok:
+        if x is None or not np.all(np.isfinite(x)) or status not in (_SOLVED, _INACCURATE):
+            return None
+        if status == _INACCURATE:
             stats.inaccurate += 1
-            return self.Uf @ x
-        return None
+        return x
 
     def describe(self) -> dict:
         """What was built (JSON-serializable): shapes, rank kept, hold."""
         return {"hankel_shape": list(self.hankel_shape), "rank_kept": int(self.rank_kept),
                 "rank_u": int(self.rank_u), "hold": self.hold,
                 "sample_period": self.data.sample_period}
+
+
+#: What :meth:`DeePCProblem._build` computes from (data, config): shared by
+#: the problems built from the same data set and config (never written to).
+_BUILT_FIELDS = ("rank_u", "hankel_shape", "singular_values", "rank_kept", "rank_choice",
+                 "Up", "Uf", "Yp", "Yf", "P")
+#: Builds kept per process: the Hankel matrix's SVD and the KKT map are most
+#: of a build (~10 ms at the paper's size), repeated otherwise for every run
+#: on the same data (sweeps, repeated runs, benchmarks).
+BUILD_CACHE_SIZE = 8
+_BUILDS: collections.OrderedDict[tuple, dict] = collections.OrderedDict()
+
+
+def _built(data: Dataset, config: DeePCConfig) -> dict:
+    """The cache entry (possibly empty, to be filled) of the build of
+    ``data`` under ``config``'s horizon, weights and rank.  The key holds
+    the data set's id and the entry the data set itself, so the id cannot
+    be reused by another object while the entry lives."""
+    key = (id(data), config.t_ini, config.horizon, config.q, config.r, config.lambda_g,
+           config.lambda_y, config.rank)
+    entry = _BUILDS.get(key)
+    if entry is None or entry["data"] is not data:
+        entry = _BUILDS[key] = {"data": data}
+    _BUILDS.move_to_end(key)
+    while len(_BUILDS) > BUILD_CACHE_SIZE:
+        _BUILDS.popitem(last=False)
+    return entry
+
+
+def clear_build_cache() -> None:
+    """Forget every cached build (the next problems are built afresh)."""
+    _BUILDS.clear()
 
 
 def _kept_rank(rank: str | int, s: np.ndarray) -> int:
@@ -332,4 +435,5 @@ class DeePC(Controller):
         stats = self.problem.stats
         return {**self.problem.describe(), "solver_failures": int(self.solver_failures),
                 "solver_inaccurate": int(stats.inaccurate), "solves": int(stats.solves),
+                "solves_exact": int(stats.exact), "solves_qp": int(stats.qp),
                 "solve_time_mean": stats.solve_time / stats.solves if stats.solves else 0.0}

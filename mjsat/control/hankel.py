@@ -51,9 +51,25 @@ def hankel(w: np.ndarray, depth: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(w, w.size - depth + 1)[:depth].copy()
 
 
+def left_svd(M: np.ndarray, vectors: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
+    """(W, σ): the left singular vectors (if ``vectors``) and the singular
+    values, descending, of M (r × c).  A wide matrix (c > 2r, as Hankel
+    matrices of long data are) is first reduced to its r × r triangular
+    factor (Mᵀ = QR, so M = RᵀQᵀ has the left singular vectors and values of
+    Rᵀ): backward stable like the SVD itself, and ~3× faster than it for
+    80 × 3961, since the right vectors are never formed."""
+    M = np.asarray(M, dtype=float)
+    if M.shape[1] > 2 * M.shape[0]:
+        M = np.linalg.qr(M.T, mode="r").T
+    if not vectors:
+        return None, np.linalg.svd(M, compute_uv=False)
+    W, s, _ = np.linalg.svd(M, full_matrices=False)
+    return W, s
+
+
 def numerical_rank(M: np.ndarray, rtol: float = RANK_RTOL) -> int:
     """Number of singular values above ``rtol`` times the largest."""
-    s = np.linalg.svd(M, compute_uv=False)
+    s = left_svd(M, vectors=False)[1]
     return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
 
 

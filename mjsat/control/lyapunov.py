@@ -44,7 +44,7 @@ import math
 from mjsat.control.base import Controller
 from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.params import Params
-from mjsat.plants.base import Measurement
+from mjsat.plants.base import Measurement, check_torque_limit
 from mjsat.spec import CURVATURE_SOURCES, ERROR_DEFINITIONS, LyapunovConfig
 
 
@@ -87,26 +87,32 @@ class Lyapunov(Controller):
             ``sensor`` (default), ``hub_balance``, ``difference``, ``none``.
         error: ``hub`` (default, the paper's e = θ − θ_d) or ``tip``
             (e = tip angle − θ_d, an option for comparison).
+        torque_limit: The torque is clipped to ±torque_limit [N·m] (the
+            actuator's limit), or not (None).
     """
 
     name = "lyapunov"
 
     def __init__(self, params: Params | None = None, gains: LyapunovGains | None = None,
-                 curvature: str = "sensor", error: str = "hub") -> None:
+                 curvature: str = "sensor", error: str = "hub",
+                 torque_limit: float | None = None) -> None:
         check_choice("curvature source", curvature, CURVATURE_SOURCES)
         check_choice("error definition", error, ERROR_DEFINITIONS)
         self.params = params or Params()
         self.gains = gains or LyapunovGains()
         self.curvature = curvature
         self.error = error
+        self.torque_limit = check_torque_limit(torque_limit)
         self.reset()
 
     @classmethod
-    def from_config(cls, config: LyapunovConfig, assumed: Params) -> "Lyapunov":
+    def from_config(cls, config: LyapunovConfig, assumed: Params,
+                    torque_limit: float | None = None) -> "Lyapunov":
         """The law with ``config``'s gains and options on the parameters
-        the controller assumes, ``assumed``."""
+        the controller assumes, ``assumed`` (clipped to ±``torque_limit``
+        [N·m] if given)."""
         gains = LyapunovGains(config.a1, config.a2, config.k1, config.k2)
-        return cls(assumed, gains, config.curvature, config.error)
+        return cls(assumed, gains, config.curvature, config.error, torque_limit)
 
     def reset(self) -> None:
         self._previous: Measurement | None = None
@@ -144,14 +150,20 @@ class Lyapunov(Controller):
         if not math.isfinite(tau):
             raise SimulationError(f"Lyapunov torque is not finite at t={measurement.time:.3f} s: "
                                   f"the closed loop diverged")
+        limit = self.torque_limit
+        if limit is not None:
+            tau = min(max(tau, -limit), limit)
         self._previous = measurement
         self._previous_torque = tau
         return float(tau)
 
     def settings(self) -> dict:
-        return {"controller": self.name, **dataclasses.asdict(self.gains),
-                "curvature": self.curvature, "error": self.error,
-                "assumed_EI": self.params.EI, "assumed_J": self.params.J}
+        out = {"controller": self.name, **dataclasses.asdict(self.gains),
+               "curvature": self.curvature, "error": self.error,
+               "assumed_EI": self.params.EI, "assumed_J": self.params.J}
+        if self.torque_limit is not None:
+            out["torque_limit"] = self.torque_limit
+        return out
 
 
 # -- the paper's admissibility conditions --------------------------------

@@ -12,7 +12,7 @@ import math
 
 from mjsat.control.base import Controller
 from mjsat.errors import ParameterError, check_choice
-from mjsat.plants.base import Measurement
+from mjsat.plants.base import Measurement, check_torque_limit
 from mjsat.spec import ERROR_DEFINITIONS, PDConfig
 
 #: Default gains: kp [N·m/rad], kd [N·m·s/rad].  For the paper's plant
@@ -28,25 +28,35 @@ class PD(Controller):
         kp: Proportional gain [N·m/rad], > 0.
         kd: Derivative gain [N·m·s/rad], > 0.
         output: Angle fed back: ``hub`` (default, collocated) or ``tip``.
+        torque_limit: The torque is clipped to ±torque_limit [N·m] (the
+            actuator's limit), or not (None).
     """
 
     name = "pd"
 
-    def __init__(self, kp: float = KP, kd: float = KD, output: str = "hub") -> None:
+    def __init__(self, kp: float = KP, kd: float = KD, output: str = "hub",
+                 torque_limit: float | None = None) -> None:
         for label, value in (("kp", kp), ("kd", kd)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"PD gain {label}={value!r} must be finite and > 0")
         check_choice("PD output", output, ERROR_DEFINITIONS)
         self.kp, self.kd, self.output = float(kp), float(kd), output
+        self.torque_limit = check_torque_limit(torque_limit)
 
     @classmethod
-    def from_config(cls, config: PDConfig) -> "PD":
-        """The law with ``config``'s gains and output."""
-        return cls(config.kp, config.kd, config.output)
+    def from_config(cls, config: PDConfig, torque_limit: float | None = None) -> "PD":
+        """The law with ``config``'s gains and output (clipped to
+        ±``torque_limit`` [N·m] if given)."""
+        return cls(config.kp, config.kd, config.output, torque_limit)
 
     def __call__(self, measurement: Measurement, reference: float) -> float:
         angle = measurement.hub_angle if self.output == "hub" else measurement.tip_angle
-        return -self.kp * (angle - reference) - self.kd * measurement.hub_rate
+        tau = -self.kp * (angle - reference) - self.kd * measurement.hub_rate
+        limit = self.torque_limit
+        return tau if limit is None else min(max(tau, -limit), limit)
 
     def settings(self) -> dict:
-        return {"controller": self.name, "kp": self.kp, "kd": self.kd, "output": self.output}
+        out = {"controller": self.name, "kp": self.kp, "kd": self.kd, "output": self.output}
+        if self.torque_limit is not None:
+            out["torque_limit"] = self.torque_limit
+        return out

@@ -11,14 +11,16 @@ PLANTS = ("fe", "mujoco")
 __all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "make_plant"]
 
 
-def make_plant(name: str, params: Params | None = None) -> Plant:
-    """A fresh plant by name (``fe`` or ``mujoco``); MuJoCo is imported only
-    when asked for."""
+def make_plant(name: str, params: Params | None = None,
+               torque_limit: float | None = None) -> Plant:
+    """A fresh plant by name (``fe`` or ``mujoco``), its actuator limited
+    to ±``torque_limit`` [N·m] if given; MuJoCo is imported only when asked
+    for."""
     params = params or Params()
     if name == "fe":
         from mjsat.plants.fe import FEPlant
-        return FEPlant(params)
+        return FEPlant(params, torque_limit)
     if name == "mujoco":
         from mjsat.plants.mujoco import MujocoPlant
-        return MujocoPlant(params)
+        return MujocoPlant(params, torque_limit)
     raise ParameterError(f"unknown plant {name!r}; valid choices: {', '.join(PLANTS)}")

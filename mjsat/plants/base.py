@@ -67,13 +67,31 @@ class Disturbance:
 
 
 class Plant(abc.ABC):
-    """A simulator of the hub-beam system, stepped once per control period."""
+    """A simulator of the hub-beam system, stepped once per control period.
+
+    Args:
+        params: The plant's parameters.
+        torque_limit: The actuator's limit U [N·m]: the hub torque a
+            :meth:`step` applies is the commanded one saturated at ±U
+            (:meth:`actuator_torque`); disturbances (process noise, the
+            impulse of a run) act beside the actuator and are not limited.
+            None: unlimited.
+    """
 
     #: Short name used in paths, tables and the CLI (``fe``, ``mujoco``).
     name: str = "plant"
 
-    def __init__(self, params: Params) -> None:
+    def __init__(self, params: Params, torque_limit: float | None = None) -> None:
         self.params = params
+        self.torque_limit = check_torque_limit(torque_limit)
+
+    def actuator_torque(self, torque: float) -> float:
+        """The torque [N·m] the actuator applies for the command ``torque``:
+        saturated at ±:attr:`torque_limit`."""
+        limit = self.torque_limit
+        if limit is None:
+            return torque
+        return max(-limit, min(torque, limit))
 
     @abc.abstractmethod
     def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
@@ -107,6 +125,18 @@ class Plant(abc.ABC):
     def time(self) -> float:
         """Current simulation time in [s]."""
         return self.measure().time
+
+
+def check_torque_limit(value: float | None) -> float | None:
+    """``value`` as a float (None stays None), or a ParameterError naming
+    ``torque_limit`` unless it is a finite number > 0 [N·m]."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+            or not math.isfinite(value) or not value > 0:
+        raise ParameterError(f"torque_limit={value!r} must be a finite number > 0 (N·m) "
+                             "or None (unlimited)")
+    return float(value)
 
 
 def check_torque(torque: float) -> float:

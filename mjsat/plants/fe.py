@@ -198,12 +198,19 @@ def step_map(model: FEModel, h: float, rho_inf: float) -> tuple[np.ndarray, np.n
 
 
 class FEPlant(Plant):
-    """The FE plant: generalized-α, ``fe_substeps`` steps per control period."""
+    """The FE plant: generalized-α, ``fe_substeps`` steps per control period.
+
+    Args:
+        params: The parameters (default: the paper's).
+        torque_limit: The actuator's limit [N·m] (:class:`Plant`); the
+            commanded torque is clipped in :meth:`step`.
+    """
 
     name = "fe"
 
-    def __init__(self, params: Params | None = None) -> None:
-        super().__init__(params or Params())
+    def __init__(self, params: Params | None = None,
+                 torque_limit: float | None = None) -> None:
+        super().__init__(params or Params(), torque_limit)
         p = self.params
         self.model = FEModel.build(p)
         n = self.model.size
@@ -252,6 +259,8 @@ class FEPlant(Plant):
 
     def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
         tau = check_torque(torque)
+        if self.torque_limit is not None:
+            tau = self.actuator_torque(tau)
         x = self._phi @ self._x
         if disturbance is not None:
             tau += disturbance.hub_torque
@@ -288,15 +297,20 @@ class FEPlant(Plant):
         return self.model.interpolation(x) @ self._x[:self._n]
 
     def beam_points(self, n: int = 21) -> np.ndarray:
-        n = check_points(n)
         if n not in self._points:
+            n = check_points(n)
             xs = np.linspace(0.0, self.params.L, n)
-            self._points[n] = (xs, self.model.interpolation(xs))
-        xs, P = self._points[n]
-        y = P @ self._x[:self._n]
+            # Rows (x_i, y_i) of the points in the hub frame: x fixed, y = P q.
+            frame = np.zeros((2, n))
+            frame[0] = xs
+            self._points[n] = (frame, self.model.interpolation(xs))
+        frame, P = self._points[n]
+        np.dot(P, self._x[:self._n], out=frame[1])
         theta = self._x[self._n - 1]
         c, s = math.cos(theta), math.sin(theta)
-        return np.stack([xs * c - y * s, xs * s + y * c, np.zeros(n)], axis=1)
+        out = np.zeros((n, 3))
+        out[:, :2] = (np.array([[c, -s], [s, c]]) @ frame).T
+        return out
 
     def energy(self) -> float:
         n = self._n

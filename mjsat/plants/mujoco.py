@@ -140,24 +140,58 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
 
 
 # ----------------------------------------------------------- geometry
-def _hub_frame(model, data) -> tuple[float, np.ndarray, np.ndarray]:
+class Layout:
+    """Where a generated model keeps what the measurement and the beam
+    points read (ids and addresses, looked up by name once)."""
+
+    def __init__(self, model, params: Params) -> None:
+        model = _raw(model)
+        hub = model.joint("hub").id
+        self.hub_body = model.body("hub").id
+        self.hub_qpos, self.hub_dof = int(model.jnt_qposadr[hub]), int(model.jnt_dofadr[hub])
+        self.tip_site, self.root_site = model.site("tip").id, model.site("root").id
+        l, n = params.element_length, params.segments
+        self.links = params.mujoco_model == "links"
+        if self.links:
+            j = model.joint("hinge_1").id
+            self.root = (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
+            self.arc = np.concatenate([[0.0], (np.arange(1, n + 1) - 0.5) * l, [params.L]])
+            self.inner = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
+        else:
+            body = model.body(f"{mjcf.FLEX_NAME}_2").id
+            self.root = (int(model.jnt_qposadr[model.body_jntadr[body]]),
+                         int(model.jnt_dofadr[model.body_jntadr[body]]), body)
+            self.arc = np.concatenate([[0.0], l * np.arange(1, n + 1)])
+            self.inner = [model.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, n + 1)]
+        self.length = params.L
+        self._weights: dict[int, np.ndarray] = {}
+
+    def weights(self, n: int) -> np.ndarray:
+        """(n, k) matrix W: W @ P are the n points equally spaced in arc
+        length on the polyline P of :func:`chain` (linear interpolation)."""
+        if n not in self._weights:
+            q = np.linspace(0.0, self.length, n)
+            self._weights[n] = np.stack([np.interp(q, self.arc, e)
+                                         for e in np.eye(self.arc.size)], axis=1)
+        return self._weights[n]
+
+
+def _hub_frame(model, data, layout: Layout) -> tuple[float, np.ndarray, np.ndarray]:
     """(θ, origin, R) of the hub: its angle [rad], position and rotation."""
-    hub = model.body("hub").id
-    theta = float(data.qpos[model.jnt_qposadr[model.joint("hub").id]])
+    hub = layout.hub_body
+    theta = float(data.qpos[layout.hub_qpos])
     return theta, data.xpos[hub], data.xmat[hub].reshape(3, 3)
 
 
-def _root_curvature(model, data, params: Params) -> tuple[float, float]:
+def _root_curvature(model, data, params: Params, layout: Layout) -> tuple[float, float]:
     """(y_xx(0) [1/m], y_xxt(0) [1/(m·s)]) from the first elastic joint."""
     l = params.element_length
-    if params.mujoco_model == "links":
-        j = model.joint("hinge_1").id
-        phi = data.qpos[model.jnt_qposadr[j]]
-        rate = data.qvel[model.jnt_dofadr[j]]
+    if layout.links:
+        adr, dof = layout.root
+        phi = data.qpos[adr]
+        rate = data.qvel[dof]
         return float(phi / l), float(rate / l)
-    body = model.body(f"{mjcf.FLEX_NAME}_2").id
-    adr = model.jnt_qposadr[model.body_jntadr[body]]
-    dof = model.jnt_dofadr[model.body_jntadr[body]]
+    adr, dof, body = layout.root
     x = model.body_pos[body][0] + data.qpos[adr]
     y = model.body_pos[body][1] + data.qpos[adr + 1]
     vx, vy = data.qvel[dof], data.qvel[dof + 1]
@@ -167,21 +201,24 @@ def _root_curvature(model, data, params: Params) -> tuple[float, float]:
     return float(phi * scale), float(rate * scale)
 
 
-def measurement(model, data, params: Params, time: float | None = None) -> Measurement:
+def measurement(model, data, params: Params, time: float | None = None,
+                layout: Layout | None = None) -> Measurement:
     """The :class:`Measurement` of a generated model's state.
 
     Runs ``mj_kinematics`` first (idempotent), so stale positions after
-    ``mj_step`` are never read.  ``time`` [s] defaults to ``data.time``.
+    ``mj_step`` are never read.  ``time`` [s] defaults to ``data.time``;
+    ``layout`` (the model's :class:`Layout`) saves the lookups by name.
     """
     model, data = _raw(model), _raw(data)
+    layout = layout or Layout(model, params)
     mujoco.mj_kinematics(model, data)
-    theta, origin, R = _hub_frame(model, data)
-    tip = R.T @ (data.site_xpos[model.site("tip").id] - origin)
-    kappa, kappa_rate = _root_curvature(model, data, params)
+    theta, origin, R = _hub_frame(model, data, layout)
+    tip = R.T @ (data.site_xpos[layout.tip_site] - origin)
+    kappa, kappa_rate = _root_curvature(model, data, params, layout)
     return Measurement(
         time=float(data.time if time is None else time),
         hub_angle=theta,
-        hub_rate=float(data.qvel[model.jnt_dofadr[model.joint("hub").id]]),
+        hub_rate=float(data.qvel[layout.hub_dof]),
         tip_deflection=float(tip[1]),
         tip_angle=theta + math.atan2(tip[1], tip[0]),
         root_curvature=kappa,
@@ -189,48 +226,57 @@ def measurement(model, data, params: Params, time: float | None = None) -> Measu
     )
 
 
-def chain(model, data, params: Params) -> tuple[np.ndarray, np.ndarray]:
+def chain(model, data, params: Params,
+          layout: Layout | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The appendage as a polyline: (s, P) with arc lengths s [m] of its
     nodes (root, elastic joints, tip) and their positions P (k, 3) [m] in
     the inertial frame.  Assumes current kinematics."""
-    l, n = params.element_length, params.segments
-    root = data.site_xpos[model.site("root").id]
-    tip = data.site_xpos[model.site("tip").id]
-    if params.mujoco_model == "links":
-        s = np.concatenate([[0.0], (np.arange(1, n + 1) - 0.5) * l, [params.L]])
-        ids = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
-        inner = data.xanchor[ids]
-    else:
-        s = np.concatenate([[0.0], l * np.arange(1, n + 1)])
-        ids = [model.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, n + 1)]
-        inner = data.xpos[ids]
-    return s, np.vstack([root, inner, tip])
+    layout = layout or Layout(model, params)
+    root = data.site_xpos[layout.root_site]
+    tip = data.site_xpos[layout.tip_site]
+    inner = (data.xanchor if layout.links else data.xpos)[layout.inner]
+    return layout.arc, np.vstack([root, inner, tip])
 
 
-def beam_points(model, data, params: Params, n: int = 21) -> np.ndarray:
+def beam_points(model, data, params: Params, n: int = 21,
+                layout: Layout | None = None) -> np.ndarray:
     """(n, 3) inertial positions [m] of points equally spaced in arc length
     along the appendage, root first (linear along the model's polyline)."""
     n = check_points(n)
     model, data = _raw(model), _raw(data)
+    layout = layout or Layout(model, params)
     mujoco.mj_kinematics(model, data)
-    s, P = chain(model, data, params)
-    q = np.linspace(0.0, params.L, n)
-    return np.stack([np.interp(q, s, P[:, k]) for k in range(3)], axis=1)
+    _, P = chain(model, data, params, layout)
+    return layout.weights(n) @ P
 
 
 # --------------------------------------------------------------- plant
 class MujocoPlant(Plant):
-    """The hub-beam system simulated by MuJoCo from the generated model."""
+    """The hub-beam system simulated by MuJoCo from the generated model.
+
+    Args:
+        params: The parameters (default: the paper's).
+        torque_limit: The actuator's limit [N·m] (:class:`Plant`): the
+            ``hub_torque`` motor's ctrlrange becomes ±limit, so MuJoCo
+            clamps ``ctrl``; disturbances go through ``qfrc_applied`` and
+            ``xfrc_applied``, beside the actuator.
+    """
 
     name = "mujoco"
 
-    def __init__(self, params: Params | None = None) -> None:
-        super().__init__(params or Params())
+    def __init__(self, params: Params | None = None,
+                 torque_limit: float | None = None) -> None:
+        super().__init__(params or Params(), torque_limit)
         p = self.params
         self.model = mjcf.build_model(p)
+        if self.torque_limit is not None:
+            self.model.actuator_ctrllimited[0] = 1
+            self.model.actuator_ctrlrange[0] = (-self.torque_limit, self.torque_limit)
         self.data = mujoco.MjData(self.model)
         self.nstep = mjcf.substeps(p)
-        self._hub_dof = int(self.model.jnt_dofadr[self.model.joint("hub").id])
+        self.layout = Layout(self.model, p)
+        self._bad_warnings = [int(w) for w in _BAD_WARNINGS]
+        self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
         self._loads = self._load_points()
         self.reset()
 
@@ -250,20 +296,53 @@ class MujocoPlant(Plant):
         """Set the hub torque [N·m] and the disturbance loads on ``data``
         without stepping (``step`` uses it; so does the dm_control suite,
         which steps the same ``data`` itself)."""
+        self.data.ctrl[0] = torque
+        if disturbance is None:
+            self._loads_on(0.0, 0.0)
+        else:
+            self._loads_on(disturbance.hub_torque, disturbance.beam_load)
+
+    def _loads_on(self, hub_torque: float, beam_load: float) -> None:
+        """The disturbance loads on ``data``: ``hub_torque`` [N·m] on the hub
+        joint and a uniform ``beam_load`` [N/m]."""
         d = self.data
-        d.ctrl[0] = torque
         d.qfrc_applied[:] = 0.0
         d.xfrc_applied[:] = 0.0
-        if disturbance is None:
-            return
-        d.qfrc_applied[self._hub_dof] = disturbance.hub_torque
-        if disturbance.beam_load:
+        d.qfrc_applied[self._hub_dof] = hub_torque
+        if beam_load:
             # Perpendicular to the undeformed beam in the hub frame, at the
             # start of the control period, held over it (at each body's CoM).
-            theta = d.qpos[self.model.jnt_qposadr[self.model.joint("hub").id]]
+            theta = d.qpos[self._hub_qpos]
             ids, lengths = self._loads
-            d.xfrc_applied[ids, 0] = -math.sin(theta) * disturbance.beam_load * lengths
-            d.xfrc_applied[ids, 1] = math.cos(theta) * disturbance.beam_load * lengths
+            d.xfrc_applied[ids, 0] = -math.sin(theta) * beam_load * lengths
+            d.xfrc_applied[ids, 1] = math.cos(theta) * beam_load * lengths
+
+    def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
+        """Advance ``periods`` control periods with ``torque`` [N·m] held,
+        as that many :meth:`step` calls would (the same physics steps), but
+        without building a Measurement per period: one ``mj_step`` call for
+        all of them when ``disturbances`` (a (periods, 2) array of hub torque
+        [N·m] and beam load [N/m]) is None, one per period otherwise.  The
+        divergence checks run once, at the end."""
+        self.data.ctrl[0] = torque
+        if disturbances is None:
+            self._loads_on(0.0, 0.0)
+            mujoco.mj_step(self.model, self.data, self.nstep * periods)
+        else:
+            for hub_torque, beam_load in disturbances:
+                self._loads_on(hub_torque, beam_load)
+                mujoco.mj_step(self.model, self.data, self.nstep)
+        self._k += periods
+        self._check()
+
+    def hub_and_tip(self) -> tuple[float, float, float]:
+        """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now, the
+        fields of :meth:`measure` a PD law and DeePC's data need."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        theta, origin, R = _hub_frame(m, d, self.layout)
+        tip = R.T @ (d.site_xpos[self.layout.tip_site] - origin)
+        return theta, float(d.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
 
     # -- state -----------------------------------------------------------
     def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
@@ -337,6 +416,11 @@ class MujocoPlant(Plant):
         """SimulationError if the state is non-finite or exploding, or MuJoCo
         warned about its integration."""
         d = self.data
+        # The common case in one pass: NaN fails the comparison, an infinite
+        # or NaN qpos makes its sum non-finite.
+        if np.abs(d.qvel).max() <= VELOCITY_LIMIT and math.isfinite(d.qpos.sum()) \
+                and not d.warning.number[self._bad_warnings].any():
+            return
         problem = None
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             problem = "the state is not finite"
@@ -365,10 +449,10 @@ class MujocoPlant(Plant):
         return self._k * self.params.control_dt
 
     def measure(self) -> Measurement:
-        return measurement(self.model, self.data, self.params, time=self.time)
+        return measurement(self.model, self.data, self.params, self.time, self.layout)
 
     def beam_points(self, n: int = 21) -> np.ndarray:
-        return beam_points(self.model, self.data, self.params, n)
+        return beam_points(self.model, self.data, self.params, n, self.layout)
 
     def energy(self) -> float:
         """Kinetic ½ q̇ᵀM(q)q̇ plus elastic energy [J]: MuJoCo's
