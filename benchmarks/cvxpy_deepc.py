@@ -3,7 +3,7 @@ typical cvxpy user writes it: decision variables g, u, y, σ_y, parameters
 for u_ini, y_ini and the reference, the problem built once and re-solved
 with OSQP (through cvxpy) every step with new parameter values.
 
-It is the same optimization problem as :class:`mjsat.control.deepc.DeePC`
+It is the same optimization problem as :class:`mjsat.control.deepc.DeePCProblem`
 (same Hankel blocks U_p, U_f, Y_p, Y_f, reduced or not, same weights and
 OSQP tolerances), so its first input agrees with mjsat's to the solvers'
 tolerance (checked by benchmarks/run.py); only the formulation differs:
@@ -21,17 +21,18 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from mjsat.control.deepc import DeePC
+from mjsat.control.deepc import OSQP_SETTINGS, DeePCProblem
 
 
 class CvxpyDeePC:
     """The DeePC problem of ``ctrl`` (its Hankel blocks and weights) in cvxpy.
 
     Args:
-        ctrl: A built :class:`DeePC`; only its matrices and weights are used.
+        ctrl: A built :class:`DeePCProblem`; only its matrices and weights
+            are used.
     """
 
-    def __init__(self, ctrl: DeePC) -> None:
+    def __init__(self, ctrl: DeePCProblem) -> None:
         if ctrl.torque_bounds is not None:
             raise ValueError("CvxpyDeePC reproduces the unconstrained-input problem only")
         n, ti, N = ctrl.Up.shape[1], ctrl.t_ini, ctrl.horizon
@@ -51,13 +52,13 @@ class CvxpyDeePC:
                        ctrl.Yp @ self.g == self.y_ini + self.sigma_y,
                        ctrl.Yf @ self.g == self.y]
         self.problem = cp.Problem(cp.Minimize(objective), constraints)
-        s = ctrl._settings
+        s = OSQP_SETTINGS
         # The same OSQP tolerances as mjsat's solver, warm started.
         self.solver_options = {k: v for k, v in s.items()
                                if k not in ("verbose", "warm_starting", "warm_start")}
         self.solve_time = 0.0
 
-    def plan(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray:
+    def solve(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray:
         """The planned inputs u (N,) [N·m] for the past ``u_ini``, ``y_ini``
         and a constant reference [rad]."""
         self.u_ini.value = np.asarray(u_ini, dtype=float)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
-from mjsat import experiment
+from mjsat import datacollect, experiment
 from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.spec import PAPER_SCENARIOS, PLANTS, SCENARIOS, RunSpec, make_spec
 
@@ -75,6 +75,8 @@ def table(plants: Sequence[str], base: RunSpec | None = None,
         "seed", "preset", "duration", "reference", "params"}.
     """
     specs = table_specs(plants, base, scenarios, configs)
+    # DeePC's data first, side by side (MuJoCo's collections dominate).
+    datacollect.prefetch(specs)
     base = specs[0]
     total = sum(spec.steps for spec in specs)
     rows, trajectories, done = [], [], 0

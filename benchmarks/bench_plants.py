@@ -1,0 +1,121 @@
+"""Plant speed: one FE step, and MuJoCo physics steps per second, against
+the model size.
+
+Keys: ``fe_step_us`` (median of one ``FEPlant.step``, measurement
+included), ``fe_step_us_default_blas`` (the same in a subprocess with the
+BLAS threads the caller's environment gives), ``fe_scaling``,
+``mujoco_steps_per_s`` (``mj_step`` rate of the 20-link model) and
+``mujoco_scaling``.
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+
+import harness
+import mujoco
+
+from mjsat.errors import ParameterError
+from mjsat.params import Params
+from mjsat.plants.fe import FEPlant
+from mjsat.plants.mujoco import MujocoPlant
+
+
+def fe_step_us(segments: int = 20, count: int = 2000, repeats: int = 7) -> float:
+    """Median time [µs] of one FEPlant.step (measurement included)."""
+    plant = FEPlant(Params(segments=segments))
+    plant.reset(tip_deflection=0.1)
+    return harness.per_call_us(lambda: plant.step(0.1), count, repeats)
+
+
+_FE_STEP_SNIPPET = """
+import statistics, time
+from mjsat.plants.fe import FEPlant
+p = FEPlant(); p.reset(tip_deflection=0.1)
+out = []
+for _ in range(7):
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        p.step(0.1)
+    out.append((time.perf_counter() - t0) / 2000)
+print(1e6 * statistics.median(out))
+"""
+
+
+def fe_step_us_default_blas() -> float | None:
+    """fe_step_us in a subprocess with the BLAS threading as the caller's
+    environment leaves it (OpenBLAS default: one thread per core)."""
+    proc = subprocess.run([sys.executable, "-c", _FE_STEP_SNIPPET], capture_output=True,
+                          text=True, env=harness.SUBPROCESS_ENV, cwd=harness.ROOT)
+    return float(proc.stdout) if proc.returncode == 0 else None
+
+
+def fe_scaling(grid, quick: bool) -> list[dict]:
+    """FE step time against the number of elements."""
+    rows = []
+    for ne in grid:
+        count = 2000 if ne <= 40 else 300
+        rows.append({"elements": ne, "state_size": 3 * (2 * ne + 1),
+                     "step_us": round(fe_step_us(ne, count, 3 if quick else 5), 2)})
+    return rows
+
+
+def mujoco_plant(links: int) -> MujocoPlant:
+    """A MujocoPlant with ``links`` links at the largest stable time step
+    dividing the control period among 5, 2.5, 1, 0.5, 0.25, 0.1 ms."""
+    for dt in (0.005, 0.0025, 0.001, 0.0005, 0.00025, 0.0001):
+        try:
+            return MujocoPlant(Params(segments=links, mujoco_timestep=dt))
+        except ParameterError:
+            continue
+    raise RuntimeError(f"no stable time step for {links} links")
+
+
+def mujoco_rate(plant: MujocoPlant, steps: int, repeats: int) -> float:
+    """Median physics steps/s of ``mj_step(m, d, steps)`` from a deflected,
+    moving state."""
+    rates = []
+    for _ in range(repeats):
+        plant.reset(tip_deflection=0.05, hub_rate=0.01)
+        t0 = time.perf_counter()
+        mujoco.mj_step(plant.model, plant.data, steps)
+        rates.append(steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def mujoco_scaling(grid, quick: bool) -> list[dict]:
+    """MuJoCo steps/s against the number of links (links model)."""
+    rows = []
+    for links in grid:
+        plant = mujoco_plant(links)
+        dt = plant.model.opt.timestep
+        rate = mujoco_rate(plant, 20_000 if quick else 100_000, 3 if quick else 5)
+        rows.append({"links": links, "nv": int(plant.model.nv), "timestep": dt,
+                     "steps_per_s": round(rate), "realtime_factor": round(rate * dt, 1)})
+    return rows
+
+
+def run(quick: bool) -> dict:
+    return {
+        "fe_step_us": fe_step_us(),
+        "fe_step_us_default_blas": fe_step_us_default_blas(),
+        "fe_scaling": fe_scaling((5, 10, 20, 40, 80) if quick else (5, 10, 20, 40, 80, 160),
+                                 quick),
+        "mujoco_steps_per_s": mujoco_rate(mujoco_plant(20), 50_000 if quick else 200_000, 5),
+        "mujoco_scaling": mujoco_scaling((5, 10, 20, 40, 80), quick),
+    }
+
+
+def report(r: dict) -> list[str]:
+    lines = [f"FE step {r['fe_step_us']:.3g} µs with one BLAS thread, "
+             f"{harness.fmt(r['fe_step_us_default_blas'])} µs with the default BLAS threads",
+             "FE step against elements"]
+    lines += [f"  {row['elements']:>4} elements (state {row['state_size']:>4}): "
+              f"{row['step_us']} µs" for row in r["fe_scaling"]]
+    lines.append(f"MuJoCo 20 links: {r['mujoco_steps_per_s']:,.0f} steps/s; against links")
+    lines += [f"  {row['links']:>3} links, dt {row['timestep']:g} s: {row['steps_per_s']:>9,} "
+              f"steps/s ({row['realtime_factor']}× real time)" for row in r["mujoco_scaling"]]
+    return lines

@@ -1,0 +1,183 @@
+"""What every benchmark module shares: timing helpers, machine information,
+the targets and their check, JSON output.
+
+A benchmark module exposes ``run(quick: bool) -> dict`` (its part of the
+result, keyed as in the JSON object) and uses mjsat's public API only.
+"""
+
+from __future__ import annotations
+
+import os
+
+# One BLAS thread for the in-process timings: on a shared 2-core machine
+# OpenBLAS's second thread made a 100 × 123 by 123 × 123 product 12× slower
+# (1.1 ms against 93 µs) instead of faster.  The end-to-end subprocesses run
+# with the environment as it was (SUBPROCESS_ENV).  Set before numpy loads.
+SUBPROCESS_ENV = dict(os.environ)
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import dataclasses  # noqa: E402
+import datetime  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from typing import Any, Callable  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+#: The checkout the benchmarks belong to: its mjsat is the one measured, in
+#: process (first on sys.path) and in the subprocesses (run from it).
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+#: The ``mjsat`` command line of this checkout.
+MJSAT = [sys.executable, "-m", "mjsat"]
+ONE_THREAD_ENV = {**SUBPROCESS_ENV, "OPENBLAS_NUM_THREADS": "1"}
+
+
+# ------------------------------------------------------------- timing
+def median_us(times: list[float]) -> float | None:
+    """The median of ``times`` [s] in µs (None when empty)."""
+    return 1e6 * statistics.median(times) if times else None
+
+
+def per_call_us(fn: Callable[[], Any], count: int, repeats: int) -> float:
+    """Median over ``repeats`` of the mean wall time [µs] of ``count`` calls."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(count):
+            fn()
+        out.append((time.perf_counter() - t0) / count)
+    return 1e6 * statistics.median(out)
+
+
+def timed(fn: Callable[[], Any], repeats: int) -> dict:
+    """Wall and CPU time [s] of ``repeats`` calls of ``fn``: their medians
+    (``s``, ``cpu_s``) and every wall time (``runs``).  On a loaded machine
+    the CPU time is the steadier figure; the wall time is the one a user
+    waits."""
+    walls, cpus = [], []
+    for _ in range(repeats):
+        c0, t0 = time.process_time(), time.perf_counter()
+        fn()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return {"s": statistics.median(walls), "cpu_s": statistics.median(cpus), "runs": walls}
+
+
+def wall(cmd: list[str], repeats: int, env: dict | None = None) -> dict:
+    """Median wall time [s] of a subprocess (output discarded), run in
+    ``env`` (default: the environment the benchmarks were started in), and
+    the CPU time of its children (user + system)."""
+    times, cpus = [], []
+    for _ in range(repeats):
+        before = os.times()
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env=env or SUBPROCESS_ENV, cwd=ROOT)
+        times.append(time.perf_counter() - t0)
+        after = os.times()
+        cpus.append(after.children_user - before.children_user
+                    + after.children_system - before.children_system)
+        if proc.returncode != 0:
+            return {"s": None, "error": proc.stderr.strip().splitlines()[-1:]}
+    return {"s": statistics.median(times), "cpu_s": statistics.median(cpus), "runs": times}
+
+
+# ------------------------------------------------------------ machine
+def load_average() -> float:
+    """The 1-minute load average (other work on the machine)."""
+    return os.getloadavg()[0]
+
+
+def machine() -> dict:
+    """Where and with what the numbers were measured."""
+    import mujoco
+    import osqp
+    import scipy
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        import cvxpy
+        cvxpy_version = cvxpy.__version__
+    except ImportError:
+        cvxpy_version = None
+    return {"date": datetime.datetime.now().isoformat(timespec="seconds"),
+            "blas_threads_in_process": os.environ["OPENBLAS_NUM_THREADS"],
+            "nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
+            "numpy": np.__version__, "scipy": scipy.__version__,
+            "mujoco": mujoco.__version__, "osqp": osqp.__version__, "cvxpy": cvxpy_version}
+
+
+# ------------------------------------------------------------ targets
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """A limit on one measured value: ``path`` into the result (keys, or a
+    function of the result for ratios), ``limit`` and ``kind`` (``max``:
+    value <= limit; ``min``: value >= limit)."""
+
+    name: str
+    path: tuple[str, ...] | Callable[[dict], float | None]
+    limit: float
+    kind: str = "max"
+    what: str = ""
+
+    def value(self, result: dict) -> float | None:
+        if callable(self.path):
+            try:
+                return self.path(result)
+            except (KeyError, TypeError, ZeroDivisionError):
+                return None
+        value: Any = result
+        for key in self.path:
+            if not isinstance(value, dict) or value.get(key) is None:
+                return None
+            value = value[key]
+        return float(value)
+
+    def check(self, result: dict) -> dict:
+        value = self.value(result)
+        ok = None if value is None or not math.isfinite(value) else (
+            value <= self.limit if self.kind == "max" else value >= self.limit)
+        return {"value": value, "limit": self.limit, "kind": self.kind, "pass": ok,
+                "what": self.what}
+
+
+def check_targets(result: dict, targets: list[Target]) -> dict:
+    """Each target: the measured value, the limit and whether it is met
+    (None when it was not measured)."""
+    return {t.name: t.check(result) for t in targets}
+
+
+def ratio(result: dict, top: tuple[str, ...], bottom: tuple[str, ...]) -> float | None:
+    """result[top] / result[bottom] (None when either is missing)."""
+    a, b = Target("", top, 0).value(result), Target("", bottom, 0).value(result)
+    return None if a is None or not b else a / b
+
+
+# ------------------------------------------------------------- output
+def to_json(result: dict) -> str:
+    """The result as one line of JSON (numpy scalars as numbers)."""
+    return json.dumps(result, default=float)
+
+
+def fmt(v: Any) -> str:
+    """A value for the printed report."""
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
