@@ -11,7 +11,8 @@ Keys:
   time.  ``mujoco_floor``: that MuJoCo run's physics steps (pulse response,
   data collection, closed loop: ``mujoco_physics_steps``) times the time of
   one bare ``mj_step`` (``mj_step_us``, measured around the runs), i.e. what
-  the physics alone costs; ``mujoco_over_floor`` their ratio.
+  the physics alone costs; ``mujoco_over_floor`` their ratio (``_cpu``: the
+  same in CPU time, steadier on a shared machine).
 - ``end_to_end_detail``: ``mjsat run --plant P --controller deepc --json``
   in a subprocess (process start, imports and data collection included),
   with the caller's BLAS threads and with one; ``import_s``; ``table``
@@ -70,17 +71,18 @@ def table_physics_steps() -> int:
     return total
 
 
-def mj_step_us(steps: int = 20_000, repeats: int = 5) -> float:
-    """Median time [µs] of one bare ``mj_step`` of the 20-link model from
-    a deflected, moving state."""
+def mj_step_us(steps: int = 20_000, repeats: int = 5) -> tuple[float, float]:
+    """Median wall and CPU time [µs] of one bare ``mj_step`` of the 20-link
+    model from a deflected, moving state."""
     plant = MujocoPlant()
-    out = []
+    walls, cpus = [], []
     for _ in range(repeats):
         plant.reset(tip_deflection=0.05, hub_rate=0.01)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         mujoco.mj_step(plant.model, plant.data, steps)
-        out.append((time.perf_counter() - t0) / steps)
-    return 1e6 * statistics.median(out)
+        walls.append((time.perf_counter() - t0) / steps)
+        cpus.append((time.process_time() - c0) / steps)
+    return 1e6 * statistics.median(walls), 1e6 * statistics.median(cpus)
 
 
 def in_process(quick: bool) -> dict:
@@ -94,11 +96,15 @@ def in_process(quick: bool) -> dict:
         out[f"{plant}_deepc"], out[f"{plant}_deepc_cpu"] = t["s"], t["cpu_s"]
         out[f"{plant}_deepc_runs"] = t["runs"]
         if plant == "mujoco":
-            per_step = statistics.median([step_before, mj_step_us()])
+            step_after = mj_step_us()
+            per_step = statistics.median([step_before[0], step_after[0]])
+            per_step_cpu = statistics.median([step_before[1], step_after[1]])
             steps = physics_steps(result, MujocoPlant(spec.params).nstep)
-            out.update(mj_step_us=per_step, mujoco_physics_steps=steps,
-                       mujoco_floor=steps * per_step * 1e-6)
+            out.update(mj_step_us=per_step, mj_step_cpu_us=per_step_cpu,
+                       mujoco_physics_steps=steps, mujoco_floor=steps * per_step * 1e-6,
+                       mujoco_floor_cpu=steps * per_step_cpu * 1e-6)
             out["mujoco_over_floor"] = out["mujoco_deepc"] / out["mujoco_floor"]
+            out["mujoco_over_floor_cpu"] = out["mujoco_deepc_cpu"] / out["mujoco_floor_cpu"]
     return out
 
 
@@ -115,9 +121,9 @@ def end_to_end(quick: bool) -> dict:
 def run(quick: bool) -> dict:
     e2e = end_to_end(quick)
     steps = table_physics_steps()
-    per_step = mj_step_us()
+    per_step, per_step_cpu = mj_step_us()
     e2e["table_floor"] = {"physics_steps": steps, "mj_step_us": per_step,
-                          "s": steps * per_step * 1e-6}
+                          "s": steps * per_step * 1e-6, "cpu_s": steps * per_step_cpu * 1e-6}
     return {"episode_s": in_process(quick), "end_to_end_detail": e2e,
             "table_s": e2e["table"]["s"]}
 
@@ -128,7 +134,7 @@ def report(r: dict) -> list[str]:
             f"{f(e['fe_deepc_cpu'])}), mujoco deepc {f(e['mujoco_deepc'])} (cpu "
             f"{f(e['mujoco_deepc_cpu'])}); MuJoCo floor {f(e['mujoco_floor'])} s = "
             f"{e['mujoco_physics_steps']:,} steps × {f(e['mj_step_us'])} µs; ratio "
-            f"{f(e['mujoco_over_floor'])}",
+            f"{f(e['mujoco_over_floor'])} (in CPU time {f(e['mujoco_over_floor_cpu'])})",
             f"End to end (s): fe deepc {f(d['fe_deepc']['s'])} (one BLAS thread "
             f"{f(d['fe_deepc_one_blas_thread']['s'])}), mujoco deepc "
             f"{f(d['mujoco_deepc']['s'])}, table {f(r['table_s'])} (its MuJoCo physics "

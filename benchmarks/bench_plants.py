@@ -2,7 +2,7 @@
 the model size.
 
 Keys: ``fe_step_us`` (median of one ``FEPlant.step``, measurement
-included), ``fe_step_us_default_blas`` (the same in a subprocess with the
+included; ``fe_step_cpu_us`` in CPU time), ``fe_step_us_default_blas`` (the same in a subprocess with the
 BLAS threads the caller's environment gives), ``fe_scaling``,
 ``mujoco_steps_per_s`` (``mj_step`` rate of the 20-link model) and
 ``mujoco_scaling``.
@@ -24,11 +24,12 @@ from mjsat.plants.fe import FEPlant
 from mjsat.plants.mujoco import MujocoPlant
 
 
-def fe_step_us(segments: int = 20, count: int = 2000, repeats: int = 7) -> float:
+def fe_step_us(segments: int = 20, count: int = 2000, repeats: int = 7,
+               clock=time.perf_counter) -> float:
     """Median time [µs] of one FEPlant.step (measurement included)."""
     plant = FEPlant(Params(segments=segments))
     plant.reset(tip_deflection=0.1)
-    return harness.per_call_us(lambda: plant.step(0.1), count, repeats)
+    return harness.per_call_us(lambda: plant.step(0.1), count, repeats, clock)
 
 
 _FE_STEP_SNIPPET = """
@@ -101,6 +102,7 @@ def mujoco_scaling(grid, quick: bool) -> list[dict]:
 def run(quick: bool) -> dict:
     return {
         "fe_step_us": fe_step_us(),
+        "fe_step_cpu_us": fe_step_us(clock=time.process_time),
         "fe_step_us_default_blas": fe_step_us_default_blas(),
         "fe_scaling": fe_scaling((5, 10, 20, 40, 80) if quick else (5, 10, 20, 40, 80, 160),
                                  quick),
@@ -110,7 +112,8 @@ def run(quick: bool) -> dict:
 
 
 def report(r: dict) -> list[str]:
-    lines = [f"FE step {r['fe_step_us']:.3g} µs with one BLAS thread, "
+    lines = [f"FE step {r['fe_step_us']:.3g} µs (CPU {r['fe_step_cpu_us']:.3g} µs) with one "
+             "BLAS thread, "
              f"{harness.fmt(r['fe_step_us_default_blas'])} µs with the default BLAS threads",
              "FE step against elements"]
     lines += [f"  {row['elements']:>4} elements (state {row['state_size']:>4}): "

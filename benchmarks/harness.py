@@ -46,14 +46,16 @@ def median_us(times: list[float]) -> float | None:
     return 1e6 * statistics.median(times) if times else None
 
 
-def per_call_us(fn: Callable[[], Any], count: int, repeats: int) -> float:
-    """Median over ``repeats`` of the mean wall time [µs] of ``count`` calls."""
+def per_call_us(fn: Callable[[], Any], count: int, repeats: int,
+                clock: Callable[[], float] = time.perf_counter) -> float:
+    """Median over ``repeats`` of the mean time [µs] of ``count`` calls, by
+    ``clock`` (wall; ``time.process_time`` for CPU time)."""
     out = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(count):
             fn()
-        out.append((time.perf_counter() - t0) / count)
+        out.append((clock() - t0) / count)
     return 1e6 * statistics.median(out)
 
 
