@@ -118,7 +118,7 @@ def test_forced_osqp_failure_still_completes_with_finite_torque():
     from mjsat.control.deepc import DeePC
     from mjsat.datacollect import deepc_data
     spec = make_spec(controller="deepc", duration=20.0)
-    ctrl = DeePC.build(deepc_data(spec), 0.05, spec.config,
+    ctrl = DeePC.build(deepc_data(spec), 0.05, spec.config.replace(solver="osqp"),
                        osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
     plant = make_plant("fe", Params())
     plant.reset()

@@ -16,6 +16,23 @@ from mjsat.spec import RunSpec, make_spec
 QUICK = {"data.samples": 400, "data.pulse_duration": 60.0}
 
 
+def _driven(plant, commands: np.ndarray) -> np.ndarray:
+    """(torque held, tip angle after, MuJoCo's actuator force) per step of
+    ``commands`` [N·m] through the driver, with a 3 N·m impulse."""
+    plant.reset()
+    steps = iter(range(commands.size))
+    seen = []
+    data = getattr(plant, "data", None)
+
+    def observe(k, before, tau, after):
+        force = float(data.actuator_force[0]) if data is not None else np.nan
+        seen.append((tau, after.tip_angle, force))
+
+    drive(plant, lambda m, r: commands[next(steps)], commands.size, impulse=3.0,
+          observers=[observe])
+    return np.array(seen)
+
+
 @pytest.mark.parametrize("plant", ["fe", "mujoco"])
 def test_a_limited_plant_moves_as_if_commanded_the_limit(plant):
     # Commanding ±5 N·m through a ±0.5 N·m actuator is commanding ±0.5 N·m
@@ -24,14 +41,7 @@ def test_a_limited_plant_moves_as_if_commanded_the_limit(plant):
     commands = 5.0 * np.sign(np.sin((np.arange(200) + 0.5) / 15.0))
     runs = {}
     for name, limit, scale in (("limited", 0.5, 1.0), ("free", None, 0.1)):
-        p = make_plant(plant, Params(), limit)
-        p.reset()
-        seen = []
-        drive(p, lambda m, r, k=iter(range(200)): scale * commands[next(k)], 200,
-              impulse=3.0, observers=[lambda k, before, tau, after: seen.append(
-                  (tau, after.tip_angle, getattr(p, "data", None) is not None
-                   and float(p.data.actuator_force[0])))])
-        runs[name] = np.array(seen, dtype=float)
+        runs[name] = _driven(make_plant(plant, Params(), limit), scale * commands)
     limited, free = runs["limited"], runs["free"]
     np.testing.assert_array_equal(limited[:, 1], free[:, 1])  # the same motion
     np.testing.assert_array_equal(limited[:, 0], free[:, 0])  # the same torque held
