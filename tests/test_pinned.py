@@ -1,8 +1,10 @@
 """The command line's numbers, pinned: every field of every output equals the
 one recorded in tests/data/pinned_cli.json to 1e-9 relative.
 
-The file was written before the orchestration layer was redesigned, so a
-refactoring that changes any number fails here.  Regenerate it only for a
+The file was written before the orchestration layer was redesigned and last
+regenerated when DeePC's default solver became the exact KKT map ('auto',
+numbers moved by <= 2.8e-9 relative); a refactoring that changes any number
+fails here.  Regenerate it only for a
 change that is meant to move numbers, and say so in the change:
 
     python tests/test_pinned.py

@@ -11,8 +11,8 @@ QP in g alone:
 
 P = 2 (Q Y_fᵀY_f + R U_fᵀU_f + λ_y Y_pᵀY_p + λ_g I) and the constraint
 matrix are constant; each step only q = −2 (Q Y_fᵀ y_r + λ_y Y_pᵀ y_ini) and
-the bounds change.  The OSQP workspace is set up once and updated (warm
-started).  With the ℓ2 penalty on g and r = rank H the reduction is exact:
+the bounds change (the solvers below).  With the ℓ2 penalty on g and
+r = rank H the reduction is exact:
 the full problem's optimal g lies in range(V₁) and ‖V₁ ḡ‖ = ‖ḡ‖.
 
 Timing (see :mod:`mjsat.datacollect` for the data conventions): the
@@ -27,10 +27,13 @@ zero and u_ini, y_ini fill with the zeros and the measured angles
 before t = 0 and acts from the first sample.
 
 Build apart from solve: :class:`DeePCProblem` holds everything built once
-(Hankel matrices, SVD, reduction, the constant QP matrices, the OSQP
-workspace or the exact linear map) and :meth:`DeePCProblem.solve` plans the
-inputs for one (u_ini, y_ini, reference); :class:`DeePC` is the controller
-that sequences those solves in closed loop.
+(Hankel matrices, SVD, reduction, the constant QP matrices, the exact
+linear map, the OSQP workspace where OSQP can be needed) and
+:meth:`DeePCProblem.solve` plans the inputs for one (u_ini, y_ini,
+reference); :class:`DeePC` is the controller that sequences those solves in
+closed loop.  Problems built from the same data set and config share their
+matrices (a small per-process cache; the SVD and the KKT map are most of a
+build, ~10 ms at the paper's size); each has its own OSQP workspace.
 
 Solvers (``solver``).  Without torque bounds the QP has only the equality
 U_p g = u_ini, so its optimum is a fixed linear map of (u_ini, y_ini, y_r),
