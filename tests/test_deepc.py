@@ -323,3 +323,20 @@ def test_identical_builds_are_shared_and_reset_restores_a_run():
     first = [a.solve(*past) for past in pasts]
     a.reset()
     np.testing.assert_array_equal(np.array([a.solve(*past) for past in pasts]), np.array(first))
+
+
+def test_auto_without_free_inputs_solves_as_osqp():
+    # r < T_ini + N: U_p g = u_ini leaves the planned inputs too few degrees
+    # of freedom and the KKT system is (nearly) singular; auto then solves
+    # with OSQP, exactly as osqp does, and linear refuses.
+    sys, data = lti_data(T=300)
+    kw = dict(t_ini=10, horizon=10, rank=15)
+    auto = DeePCProblem(data, DT, DeePCConfig(**kw))
+    osqp = DeePCProblem(data, DT, DeePCConfig(solver="osqp", **kw))
+    assert not auto.exact and auto.describe()["exact_map"] is False
+    for past in _pasts(3):
+        np.testing.assert_array_equal(auto.solve(*past), osqp.solve(*past))
+    assert auto.stats.qp == 3 and auto.stats.exact == 0
+    with pytest.raises(ParameterError, match="rank=15 keeps 15"):
+        DeePCProblem(data, DT, DeePCConfig(solver="linear", **kw))
+    assert DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10, rank=20)).exact

@@ -54,7 +54,9 @@ active-bound plans were ~1e-3 N·m off, the condensed ones ~1e-6;
 benchmarks/README.md); the workspace is set up once and warm started from
 the previous solve.  ``osqp`` solves the g problem with OSQP at every step
 (warm started from its previous solve); ``linear`` applies the map and
-refuses bounds.  Without bounds the exact map and OSQP agree to OSQP's
+refuses bounds.  The exact map needs r >= T_ini + N (the planned inputs
+free given the past); below that ``auto`` solves as ``osqp`` does and
+``linear`` refuses.  Without bounds the exact map and OSQP agree to OSQP's
 tolerance (~1e-9 N·m on the paper's problem).  The solves of each path are
 counted (``solves_exact``, ``solves_qp``).
 
@@ -156,11 +158,18 @@ class DeePCProblem:
         self.__dict__.update({name: built[name] for name in _BUILT_FIELDS})
         self.A = np.vstack([self.Up, self.Uf]) if self.torque_bounds else self.Up
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
-        # OSQP only where it can be needed: every step (osqp), or the steps
-        # whose exact plan breaks the bounds (auto with bounds).
-        self._uses_osqp = self.solver_name == "osqp" or (
-            self.solver_name == "auto" and self.torque_bounds is not None)
-        if self.solver_name != "osqp":
+        # The exact map needs the planned inputs free given the past: with
+        # r < T_ini + N the KKT system is singular or nearly so (cond > 1e14
+        # on the paper's data at r = 21), and auto solves as osqp does.
+        self.exact = self.solver_name != "osqp" and self.rank_kept >= self.depth
+        if self.solver_name == "linear" and not self.exact:
+            raise ParameterError(f"DeePC solver='linear' needs rank >= T_ini + N = {self.depth}; "
+                                 f"rank={config.rank!r} keeps {self.rank_kept} (use 'auto' or "
+                                 "'osqp')")
+        # OSQP only where it can be needed: every step (osqp, or auto without
+        # the exact map), or the steps whose exact plan breaks the bounds.
+        self._uses_osqp = not self.exact or self.torque_bounds is not None
+        if self.exact:
             if "kkt" not in built:
                 built["kkt"] = self._kkt_map()
             self._linear_map, self._box_hessian = built["kkt"]
@@ -206,9 +215,10 @@ class DeePCProblem:
 
     def _setup_solver(self) -> None:
         """The OSQP workspace: the g problem (``osqp``) or the bounded
-        problem condensed onto the planned inputs (``auto``)."""
+        problem condensed onto the planned inputs (``auto`` with the exact
+        map)."""
         self.solver = osqp.OSQP()
-        if self.solver_name == "osqp":
+        if not self.exact:
             P, A = self.P, self.A
             l, u = self._bounds(np.zeros(self.t_ini))
         else:
@@ -254,7 +264,7 @@ class DeePCProblem:
         None if the solver failed."""
         stats = self.stats
         t0 = time.perf_counter()
-        if self.solver_name == "osqp":
+        if not self.exact:
             planned = self._solve_qp(u_ini, y_ini, reference)
         else:
             planned = self._linear_map @ np.concatenate([u_ini, y_ini, (float(reference),)])
@@ -271,7 +281,8 @@ class DeePCProblem:
 
     def _solve_qp(self, u_ini: np.ndarray, y_ini: np.ndarray,
                   reference: float) -> np.ndarray | None:
-        """One OSQP solve of the g problem (``osqp``)."""
+        """One OSQP solve of the g problem (``osqp``; ``auto`` without the
+        exact map)."""
         self.stats.qp += 1
         y_r = np.full(self.horizon, float(reference))
         qv = -2 * (self.q * self.Yf.T @ y_r + self.lambda_y * self.Yp.T @ y_ini)
@@ -306,7 +317,7 @@ class DeePCProblem:
     def describe(self) -> dict:
         """What was built (JSON-serializable): shapes, rank kept, hold."""
         return {"hankel_shape": list(self.hankel_shape), "rank_kept": int(self.rank_kept),
-                "rank_u": int(self.rank_u), "hold": self.hold,
+                "rank_u": int(self.rank_u), "hold": self.hold, "exact_map": self.exact,
                 "sample_period": self.data.sample_period}
 
 
