@@ -49,8 +49,8 @@ where W = U_f K_gg U_fᵀ (N × N) and K_gg is the (g, g) block of the KKT
 system's inverse: minimizing the QP over g for a fixed U_f g = u leaves
 this quadratic in u, so both problems have the same optimal inputs.  It has
 N variables and N box rows instead of r variables and T_ini + N rows (the
-full g problem took ~10× longer per solve under OSQP, and with eps 1e-7 its
-active-bound plans were ~1e-3 N·m off, the condensed ones ~1e-6;
+full g problem took 25× longer per solve under OSQP, 1272 µs against 51 µs, and
+with eps 1e-7 its active-bound plans were 9e-4 N·m off, the condensed 5e-7 N·m;
 benchmarks/README.md); the workspace is set up once and warm started from
 the previous solve.  ``osqp`` solves the g problem with OSQP at every step
 (warm started from its previous solve); ``linear`` applies the map and
