@@ -268,7 +268,8 @@ def test_exact_path_is_the_unconstrained_optimum():
     n, m = P.shape[0], Up.shape[0]
     K = np.block([[P, Up.T], [Up, np.zeros((m, m))]])
     for u_ini, y_ini, r in _pasts(5, seed=8):
-        q = -2 * (problem.q * problem.Yf.T @ np.full(10, r) + problem.lambda_y * problem.Yp.T @ y_ini)
+        q = -2 * (problem.q * problem.Yf.T @ np.full(10, r)
+                  + problem.lambda_y * problem.Yp.T @ y_ini)
         rhs = np.concatenate([-q, u_ini])
         sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
         g, nu = sol[:n], sol[n:]
