@@ -3,9 +3,9 @@ the model size.
 
 Keys: ``fe_step_us`` (median of one ``FEPlant.step``, measurement
 included; ``fe_step_cpu_us`` in CPU time), ``fe_step_us_default_blas`` (the
-same in a subprocess with the BLAS threads the caller's environment gives), ``fe_scaling``,
-``mujoco_steps_per_s`` (``mj_step`` rate of the 20-link model) and
-``mujoco_scaling``.
+same in a subprocess with the BLAS threads the caller's environment gives),
+``fe_scaling``, ``mujoco_steps_per_s`` (``mj_step`` rate of the 20-link
+model) and ``mujoco_scaling``.
 """
 
 from __future__ import annotations
