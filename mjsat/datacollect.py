@@ -35,17 +35,15 @@ on MuJoCo without noise through ``mujoco.rollout`` (:mod:`mjsat.batch`).
 from __future__ import annotations
 
 import collections
-import concurrent.futures
 import functools
-import os
 import threading
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
 from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, hold_steps, numerical_rank
 from mjsat.control.pd import PD
-from mjsat.errors import MjsatError, ParameterError, SimulationError, check_choice
+from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.loop import ProgressObserver, drive
 from mjsat.params import Params
 from mjsat.plants import make_plant
@@ -68,9 +66,6 @@ AUTO_HORIZON = 20
 CACHE_SIZE = 32
 #: ... and at most this many bytes of them [B].
 CACHE_BYTES = 64 * 2**20
-
-#: Threads of :func:`prefetch` at most.
-WORKERS = 2
 
 #: How a collection or pulse response is computed (module docstring).
 METHODS = ("fast", "step")
@@ -445,33 +440,6 @@ def deepc_data(spec: RunSpec) -> Dataset:
     return data
 
 
-def prefetch(specs: Sequence[RunSpec], workers: int | None = None) -> int:
-    """Collect DeePC's data for the DeePC runs among ``specs`` at once, on
-    ``workers`` threads (default: one per core, at most :data:`WORKERS`),
-    into :data:`CACHE`, so that their runs find them; the data are those
-    each run would collect itself.  MuJoCo's ``mj_step`` releases the GIL,
-    so MuJoCo collections (most of a table's time) run side by side.  A
-    collection that fails is left to its run, which raises the error
-    again.  Returns the number of data sets collected here."""
-    todo = [s for s in specs if s.controller == "deepc"]
-    workers = workers or min(WORKERS, os.cpu_count() or 1)
-    if workers <= 1 or len(todo) <= 1:
-        return 0
-
-    def fetch(spec: RunSpec) -> bool:
-        misses = CACHE.misses
-        try:
-            deepc_data(spec)
-        except MjsatError:
-            return False
-        return CACHE.misses > misses
-
-    # The longest collections first (MuJoCo's), so they overlap.
-    todo.sort(key=lambda s: s.plant != "mujoco")
-    with concurrent.futures.ThreadPoolExecutor(workers) as pool:
-        return sum(pool.map(fetch, todo))
-
-
 def _collect_for(plant: str, params: Params, noisy: bool, limit: float | None, hold: int,
                  seed: int, spec: DataSpec) -> Dataset:
     steps = spec.samples * hold
@@ -488,7 +456,7 @@ class DataCache:
     def __init__(self, size: int = CACHE_SIZE, budget: int = CACHE_BYTES) -> None:
         self.size, self.budget = size, budget
         self._items: collections.OrderedDict = collections.OrderedDict()
-        self._lock = threading.Lock()  # prefetch() fills it from threads
+        self._lock = threading.Lock()  # the table's cells run on threads
         self.hits = self.misses = 0
 
     def get(self, key) -> Dataset | None:

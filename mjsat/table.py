@@ -9,13 +9,18 @@ for identical data specs (mjsat.datacollect).
 
 from __future__ import annotations
 
+import concurrent.futures
+import os
+import threading
 from typing import Callable, Sequence
 
-from mjsat import datacollect, experiment
+from mjsat import experiment
 from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.spec import PAPER_SCENARIOS, PLANTS, SCENARIOS, RunSpec, make_spec
 
 TABLE_CONTROLLERS = ("lyapunov", "deepc")
+#: Cells run at once at most (threads; :func:`table`).
+WORKERS = 2
 
 #: The paper's Table I: (cost, settling time [s] or None).
 PAPER = {
@@ -60,13 +65,18 @@ def table_specs(plants: Sequence[str], base: RunSpec | None = None,
 def table(plants: Sequence[str], base: RunSpec | None = None,
           scenarios: Sequence[str] = PAPER_SCENARIOS, configs: dict[str, dict] | None = None,
           rerun: str | None = None,
-          progress: Callable[[int, int], None] | None = None) -> dict:
+          progress: Callable[[int, int], None] | None = None,
+          workers: int | None = None) -> dict:
     """Run every cell of Table I on each plant in ``plants``.
 
     Args:
         base, scenarios, configs: The cells (:func:`table_specs`).
         rerun: If a path, all runs are written there (mjsat.record).
         progress: Called as ``progress(done, total)`` in control steps.
+        workers: Cells run at once, on threads (default: one per core, at
+            most :data:`WORKERS`).  MuJoCo's ``mj_step`` releases the GIL and
+            MuJoCo's physics is most of a table, so two cells nearly halve
+            its time on two free cores; every cell is the same run as alone.
 
     Returns:
         {"rows": [{plant, controller, scenario, cost, settling_time,
@@ -75,21 +85,15 @@ def table(plants: Sequence[str], base: RunSpec | None = None,
         "seed", "preset", "duration", "reference", "params"}.
     """
     specs = table_specs(plants, base, scenarios, configs)
-    # DeePC's data first, side by side (MuJoCo's collections dominate).
-    datacollect.prefetch(specs)
     base = specs[0]
-    total = sum(spec.steps for spec in specs)
-    rows, trajectories, done = [], [], 0
-    for spec in specs:
-        step = None if progress is None else _offset(progress, done, total)
-        done += spec.steps
-        try:
-            result = experiment.run(spec, progress=step)
-        except SimulationError as exc:
-            rows.append(_diverged_row(spec, str(exc)))
+    counter = None if progress is None else _Progress(progress, sum(s.steps for s in specs))
+    rows, trajectories = [], []
+    for spec, outcome in zip(specs, _run_cells(specs, counter, workers)):
+        if isinstance(outcome, SimulationError):
+            rows.append(_diverged_row(spec, str(outcome)))
             continue
-        trajectories.append(result.trajectory)
-        rows.append(_row(result))
+        trajectories.append(outcome.trajectory)
+        rows.append(_row(outcome))
     if rerun:
         from mjsat import record
         record.record_table(trajectories, rerun)
@@ -97,10 +101,39 @@ def table(plants: Sequence[str], base: RunSpec | None = None,
             "reference": base.reference, "params": base.params.to_dict()}
 
 
-def _offset(progress: Callable[[int, int], None], done: int,
-            total: int) -> Callable[[int, int], None]:
-    """``progress`` for one cell of several: (done + k) of ``total`` steps."""
-    return lambda k, K: progress(done + k, total)
+def _run_cells(specs: list[RunSpec], progress: Callable[[int, int], None] | None,
+               workers: int | None) -> list:
+    """Each cell's RunResult, or the SimulationError it ended in, in the
+    order of ``specs``; the longest cells (DeePC on MuJoCo: its data) start
+    first."""
+    def cell(spec: RunSpec):
+        try:
+            return experiment.run(spec, progress=progress)
+        except SimulationError as exc:
+            return exc
+
+    workers = workers or min(WORKERS, os.cpu_count() or 1)
+    if workers <= 1:
+        return [cell(spec) for spec in specs]
+    order = sorted(range(len(specs)), key=lambda i: (specs[i].plant != "mujoco",
+                                                     specs[i].controller != "deepc"))
+    with concurrent.futures.ThreadPoolExecutor(workers) as pool:
+        futures = {i: pool.submit(cell, specs[i]) for i in order}
+        return [futures[i].result() for i in range(len(specs))]
+
+
+class _Progress:
+    """``progress(done, total)`` over several cells at once: each cell's
+    step adds one to a shared count."""
+
+    def __init__(self, progress: Callable[[int, int], None], total: int) -> None:
+        self.progress, self.total, self.done = progress, total, 0
+        self._lock = threading.Lock()
+
+    def __call__(self, k: int, steps: int) -> None:
+        with self._lock:
+            self.done += 1
+            self.progress(self.done, self.total)
 
 
 def _paper(spec: RunSpec) -> tuple[float | None, float | None]:

@@ -140,21 +140,3 @@ def test_data_cache_is_bounded_and_keyed_by_the_data_spec():
     assert len(small) == 2 and small.get("a") is None and small.get("c") is first
     tight = DataCache(size=10, budget=first.u.nbytes)  # no set fits: none is kept
     assert tight.put("a", first) is first and len(tight) == 0
-
-
-def test_prefetch_on_threads_gives_each_run_its_own_data():
-    from mjsat.datacollect import CACHE, deepc_data, prefetch
-    from mjsat.spec import make_spec
-    base = make_spec(controller="deepc", **{"data.samples": 200, "data.pulse_duration": 30.0,
-                                            "data.dwell": (2.0, 6.0)})
-    specs = [make_spec(base, plant=p, scenario=s) for p in ("mujoco", "fe")
-             for s in ("nominal", "noise", "saturation")] + [make_spec(base, controller="pd")]
-    CACHE.clear()
-    assert prefetch(specs, workers=2) == 6 and len(CACHE) == 6
-    fetched = [deepc_data(s) for s in specs[:6]]
-    assert CACHE.hits == 6  # the runs find them
-    CACHE.clear()
-    for spec, data in zip(specs, fetched):
-        alone = deepc_data(spec)
-        np.testing.assert_array_equal(alone.u, data.u)
-        np.testing.assert_array_equal(alone.y, data.y)

@@ -100,3 +100,15 @@ def test_papers_claim_on_both_plants():
         if plant == "fe":
             other = rows[("mujoco", controller, scenario)]
             assert other["cost"] == pytest.approx(row["cost"], rel=0.01)
+
+
+def test_cells_on_threads_are_the_cells_alone():
+    # Two cells at once (threads) give every row and trajectory of the
+    # one-at-a-time table, bit for bit, in the same order.
+    base = make_spec(duration=10.0, **QUICK)
+    seen = []
+    threaded = tbl.table(["fe", "mujoco"], base, workers=2,
+                         progress=lambda d, t: seen.append(d))
+    alone = tbl.table(["fe", "mujoco"], base, workers=1)
+    assert json.dumps(threaded, sort_keys=True) == json.dumps(alone, sort_keys=True)
+    assert seen == list(range(1, 12 * 200 + 1))

@@ -71,6 +71,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+import threading
 import time
 
 import numpy as np
@@ -330,6 +331,7 @@ _BUILT_FIELDS = ("rank_u", "hankel_shape", "singular_values", "rank_kept", "rank
 #: on the same data (sweeps, repeated runs, benchmarks).
 BUILD_CACHE_SIZE = 8
 _BUILDS: collections.OrderedDict[tuple, dict] = collections.OrderedDict()
+_BUILDS_LOCK = threading.Lock()
 
 
 def _built(data: Dataset, config: DeePCConfig) -> dict:
@@ -339,18 +341,20 @@ def _built(data: Dataset, config: DeePCConfig) -> dict:
     be reused by another object while the entry lives."""
     key = (id(data), config.t_ini, config.horizon, config.q, config.r, config.lambda_g,
            config.lambda_y, config.rank)
-    entry = _BUILDS.get(key)
-    if entry is None or entry["data"] is not data:
-        entry = _BUILDS[key] = {"data": data}
-    _BUILDS.move_to_end(key)
-    while len(_BUILDS) > BUILD_CACHE_SIZE:
-        _BUILDS.popitem(last=False)
+    with _BUILDS_LOCK:  # problems may be built on several threads (mjsat.table)
+        entry = _BUILDS.get(key)
+        if entry is None or entry["data"] is not data:
+            entry = _BUILDS[key] = {"data": data}
+        _BUILDS.move_to_end(key)
+        while len(_BUILDS) > BUILD_CACHE_SIZE:
+            _BUILDS.popitem(last=False)
     return entry
 
 
 def clear_build_cache() -> None:
     """Forget every cached build (the next problems are built afresh)."""
-    _BUILDS.clear()
+    with _BUILDS_LOCK:
+        _BUILDS.clear()
 
 
 def _kept_rank(rank: str | int, s: np.ndarray) -> int:
