@@ -23,6 +23,7 @@ Keys:
 
 from __future__ import annotations
 
+import functools
 import statistics
 import sys
 import time
@@ -92,7 +93,7 @@ def in_process(quick: bool) -> dict:
         spec = make_spec(plant=plant, controller="deepc")
         result = cold_run(spec)  # warm-up
         step_before = mj_step_us() if plant == "mujoco" else None
-        t = harness.timed(lambda: cold_run(spec), repeats)
+        t = harness.timed(functools.partial(cold_run, spec), repeats)
         out[f"{plant}_deepc"], out[f"{plant}_deepc_cpu"] = t["s"], t["cpu_s"]
         out[f"{plant}_deepc_runs"] = t["runs"]
         if plant == "mujoco":
