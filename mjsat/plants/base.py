@@ -80,6 +80,8 @@ class Plant(abc.ABC):
 
     #: Short name used in paths, tables and the CLI (``fe``, ``mujoco``).
     name: str = "plant"
+    #: The actuator's limit [N·m] (None: unlimited), set by ``__init__``.
+    torque_limit: float | None = None
 
     def __init__(self, params: Params, torque_limit: float | None = None) -> None:
         self.params = params
