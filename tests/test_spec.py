@@ -173,7 +173,8 @@ def test_make_spec_layers():
 
 def test_every_loop_goes_through_the_one_driver(monkeypatch):
     """Runs, data collection, the pulse response and the suite's episodes all
-    step through loop.drive_steps (no loop of their own)."""
+    step through loop.drive_steps (no loop of their own); the fast data paths
+    are propagations checked against this one (tests/test_datacollect.py)."""
     calls = []
     real = loop.drive_steps
 
@@ -184,9 +185,9 @@ def test_every_loop_goes_through_the_one_driver(monkeypatch):
     monkeypatch.setattr(loop, "drive_steps", counting)
     experiment.run(make_spec(duration=1.0))
     assert calls == [20]
-    datacollect.collect(FEPlant(Params()), DataSpec(samples=10), hold=2)
+    datacollect.collect(FEPlant(Params()), DataSpec(samples=10), hold=2, method="step")
     assert calls[-1] == 20
-    datacollect.dominant_period(FEPlant(Params()), duration=5.0)
+    datacollect.dominant_period(FEPlant(Params()), duration=5.0, method="step")
     assert calls[-1] == 100
     from mjsat import suite
     from mjsat.suite import policies
