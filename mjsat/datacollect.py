@@ -48,8 +48,9 @@ from mjsat.loop import ProgressObserver, drive
 from mjsat.params import Params
 from mjsat.plants import make_plant
 from mjsat.plants.base import Measurement, Plant
-from mjsat.scenarios import (STREAM_DATA, STREAM_DATA_NOISE, STREAM_PERIOD_NOISE,
-                             make_scenario, process_noise)
+from mjsat.scenarios import (SENSED, STREAM_DATA, STREAM_DATA_NOISE, STREAM_DATA_SENSOR,
+                             STREAM_PERIOD_NOISE, STREAM_PERIOD_SENSOR, make_scenario,
+                             process_noise, sensor_noise)
 from mjsat.spec import DataSpec, RunSpec
 
 #: Default design of the collection run (see the module docstring).
@@ -108,16 +109,20 @@ def setpoint_schedule(count: int, sample_period: float, rng: np.random.Generator
 
 
 def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0,
-                    disturbances: np.ndarray | None = None, method: str = "fast") -> float:
+                    disturbances: np.ndarray | None = None, method: str = "fast",
+                    sensor: np.ndarray | None = None) -> float:
     """The period [s] of the strongest oscillation of the elastic tip angle
     (tip angle − hub angle) after a hub torque pulse of ``impulse`` N·m over
     one control period (a disturbance, beside the actuator), from the plant
     at rest: the peak of a Hann-windowed, 8× zero-padded FFT over
     ``duration`` [s].  A data-driven estimate of the first flexible mode's
-    period (the plant is reset here; ``method``: module docstring)."""
+    period (the plant is reset here; ``method``: module docstring).  With
+    ``sensor`` errors (steps + 1, 6) the signal is the measured one."""
     dt = plant.params.control_dt
     steps = int(round(duration / dt))
     signal = pulse_response(plant, steps, impulse, disturbances, method)
+    if sensor is not None:
+        signal = signal + _sensed_elastic_error(sensor, steps)
     signal = (signal - signal.mean()) * np.hanning(steps)
     spectrum = np.abs(np.fft.rfft(signal, 8 * steps))
     freqs = np.fft.rfftfreq(8 * steps, dt)
@@ -235,6 +240,21 @@ def _check_finite(values: np.ndarray, what: str) -> None:
         raise SimulationError(f"the {what} is not finite: the plant diverged")
 
 
+def _sensed_pd_error(sensor: np.ndarray, samples: int, hold: int, kp: float,
+                     kd: float) -> np.ndarray:
+    """The collection PD law's torque error [N·m] at each sample's start from
+    the measurement errors: −kp e_θ − kd e_θt (the law feeds back the hub)."""
+    starts = sensor[0:samples * hold:hold]
+    return -kp * starts[:, SENSED.index("hub_angle")] - kd * starts[:, SENSED.index("hub_rate")]
+
+
+def _sensed_elastic_error(sensor: np.ndarray, steps: int) -> np.ndarray:
+    """The measured elastic tip angle's error after each of ``steps``
+    control periods [rad]."""
+    after = sensor[1:steps + 1]
+    return after[:, SENSED.index("tip_angle")] - after[:, SENSED.index("hub_angle")]
+
+
 class DitheredPD:
     """The collection policy: the PD law tracking one setpoint per sample
     plus that sample's dither [N·m], held for ``hold`` control periods."""
@@ -258,7 +278,7 @@ class DitheredPD:
 def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int = 0,
             disturbances: np.ndarray | None = None,
             progress: Callable[[int, int], None] | None = None,
-            method: str = "fast") -> Dataset:
+            method: str = "fast", sensor: np.ndarray | None = None) -> Dataset:
     """Run the PD law with a dither on ``plant`` (reset here, at rest) and
     record ``spec.samples`` input/output pairs, one per ``hold`` control
     periods; the inputs are the torques the actuator applied (saturated at
@@ -274,6 +294,13 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
             (per sample on the fast path).
         method: ``fast`` or ``step`` (module docstring); the fast FE path
             leaves the plant where it was reset.
+        sensor: Optional (samples·hold + 1, 6) measurement errors
+            (:func:`mjsat.scenarios.sensor_noise`), row k on the measurement
+            of control step k: the PD law and the recorded outputs see the
+            measured signals.  The law is linear, so its errors are an extra
+            dither, −kp e_θ − kd e_θt, and the outputs' the tip-angle
+            errors at the samples' ends (tests/test_sensors.py checks this
+            against the sensed step-by-step loop).
     """
     spec = spec or DataSpec()
     check_choice("collection method", method, METHODS)
@@ -287,6 +314,8 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
     period = hold * plant.params.control_dt
     targets = setpoint_schedule(samples, period, rng, spec.angles, spec.dwell)
     noise = spec.dither * rng.standard_normal(samples)
+    if sensor is not None:
+        noise = noise + _sensed_pd_error(sensor, samples, hold, spec.kp, spec.kd)
     plant.reset()
     design = (targets, noise, hold, spec.kp, spec.kd)
     if method == "fast" and plant.name == "fe":
@@ -295,12 +324,15 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
         u, y = _mujoco_collect(plant, design, disturbances, progress)
     else:
         u, y = _step_collect(plant, design, disturbances, progress)
+    if sensor is not None:
+        y = y + sensor[hold:steps + 1:hold, SENSED.index("tip_angle")]
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise SimulationError("collected data are not finite: the PD loop diverged")
     settings = {"samples": int(samples), "hold": int(hold), "seed": int(seed),
                 "kp": spec.kp, "kd": spec.kd, "angles": list(spec.angles),
                 "dwell": list(spec.dwell), "dither": spec.dither,
-                "noisy": disturbances is not None, "plant": plant.name,
+                "noisy": disturbances is not None, "sensed": sensor is not None,
+                "plant": plant.name,
                 "params": plant.params.to_dict()}
     if plant.torque_limit is not None:
         settings["torque_limit"] = plant.torque_limit
@@ -402,14 +434,14 @@ def _mujoco_collect(plant, design: tuple, disturbances: np.ndarray | None,
 
 
 # -- DeePC's data for a run -------------------------------------------------------
-def data_params(spec: RunSpec) -> tuple[Params, bool]:
-    """(parameters, noisy) of the plant DeePC's data come from: the plant
-    DeePC controls, in the scenario's environment (``own``), or the
-    nominal plant without noise (``nominal``)."""
+def data_params(spec: RunSpec) -> tuple[Params, bool, bool]:
+    """(parameters, noisy, sensed) of the plant DeePC's data come from: the
+    plant DeePC controls, in the scenario's environment and through its
+    sensors (``own``), or the nominal plant without noise (``nominal``)."""
     scenario = make_scenario(spec.scenario, spec.params)
     if spec.data.source == "own":
-        return scenario.plant_params, scenario.noisy
-    return scenario.assumed_params, False
+        return scenario.plant_params, scenario.noisy, scenario.sensed
+    return scenario.assumed_params, False, False
 
 
 def data_torque_limit(spec: RunSpec) -> float | None:
@@ -425,27 +457,31 @@ def deepc_data(spec: RunSpec) -> Dataset:
     ``spec.config.sample_period`` [s] (``auto``: :func:`auto_sample_period`);
     collected once per process for the same plant, parameters, noise,
     actuator limit, seed and data spec (:data:`CACHE`)."""
-    params, noisy = data_params(spec)
+    params, noisy, sensed = data_params(spec)
     period = spec.config.sample_period
     if period == "auto":
         period = auto_sample_period(spec.plant, params, noisy, spec.seed,
-                                    spec.data.pulse_duration)
+                                    spec.data.pulse_duration, sensed)
     hold = hold_steps(period, params.control_dt)
     limit = data_torque_limit(spec)
-    key = (spec.plant, params, noisy, limit, hold, spec.seed, spec.data.key)
+    key = (spec.plant, params, noisy, sensed, limit, hold, spec.seed, spec.data.key)
     data = CACHE.get(key)
     if data is None:
-        data = CACHE.put(key, _collect_for(spec.plant, params, noisy, limit, hold, spec.seed,
-                                           spec.data))
+        data = CACHE.put(key, _collect_for(spec.plant, params, (noisy, sensed), limit, hold,
+                                           spec.seed, spec.data))
     return data
 
 
-def _collect_for(plant: str, params: Params, noisy: bool, limit: float | None, hold: int,
-                 seed: int, spec: DataSpec) -> Dataset:
+def _collect_for(plant: str, params: Params, environment: tuple[bool, bool],
+                 limit: float | None, hold: int, seed: int, spec: DataSpec) -> Dataset:
+    """:func:`collect` on a fresh plant; ``environment`` = (process noise,
+    sensor noise)."""
+    noisy, sensed = environment
     steps = spec.samples * hold
     dist = process_noise(steps, seed, STREAM_DATA_NOISE) if noisy else None
+    sensor = sensor_noise(steps + 1, seed, STREAM_DATA_SENSOR) if sensed else None
     return collect(make_plant(plant, params, limit), spec, hold=hold, seed=data_seed(seed),
-                   disturbances=dist)
+                   disturbances=dist, sensor=sensor)
 
 
 class DataCache:
@@ -498,14 +534,18 @@ CACHE = DataCache()
 
 @functools.lru_cache(maxsize=CACHE_SIZE)
 def auto_sample_period(plant: str, params: Params, noisy: bool, seed: int,
-                       duration: float = DataSpec.pulse_duration) -> float:
+                       duration: float = DataSpec.pulse_duration,
+                       sensed: bool = False) -> float:
     """DeePC's sampling period [s] by a data-driven rule: the dominant
     oscillation period of a pulse response (:func:`dominant_period`, on the
     plant, with the scenario's noise) divided by AUTO_HORIZON, rounded to a
-    whole number (>= 1) of control periods."""
+    whole number (>= 1) of control periods; ``sensed``: measured through the
+    sensor_noise scenario's sensors."""
     steps = max(1, int(round(duration / params.control_dt)))
     dist = process_noise(steps, seed, STREAM_PERIOD_NOISE) if noisy else None
-    period = dominant_period(make_plant(plant, params), duration, disturbances=dist)
+    sensor = sensor_noise(steps + 1, seed, STREAM_PERIOD_SENSOR) if sensed else None
+    period = dominant_period(make_plant(plant, params), duration, disturbances=dist,
+                             sensor=sensor)
     hold = max(1, int(round(period / AUTO_HORIZON / params.control_dt)))
     return hold * params.control_dt
 

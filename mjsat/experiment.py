@@ -24,7 +24,8 @@ from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
 from mjsat.plants import make_plant
 from mjsat.plants.base import Plant
-from mjsat.scenarios import make_scenario, process_noise
+from mjsat.scenarios import make_scenario, process_noise, sensor_noise
+from mjsat.sensors import NoisySensors
 from mjsat.spec import RunSpec, steps_for
 from mjsat.trajectory import Trajectory
 
@@ -101,7 +102,9 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
     plant.reset()
     disturbances = process_noise(spec.steps, spec.seed) if scenario.noisy else None
-    traj = simulate(plant, controller, spec.duration, reference=spec.reference,
+    policy = NoisySensors(controller, sensor_noise(spec.steps, spec.seed)) \
+        if scenario.sensed else controller
+    traj = simulate(plant, policy, spec.duration, reference=spec.reference,
                     impulse=spec.impulse, disturbances=disturbances, progress=progress,
                     settings=_record(spec, scenario))
     diagnostics: dict[str, Any] = {}

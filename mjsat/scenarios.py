@@ -21,6 +21,17 @@
   bounds, the Lyapunov and PD laws as a clip), and DeePC's data are taken
   through the same actuator.  A run's ``torque_limit`` overrides the
   scenario's, and gives any scenario a limited actuator.
+- ``sensor_noise``: the nominal plant, measured through noisy sensors, the
+  one model of measurement noise in mjsat (:func:`sensor_noise`): every
+  measured signal gets an independent white Gaussian error, drawn anew at
+  every control step, with the std of :data:`SENSOR_NOISE` (1 % of the
+  signal's peak in the nominal Lyapunov slew, ``mjsat run --controller
+  lyapunov``: 1e-3 rad on the angles, 5e-5 rad/s on the hub rate, 0.5 mm
+  on the tip deflection, 8e-5 1/m and 4e-5 1/(m·s) on the root curvature
+  and its rate).  Only what the controller sees changes: the plant, its
+  trajectory and the metrics are the true ones.  DeePC's data, and the
+  pulse response behind its ``auto`` sample period, are taken through the
+  same sensors (independent streams).
 
 The paper gives no noise model or size.  The sizes here are our choice: the
 hub torque's std is about 4 % of the Lyapunov law's peak torque (1.28 N·m)
@@ -47,6 +58,11 @@ SATURATION_LIMIT = 0.5
 #: [N/m], white, independent per control period.
 NOISE_HUB_TORQUE = 0.05
 NOISE_BEAM_LOAD = 0.01
+#: Measurement noise of the sensor_noise scenario: std of the white error on
+#: each measured signal, in its units ([rad], [rad/s], [m], [rad], [1/m],
+#: [1/(m·s)]); 1 % of its peak in the nominal Lyapunov slew.
+SENSOR_NOISE = {"hub_angle": 1e-3, "hub_rate": 5e-5, "tip_deflection": 5e-4,
+                "tip_angle": 1e-3, "root_curvature": 8e-5, "root_curvature_rate": 4e-5}
 #: Factor on ρ and J of the plant in the uncertainty scenario [-].
 UNCERTAINTY_FACTOR = 2.0
 
@@ -55,6 +71,9 @@ STREAM_RUN_NOISE = 1
 STREAM_DATA = 2
 STREAM_DATA_NOISE = 3
 STREAM_PERIOD_NOISE = 4
+STREAM_RUN_SENSOR = 5
+STREAM_DATA_SENSOR = 6
+STREAM_PERIOD_SENSOR = 7
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +86,8 @@ class Scenario:
         assumed_params: The parameters a model-based controller assumes.
         noisy: Whether process noise acts (in the run and in DeePC's data).
         torque_limit: The actuator's limit [N·m], or None (unlimited).
+        sensed: Whether the measurements carry sensor noise (in the run and
+            in DeePC's data).
     """
 
     name: str
@@ -74,6 +95,7 @@ class Scenario:
     assumed_params: Params
     noisy: bool
     torque_limit: float | None = None
+    sensed: bool = False
 
 
 def check_scenario(name: str) -> str:
@@ -97,7 +119,8 @@ def make_scenario(name: str, params: Params | None = None,
     if torque_limit is None and name == "saturation":
         torque_limit = SATURATION_LIMIT
     return Scenario(name, plant, nominal, noisy=name == "noise",
-                    torque_limit=check_torque_limit(torque_limit))
+                    torque_limit=check_torque_limit(torque_limit),
+                    sensed=name == "sensor_noise")
 
 
 def process_noise(steps: int, seed: int, stream: int = STREAM_RUN_NOISE,
@@ -112,3 +135,21 @@ def process_noise(steps: int, seed: int, stream: int = STREAM_RUN_NOISE,
     rng = np.random.default_rng([int(seed), int(stream)])
     noise = rng.standard_normal((steps, 2))
     return noise * np.array([hub_torque, beam_load])
+
+
+def sensor_noise(steps: int, seed: int, stream: int = STREAM_RUN_SENSOR) -> np.ndarray:
+    """(steps, 6) measurement errors, one row per control step, in the order
+    of :data:`SENSED` (std :data:`SENSOR_NOISE`), from
+    ``numpy.random.default_rng([seed, stream])``."""
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise ParameterError(f"steps={steps!r} must be an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed={seed!r} must be an integer >= 0")
+    rng = np.random.default_rng([int(seed), int(stream)])
+    return rng.standard_normal((steps, len(SENSED))) * np.array(
+        [SENSOR_NOISE[name] for name in SENSED])
+
+
+#: The measured signals, in the column order of :func:`sensor_noise`.
+SENSED = tuple(SENSOR_NOISE)
+

@@ -30,7 +30,7 @@ SCHEMA = 1
 
 PLANTS = ("fe", "mujoco")
 CONTROLLERS = ("none", "pd", "lyapunov", "deepc")
-SCENARIOS = ("nominal", "uncertainty", "noise", "saturation")
+SCENARIOS = ("nominal", "uncertainty", "noise", "saturation", "sensor_noise")
 #: The scenarios of the paper's Table I (the default rows of ``mjsat table``).
 PAPER_SCENARIOS = SCENARIOS[:3]
 PRESETS = ("as_written", "reproduce")
