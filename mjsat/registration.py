@@ -25,6 +25,7 @@ GYM_IDS = {
     "slew": "mjsat/FlexSat-Slew-v0",
     "slew_heavy": "mjsat/FlexSat-SlewHeavy-v0",
     "slew_noisy": "mjsat/FlexSat-SlewNoisy-v0",
+    "slew_sensor_noise": "mjsat/FlexSat-SlewSensorNoise-v0",
     "stabilize": "mjsat/FlexSat-Stabilize-v0",
     "track": "mjsat/FlexSat-Track-v0",
 }

@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 import mjsat
-from mjsat import metrics, suite
+from mjsat import metrics, scenarios, suite
 from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
@@ -333,6 +333,31 @@ def test_vector_env_equals_64_single_envs_over_several_episodes(task):
     vector, sync = make_pair(task, 64, max_episode_steps=9)
     actions = np.random.default_rng(5).uniform(-1.3, 1.3, (25, 64, 1))
     assert run_pair(vector, sync, actions, seed=100) == (0, 2 * 64, 2 * 64)
+
+
+def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch):
+    """With sensor-noise stretches of 5 observations (a 0.2 s default
+    duration), rows cross several stretches and autoresets: still equal."""
+    monkeypatch.setattr(flexsat, "DEFAULT_TIME_LIMIT", 0.2)
+    vector, sync = make_pair("slew_sensor_noise", 8, max_episode_steps=9)
+    assert vector.unwrapped._sensor_stretches.shape[1] == 5
+    actions = np.random.default_rng(8).uniform(-1, 1, (25, 8, 1))
+    assert run_pair(vector, sync, actions, seed=3) == (0, 2 * 8, 2 * 8)
+
+
+def test_sensor_noise_env_observes_the_truth_plus_the_drawn_errors():
+    """The Gymnasium env's observations are slew's plus the errors of the
+    seed drawn from np_random; rewards and info are slew's exactly."""
+    actions = np.random.default_rng(1).uniform(-1, 1, 20)
+    noisy, true = rollout(make("slew_sensor_noise"), actions, 7), \
+        rollout(make("slew"), actions, 7)
+    seed = np.random.RandomState(seeding.np_random(7)[0].bit_generator).randint(0, 2**31 - 1)
+    errors = scenarios.sensor_noise(21, int(seed))
+    columns = [flexsat.OBSERVATIONS.index(name) for name in scenarios.SENSED]
+    for k, ((obs, reward, *_), (obs_t, reward_t, *_)) in enumerate(zip(noisy, true, strict=True)):
+        np.testing.assert_allclose(obs[columns] - obs_t[columns], errors[k],
+                                   rtol=1e-9, atol=1e-15)
+        assert obs[-1] == obs_t[-1] and reward == reward_t
 
 
 def test_vector_env_equals_single_envs_when_rows_diverge_at_different_steps():

@@ -173,14 +173,17 @@ def test_same_seed_and_actions_give_identical_trajectories(task, plant):
 @pytest.mark.parametrize("plant", PLANTS)
 @pytest.mark.parametrize("task", TASKS)
 def test_different_seeds_differ_exactly_where_randomized(task, plant):
-    """Initial states (stabilize), references (track) and noise (slew_noisy)
-    change with the seed; the other tasks are the same for every seed."""
+    """Initial states (stabilize), references (track), noise (slew_noisy)
+    and observation errors (slew_sensor_noise, from the first observation
+    on) change with the seed; the other tasks are the same for every seed."""
     zero = np.zeros(3)
     a, b = rollout(load(task, plant, seed=1), zero), rollout(load(task, plant, seed=2), zero)
     differs = [any(not np.array_equal(x.observation[k], y.observation[k]) for k in x.observation)
                for x, y in zip(a, b)]
     if task in ("stabilize", "track"):
         assert differs[0]
+    elif task == "slew_sensor_noise":
+        assert all(differs)
     elif task == "slew_noisy":
         assert not differs[0] and differs[-1]  # same rest state, different noise
     else:
@@ -293,6 +296,64 @@ def test_slew_noisy_applies_the_scenario_noise(plant):
     got = [s.observation["tip_angle"][0] for s in steps[1:]]
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
     assert np.max(np.abs(np.array(got) - got[0])) > 0  # the noise moves it
+
+
+def _observed_errors(task_steps, true_steps):
+    """(K, 6) observation minus true measurement per step, columns in the
+    order of scenarios.SENSED."""
+    pairs = zip(task_steps, true_steps, strict=True)
+    return np.array([[a.observation[name][0] - b.observation[name][0]
+                      for name in scenarios.SENSED] for a, b in pairs])
+
+
+def test_slew_sensor_noise_observes_the_scenario_errors_and_rewards_the_truth():
+    """Under the same actions, slew_sensor_noise's observations are slew's
+    (the true measurement) plus scenarios.sensor_noise of the seed the task
+    draws from its random; its rewards are slew's exactly (true tip angle);
+    both plants draw the same errors; asking for the observation spec
+    mid-episode consumes no noise."""
+    actions = random_actions(4)
+    seed = np.random.RandomState(9).randint(0, 2**31 - 1)
+    expected = scenarios.sensor_noise(len(actions) + 1, int(seed))
+    for plant in PLANTS:
+        env = load("slew_sensor_noise", plant, seed=9)
+        assert env.task.sensed and not load("slew", plant).task.sensed
+        steps = [env.reset()]
+        for k, a in enumerate(actions):
+            if k == 20:
+                env.observation_spec()
+            steps.append(env.step(np.array([a])))
+        true = rollout(load("slew", plant, seed=9), actions)
+        errors = _observed_errors(steps, true)
+        np.testing.assert_allclose(errors, expected, rtol=1e-9, atol=1e-15)
+        assert [s.reward for s in steps] == [s.reward for s in true]
+        assert all(s.observation["reference"][0] == 0.1 for s in steps)
+    assert np.max(np.abs(expected)) > 0
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
+    """A stretch covers duration / control_dt + 1 observations; past it the
+    next stretch has the next seed drawn from the task's random."""
+    task = flexsat.Slew(sensors=flexsat.ScenarioSensors(duration=0.1), random=3)
+    env = flexsat.make_environment(task, Params(), 0.5, {"plant": plant})
+    steps = rollout(env, np.zeros(10))
+    true = rollout(load("slew", plant), np.zeros(10))
+    draws = np.random.RandomState(3)
+    expected = np.concatenate([scenarios.sensor_noise(3, int(draws.randint(0, 2**31 - 1)))
+                               for _ in range(4)])[:11]
+    np.testing.assert_allclose(_observed_errors(steps, true), expected, rtol=1e-9, atol=1e-15)
+    with pytest.raises(ParameterError, match="step 0"):
+        env.task._sensor_errors[0]
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_suite_spec_maps_each_task_to_its_scenario(plant):
+    expected = {"slew": "nominal", "slew_heavy": "uncertainty", "slew_noisy": "noise",
+                "slew_sensor_noise": "sensor_noise", "stabilize": "nominal", "track": "nominal"}
+    assert set(expected) == set(TASKS)
+    for task, scenario in expected.items():
+        assert policies.suite_spec("pd", load(task, plant)).scenario == scenario
 
 
 # -- actions ---------------------------------------------------------------------

@@ -13,15 +13,16 @@ implement.  The same tasks are Gymnasium environments too
 Tasks (all tagged ``benchmarking``; time limit 150 s = 3000 control steps of
 0.05 s unless ``time_limit`` is given):
 
-============  =================================================  ============
-task          what                                               random
-============  =================================================  ============
-slew          tip angle from rest at 0 to 0.1 rad (the paper's)  nothing
-slew_heavy    slew with ρ and J doubled (the uncertainty plant)  nothing
-slew_noisy    slew under the study's process noise               noise
-stabilize     damp a random vibration, hold the tip at 0 rad     initial state
-track         slew from rest to a random reference               reference
-============  =================================================  ============
+=================  =================================================  =============
+task               what                                               random
+=================  =================================================  =============
+slew               tip angle from rest at 0 to 0.1 rad (the paper's)  nothing
+slew_heavy         slew with ρ and J doubled (the uncertainty plant)  nothing
+slew_noisy         slew under the study's process noise               noise
+slew_sensor_noise  slew seen through the study's noisy sensors        sensor noise
+stabilize          damp a random vibration, hold the tip at 0 rad     initial state
+track              slew from rest to a random reference               reference
+=================  =================================================  =============
 
 Conventions, the same in every task:
 
@@ -38,6 +39,9 @@ Conventions, the same in every task:
   measurement's ``tip_angle``, ``hub_angle``, ``hub_rate``,
   ``tip_deflection``, ``root_curvature``, ``root_curvature_rate`` and the
   ``reference`` tip angle; SI units ([rad], [rad/s], [m], [1/m], [1/(m·s)]).
+  In ``slew_sensor_noise`` the six measured signals carry the scenario's
+  measurement errors (:class:`ScenarioSensors`); the reward, like the
+  plant, stays the true one.
 - Reward for the step from state s_k under torque τ_k, with e_k the tip
   angle error in s_k and c_k = Q e_k² + R τ_k² the paper's stage cost
   (Q = 1000, R = 0.25e-3, :mod:`mjsat.metrics`):
@@ -74,7 +78,8 @@ from mjsat import metrics
 from mjsat.errors import ParameterError, check_choice, choice_error
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque
-from mjsat.scenarios import make_scenario, process_noise
+from mjsat.scenarios import make_scenario, process_noise, sensor_noise
+from mjsat.sensors import sensed
 from mjsat.suite.backend import Accessors
 from mjsat.suite.fe_env import FEPhysics
 
@@ -100,7 +105,7 @@ STABILIZE_TIP_RATE = 0.15
 TRACK_REFERENCE_RANGE = (0.05, 0.15)
 
 #: The task names, as in ``SUITE``.
-TASKS = ("slew", "slew_heavy", "slew_noisy", "stabilize", "track")
+TASKS = ("slew", "slew_heavy", "slew_noisy", "slew_sensor_noise", "stabilize", "track")
 
 OBSERVATIONS = ("tip_angle", "hub_angle", "hub_rate", "tip_deflection",
                 "root_curvature", "root_curvature_rate", "reference")
@@ -245,12 +250,16 @@ class Slew(base.Task):
         noise: Optional process noise with ``start(random, params)`` returning
             an iterator of :class:`Disturbance`, one per control step (see
             :class:`ScenarioNoise`); None for none.
+        sensors: Optional measurement noise with ``start(random, params)``
+            returning the episode's errors, indexed by control step (see
+            :class:`ScenarioSensors`); None for exact observations.
         max_torque: Torque at action ±1 [N·m].
         random: Seed, RandomState or Generator: the only source of randomness.
     """
 
     def __init__(self, reference: float = SLEW_REFERENCE, noise=None,
-                 max_torque: float = MAX_TORQUE, random: Any = None) -> None:
+                 max_torque: float = MAX_TORQUE, random: Any = None,
+                 sensors=None) -> None:
         for name, value in (("reference", reference), ("max_torque", max_torque)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ParameterError(f"{name}={value!r} must be a finite number")
@@ -261,6 +270,8 @@ class Slew(base.Task):
         self._reference = float(reference)
         self._max_torque = float(max_torque)
         self._noise = noise
+        self._sensors = sensors
+        self._sensor_errors = None
         #: What a model-based controller is told the plant is (set by the
         #: factory; the plant's own parameters unless the task says otherwise).
         self.nominal_params: Params | None = None
@@ -298,6 +309,8 @@ class Slew(base.Task):
         physics.show_reference(self._reference)
         self._disturbances = (None if self._noise is None
                               else self._noise.start(self.random, physics.params))
+        self._sensor_errors = (None if self._sensors is None
+                               else self._sensors.start(self.random, physics.params))
         self._last_cost = None
         self._torque = 0.0
         super().initialize_episode(physics)
@@ -324,6 +337,16 @@ class Slew(base.Task):
         return self._noise
 
     @property
+    def sensed(self) -> bool:
+        """Whether the observations carry measurement noise."""
+        return self._sensors is not None
+
+    @property
+    def sensor_noise(self) -> ScenarioSensors | None:
+        """The task's measurement noise, or None."""
+        return self._sensors
+
+    @property
     def torque(self) -> float:
         """The torque [N·m] applied over the last step."""
         return self._torque
@@ -335,8 +358,16 @@ class Slew(base.Task):
 
     def get_observation(self, physics) -> collections.OrderedDict:
         """OBSERVATIONS as fresh (1,) float64 arrays (the environment infers
-        the observation spec from them, flat or not)."""
+        the observation spec from them, flat or not).
+
+        With sensor noise the measured signals carry the errors of control
+        step k = round(time / control_dt), so calling this again at the same
+        time gives the same values (before the first episode: no errors).
+        """
         m = physics.measurement()
+        if self._sensor_errors is not None:
+            k = round(physics.time() / physics.params.control_dt)
+            m = sensed(m, self._sensor_errors[k])
         values = {"tip_angle": m.tip_angle, "hub_angle": m.hub_angle,
                   "hub_rate": m.hub_rate, "tip_deflection": m.tip_deflection,
                   "root_curvature": m.root_curvature,
@@ -419,6 +450,64 @@ class ScenarioNoise:
         return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
 
 
+class ScenarioSensors:
+    """Measurement noise of the study's ``sensor_noise`` scenario: the
+    errors :func:`mjsat.scenarios.sensor_noise` gives (white Gaussian, one
+    row per control step, sizes documented there), added to the measured
+    signals the task observes.
+
+    Each episode draws the realization's seed from the task's ``random``
+    (an integer in [0, 2³¹)) when its first observation is made.
+
+    Args:
+        duration: Episode length [s]; a stretch of errors covers its steps + 1
+            observations (the reset's and one per step).  Past it (an
+            infinite time limit) further stretches of the same length follow,
+            each with a freshly drawn seed.
+    """
+
+    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
+        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
+
+    def start(self, random: np.random.RandomState, params: Params) -> SensorErrors:
+        """The errors of one episode, by control step (drawn lazily)."""
+        return SensorErrors(self.stretches(random, params), self.stretch_rows(params))
+
+    def stretches(self, random: np.random.RandomState, params: Params):
+        """The episode's errors, one (rows, 6) array per stretch (columns in
+        the order of :data:`mjsat.scenarios.SENSED`); a stretch's seed is
+        drawn from ``random`` when it is first needed."""
+        rows = self.stretch_rows(params)
+        while True:
+            seed = int(random.randint(0, 2**31 - 1))
+            yield sensor_noise(rows, seed)
+
+    def stretch_rows(self, params: Params) -> int:
+        """Observations one stretch covers: ``duration``'s control steps + 1."""
+        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9))) + 1
+
+
+class SensorErrors:
+    """One episode's measurement errors: ``errors[k]`` is the (6,) row of
+    control step k (stretch k // rows, row k % rows); a stretch is drawn
+    when a step of it is first asked for.  Steps go forward only (the
+    current stretch is kept, earlier ones are dropped)."""
+
+    def __init__(self, stretches, rows: int) -> None:
+        self._stretches, self.rows = stretches, rows
+        self._index, self._current = -1, None
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        stretch = k // self.rows
+        if k < 0 or stretch < self._index:
+            raise ParameterError(f"sensor errors of step {k} are gone (the episode is at "
+                                 f"stretch {self._index} of {self.rows} steps)")
+        while self._index < stretch:
+            self._current = next(self._stretches)
+            self._index += 1
+        return self._current[k % self.rows]
+
+
 # -- factories ----------------------------------------------------------------
 def _check_time_limit(time_limit: Any) -> float:
     if not (isinstance(time_limit, (int, float)) and not isinstance(time_limit, bool)
@@ -474,6 +563,8 @@ def make_task(name: str, time_limit: float = DEFAULT_TIME_LIMIT, random: Any = N
         return Slew(random=random), scenario.plant_params, scenario.assumed_params
     if name == "slew_noisy":
         task = Slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
+    elif name == "slew_sensor_noise":
+        task = Slew(sensors=ScenarioSensors(_check_time_limit(time_limit)), random=random)
     else:
         task = {"slew": Slew, "stabilize": Stabilize, "track": Track}[name](random=random)
     return task, params, params
@@ -505,6 +596,15 @@ def slew_noisy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
     """``slew`` under the ``noise`` scenario's process noise (one random
     realization per episode, from ``random``)."""
     return _environment("slew_noisy", time_limit, random, params, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def slew_sensor_noise(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
+                      environment_kwargs=None):
+    """``slew`` observed through the ``sensor_noise`` scenario's noisy
+    sensors (one random realization per episode, from ``random``); the
+    reward is the true one."""
+    return _environment("slew_sensor_noise", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")

@@ -16,7 +16,8 @@ product), and reproduces, row by row, ``num_envs`` single environments
 terminations, truncations, infos and autoresets (to the rounding of the
 matrix product, ~1e-12; tests/test_gym.py).  Each row owns a task object
 and a generator seeded as the single environment's, and draws the same
-numbers in the same order (reference, initial state, noise seeds).
+numbers in the same order (reference, initial state, noise seeds; a
+sensor-noise seed at the observation that first needs its stretch).
 
 Autoreset: Gymnasium's default NEXT_STEP mode, as ``SyncVectorEnv``: the
 step after a row terminates or truncates resets that row (its action is
@@ -46,6 +47,7 @@ from gymnasium.wrappers import TimeLimit
 from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
+from mjsat.scenarios import SENSED
 from mjsat.suite import flexsat
 from mjsat.suite.gym_env import (
     RENDER_POINTS, FlexSatEnv, check_options, check_render, diverged, spaces_for)
@@ -145,6 +147,14 @@ class FlexSatVectorEnv(VectorEnv):
         self._stretch_iters: list = [None] * n
         self._stretches = np.zeros((n, steps, 2))
         self._cursor = np.full(n, steps, dtype=np.int64)
+        # Sensor noise: each row's current stretch (rows, 6) and its index.
+        sensors = self._tasks[0].sensor_noise
+        self._sensed = sensors is not None
+        rows = 0 if sensors is None else sensors.stretch_rows(self.params)
+        self._sensor_iters: list = [None] * n
+        self._sensor_stretches = np.zeros((n, rows, len(SENSED)))
+        self._sensor_index = np.full(n, -1, dtype=np.int64)
+        self._sensed_columns = [flexsat.OBSERVATIONS.index(name) for name in SENSED]
 
     # -- reset ----------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -193,12 +203,17 @@ class FlexSatVectorEnv(VectorEnv):
                 states[name][j] = value
             if self._noisy:
                 self._stretch_iters[i] = task.noise.stretches(task.random, self.params)
+            if self._sensed:
+                self._sensor_iters[i] = task.sensor_noise.stretches(task.random, self.params)
         self._cursor[rows] = self._stretches.shape[1]   # drawn at the first step
+        self._sensor_index[rows] = -1                   # drawn at the observation below
         self._batch.reset_episodes(rows, **states)
         self._elapsed[rows] = 0
         obs = self._observe(self._batch.measure())
-        self._obs[rows] = obs[rows]
         self._tip[rows] = obs[rows, 0]
+        if self._sensed:
+            self._sense(obs, rows)
+        self._obs[rows] = obs[rows]
 
     # -- step -----------------------------------------------------------
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
@@ -211,11 +226,13 @@ class FlexSatVectorEnv(VectorEnv):
             cost, rewards = np.where(stepping, cost, 0.0), np.where(stepping, rewards, 0.0)
         hub, load = self._noise(stepping) if self._noisy else (None, None)
         obs = self._observe(self._batch.step(torque, hub, load))
-        self._tip = obs[:, 0].copy()
+        self._tip = obs[:, 0].copy()    # the true tip angle: the reward's
+        self._elapsed += stepping
+        if self._sensed:
+            self._sense(obs, np.flatnonzero(stepping))
         terminated = stepping & diverged(obs, self._high)
         if terminated.any():
             obs[terminated] = np.clip(obs[terminated], -self._high, self._high)
-        self._elapsed += stepping
         truncated = np.zeros(self.num_envs, dtype=bool) if self.max_episode_steps is None \
             else stepping & (self._elapsed >= self.max_episode_steps)
         self._obs = obs
@@ -256,6 +273,20 @@ class FlexSatVectorEnv(VectorEnv):
         d[rows] = self._stretches[rows, self._cursor[rows]]
         self._cursor[rows] += 1
         return d[:, 0], d[:, 1]
+
+    def _sense(self, obs: np.ndarray, rows: np.ndarray) -> None:
+        """Add to ``obs``'s measured signals in ``rows`` the sensor errors of
+        each row's step (its ``_elapsed``); a row entering a new stretch
+        draws it, lazily, as flexsat.SensorErrors does."""
+        k = self._elapsed[rows]
+        size = self._sensor_stretches.shape[1]
+        due = self._sensor_index[rows] < k // size
+        for i, stretch in zip(rows[due], k[due] // size, strict=True):
+            while self._sensor_index[i] < stretch:
+                self._sensor_stretches[i] = next(self._sensor_iters[i])
+                self._sensor_index[i] += 1
+        errors = self._sensor_stretches[rows, k % size]
+        obs[np.ix_(rows, self._sensed_columns)] += errors
 
     def _observe(self, m) -> np.ndarray:
         """(num_envs, 7) observations from the batch's measurement ``m``."""

@@ -136,15 +136,18 @@ def suite_spec(name: str, env, seed: int = 0, preset: str | None = None,
                options: dict | None = None) -> RunSpec:
     """The RunSpec of the study that matches ``env``: its plant kind, the
     task's nominal parameters, and the scenario the task is (``slew_heavy``:
-    uncertainty; process noise: noise; otherwise nominal)."""
+    uncertainty; process noise: noise; sensor noise: sensor_noise;
+    otherwise nominal)."""
     task, params = env.task, env.physics.params
     nominal = getattr(task, "nominal_params", None) or params
     noisy = getattr(task, "noisy", False)
+    sensed = getattr(task, "sensed", False)
     # The physics holds its resolved MuJoCo step; the task's parameters may say "auto".
     params = params.replace(mujoco_timestep=nominal.mujoco_timestep)
     if params == nominal:
-        scenario = "noise" if noisy else "nominal"
-    elif params == make_scenario("uncertainty", nominal).plant_params and not noisy:
+        scenario = "noise" if noisy else "sensor_noise" if sensed else "nominal"
+    elif (params == make_scenario("uncertainty", nominal).plant_params
+          and not noisy and not sensed):
         scenario = "uncertainty"
     else:
         raise ParameterError(f"the environment's plant {params} is no scenario of its "
