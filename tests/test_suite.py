@@ -473,3 +473,20 @@ def test_suite_modules_import_each_other_without_cycles():
         graph[name] = imported & names - {name}
     assert graph["flexsat"] >= {"backend", "fe_env"} and "flexsat" not in graph["fe_env"]
     tuple(graphlib.TopologicalSorter(graph).static_order())  # CycleError on a cycle
+
+
+@pytest.mark.parametrize("share_model", [False, True])
+def test_physics_copy_is_independent_and_shares_the_model_when_asked(share_model):
+    env = load("slew", "mujoco")
+    env.reset()
+    for _ in range(5):
+        env.step([0.3])
+    physics = env.physics
+    twin = physics.copy(share_model=share_model)
+    assert (twin.model.ptr is physics.model.ptr) == share_model
+    assert twin.data.ptr is not physics.data.ptr
+    np.testing.assert_array_equal(twin.data.qpos, physics.data.qpos)
+    assert twin.measurement() == physics.measurement()
+    twin.apply(1.0)
+    twin.step()
+    assert twin.time() > physics.time() and twin.measurement() != physics.measurement()

@@ -64,19 +64,23 @@ Conventions, the same in every task:
 from __future__ import annotations
 
 import collections
+import copy
 import math
 from typing import Any
 
+import mujoco as mj
 from dm_control import mujoco
+from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
 import numpy as np
 
-from mjsat import metrics
+from mjsat import metrics, mjcf
 from mjsat.errors import ParameterError, check_choice, choice_error
 from mjsat.params import Params
+from mjsat.plants.mujoco import MujocoPlant, beam_points, measurement
 from mjsat.plants.base import Disturbance, Measurement, check_torque
 from mjsat.scenarios import make_scenario, process_noise, sensor_noise
 from mjsat.sensors import sensed
@@ -153,10 +157,11 @@ class Physics(Accessors, mujoco.Physics):
     @classmethod
     def from_params(cls, params: Params | None = None) -> "Physics":
         """The physics of the model :func:`mjsat.mjcf.build_model` makes."""
-        from dm_control.mujoco import wrapper
-        from mjsat.plants.mujoco import MujocoPlant
+        return cls._on(MujocoPlant(params or Params()))
 
-        plant = MujocoPlant(params or Params())
+    @classmethod
+    def _on(cls, plant: MujocoPlant) -> "Physics":
+        """The physics running on ``plant``'s MjData."""
         physics = cls(wrapper.MjData(plant.data))
         physics._plant = plant
         return physics
@@ -176,21 +181,23 @@ class Physics(Accessors, mujoco.Physics):
         return self.plant.params
 
     def copy(self, share_model: bool = False) -> "Physics":
-        """An independent physics (own plant and data) in the same state."""
-        import mujoco as mj
-
-        new = type(self).from_params(self.params)
-        mj.mj_copyData(new.data.ptr, new.model.ptr, self.data.ptr)
-        return new
+        """An independent physics in the same state: its own MjData and
+        MujocoPlant, on the same MjModel with ``share_model`` (as
+        dm_control's ``Physics.copy``), else on a model built afresh."""
+        if share_model:
+            plant = copy.copy(self.plant)
+            plant.data = mj.MjData(self.plant.model)
+        else:
+            plant = MujocoPlant(self.params)
+        mj.mj_copyData(plant.data, plant.model, self.plant.data)
+        return type(self)._on(plant)
 
     def measurement(self) -> Measurement:
         """The plant's measurement of the current state."""
-        from mjsat.plants.mujoco import measurement
         return measurement(self.model.ptr, self.data.ptr, self.params)
 
     def beam_points(self, n: int = 21) -> np.ndarray:
         """(n, 3) inertial positions [m] along the appendage, root first."""
-        from mjsat.plants.mujoco import beam_points
         return beam_points(self.model.ptr, self.data.ptr, self.params, n)
 
     def reset_state(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
@@ -208,8 +215,6 @@ class Physics(Accessors, mujoco.Physics):
         """Draw the reference direction at tip angle ``angle`` [rad]: turn
         the mocap body ``mjcf.REFERENCE_BODY`` about z (visual only; kept by
         ``copy``, reset to 0 by ``reset_state``)."""
-        from mjsat import mjcf
-
         mocap = self.model.body_mocapid[self.model.name2id(mjcf.REFERENCE_BODY, "body")]
         self.data.mocap_quat[mocap] = [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
 
