@@ -45,24 +45,31 @@ def fe_batch(sizes, quick: bool) -> dict:
                 for k in range(K):
                     m = plant.step(pd(m, ref), Disturbance(*noise[i % B, k]))
             loop_rate = n_loop / (time.perf_counter() - t0)
-        rows.append({"episodes": B, "batch_episodes_per_s": round(B / tb, 1),
-                     "loop_episodes_per_s": round(loop_rate, 1),
-                     "speedup": round(B / tb / loop_rate, 1),
-                     "cost_mean": float(np.mean(bt.cost()))})
+        rows.append(
+            {
+                "episodes": B,
+                "batch_episodes_per_s": round(B / tb, 1),
+                "loop_episodes_per_s": round(loop_rate, 1),
+                "speedup": round(B / tb / loop_rate, 1),
+                "cost_mean": float(np.mean(bt.cost())),
+            }
+        )
     # Parameter perturbations: a stacked Φ, one batched matmul per period.
     B = sizes[-1] if quick else min(sizes[-1], 200)
     rng = np.random.default_rng(1)
-    plist = [p.replace(J=p.J * f1, rho=p.rho * f2)
-             for f1, f2 in rng.uniform(0.8, 1.2, size=(B, 2))]
+    plist = [p.replace(J=p.J * f1, rho=p.rho * f2) for f1, f2 in rng.uniform(0.8, 1.2, size=(B, 2))]
     t0 = time.perf_counter()
     fb = batch.FEBatch(plist)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     batch.simulate_fe(fb, pd, duration, reference=ref)
     tb = time.perf_counter() - t0
-    perturbed = {"episodes": B, "build_s": round(t_build, 3),
-                 "batch_episodes_per_s": round(B / tb, 1),
-                 "speedup_vs_loop": round(B / tb / loop_rate, 1)}
+    perturbed = {
+        "episodes": B,
+        "build_s": round(t_build, 3),
+        "batch_episodes_per_s": round(B / tb, 1),
+        "speedup_vs_loop": round(B / tb / loop_rate, 1),
+    }
     return {"noise_seeds": rows, "perturbed_params": perturbed}
 
 
@@ -100,18 +107,26 @@ def mujoco_rollout(B: int, quick: bool) -> dict:
 
 
 def run(quick: bool) -> dict:
-    return {"fe_batch": fe_batch((1, 10, 100) if quick else (1, 10, 100, 1000), quick),
-            "mujoco_rollout": mujoco_rollout(4 if quick else 16, quick)}
+    return {
+        "fe_batch": fe_batch((1, 10, 100) if quick else (1, 10, 100, 1000), quick),
+        "mujoco_rollout": mujoco_rollout(4 if quick else 16, quick),
+    }
 
 
 def report(r: dict) -> list[str]:
     lines = ["Batched FE (150 s noisy PD episodes)"]
-    lines += [f"  B={row['episodes']:>5}: {row['batch_episodes_per_s']:>8} episodes/s vs loop "
-              f"{row['loop_episodes_per_s']} ({row['speedup']}×)"
-              for row in r["fe_batch"]["noise_seeds"]]
+    lines += [
+        f"  B={row['episodes']:>5}: {row['batch_episodes_per_s']:>8} episodes/s vs loop "
+        f"{row['loop_episodes_per_s']} ({row['speedup']}×)"
+        for row in r["fe_batch"]["noise_seeds"]
+    ]
     pp = r["fe_batch"]["perturbed_params"]
-    lines.append(f"  perturbed parameters, B={pp['episodes']}: {pp['batch_episodes_per_s']} "
-                 f"episodes/s ({pp['speedup_vs_loop']}× the loop)")
-    lines.append("MuJoCo rollout (150 s open-loop episodes): "
-                 + ", ".join(f"{k} {v}" for k, v in r["mujoco_rollout"].items()))
+    lines.append(
+        f"  perturbed parameters, B={pp['episodes']}: {pp['batch_episodes_per_s']} "
+        f"episodes/s ({pp['speedup_vs_loop']}× the loop)"
+    )
+    lines.append(
+        "MuJoCo rollout (150 s open-loop episodes): "
+        + ", ".join(f"{k} {v}" for k, v in r["mujoco_rollout"].items())
+    )
     return lines

@@ -58,8 +58,10 @@ def pasts(result: experiment.RunResult) -> list[tuple[np.ndarray, np.ndarray, fl
     torque, angle = traj.torque[::hold], traj.tip_angle[::hold]
     u = np.concatenate([np.zeros(t_ini), torque])
     y = np.concatenate([np.full(t_ini, angle[0]), angle])
-    return [(u[j:j + t_ini].copy(), y[j + 1:j + t_ini + 1].copy(), spec.reference)
-            for j in range(angle.size)]
+    return [
+        (u[j : j + t_ini].copy(), y[j + 1 : j + t_ini + 1].copy(), spec.reference)
+        for j in range(angle.size)
+    ]
 
 
 def solve_all(problem: DeePCProblem, problems: list, limit: int | None = None) -> dict:
@@ -79,8 +81,9 @@ def solve_all(problem: DeePCProblem, problems: list, limit: int | None = None) -
 
 def first_input_diff(a: list, b: list) -> float | None:
     """Largest |a_i[0] − b_i[0]| [N·m] over the solves both completed."""
-    diffs = [abs(float(x[0]) - float(y[0])) for x, y in zip(a, b)
-             if x is not None and y is not None]
+    diffs = [
+        abs(float(x[0]) - float(y[0])) for x, y in zip(a, b) if x is not None and y is not None
+    ]
     return max(diffs) if diffs else None
 
 
@@ -99,9 +102,12 @@ def nominal(quick: bool, full_solves: int) -> dict:
     data = datacollect.deepc_data(spec)
     problems = pasts(result)
     runs, setup = {}, {}
-    for name, config in (("auto", {}), ("reduced", {"solver": "osqp"}),
-                         ("reduced_linear", {"solver": "linear"}),
-                         ("full", {"solver": "osqp", "rank": "none"})):
+    for name, config in (
+        ("auto", {}),
+        ("reduced", {"solver": "osqp"}),
+        ("reduced_linear", {"solver": "linear"}),
+        ("full", {"solver": "osqp", "rank": "none"}),
+    ):
         problem, setup[name] = build(data, spec, **config)
         runs[name] = solve_all(problem, problems, full_solves if name == "full" else None)
     hold = result.diagnostics["hold"]
@@ -112,24 +118,37 @@ def nominal(quick: bool, full_solves: int) -> dict:
     auto_problem = build(data, spec)[0]
     try:
         from cvxpy_deepc import CvxpyDeePC
+
         cvx = CvxpyDeePC(auto_problem)
         runs["cvxpy"] = solve_all(cvx, problems)
     except ImportError:
         pass
-    diffs = {k: first_input_diff(v["plans"], runs["auto"]["plans"]) for k, v in runs.items()
-             if k != "auto"}
+    diffs = {
+        k: first_input_diff(v["plans"], runs["auto"]["plans"])
+        for k, v in runs.items()
+        if k != "auto"
+    }
     if "cvxpy" in diffs and not diffs["cvxpy"] < CVXPY_AGREEMENT:
-        raise RuntimeError(f"cvxpy's first input differs from mjsat's by {diffs['cvxpy']:g} "
-                           f"N·m (> {CVXPY_AGREEMENT:g}): not the same problem")
-    return {"solve_us": {k: harness.median_us(v["times"]) for k, v in runs.items()},
-            "detail": {"preset": DEFAULT_PRESET, "config": spec.config.to_dict(),
-                       "hankel": list(auto_problem.hankel_shape),
-                       "r_kept": int(auto_problem.rank_kept),
-                       "full_g_size": int(data.u.size - auto_problem.depth + 1),
-                       "solves": {k: len(v["times"]) for k, v in runs.items()},
-                       "setup_s": setup, "first_input_max_diff_vs_auto": diffs,
-                       "replay_max_diff": replay, "cost": result.metrics["cost"],
-                       "solver_failures": result.diagnostics["solver_failures"]}}
+        raise RuntimeError(
+            f"cvxpy's first input differs from mjsat's by {diffs['cvxpy']:g} "
+            f"N·m (> {CVXPY_AGREEMENT:g}): not the same problem"
+        )
+    return {
+        "solve_us": {k: harness.median_us(v["times"]) for k, v in runs.items()},
+        "detail": {
+            "preset": DEFAULT_PRESET,
+            "config": spec.config.to_dict(),
+            "hankel": list(auto_problem.hankel_shape),
+            "r_kept": int(auto_problem.rank_kept),
+            "full_g_size": int(data.u.size - auto_problem.depth + 1),
+            "solves": {k: len(v["times"]) for k, v in runs.items()},
+            "setup_s": setup,
+            "first_input_max_diff_vs_auto": diffs,
+            "replay_max_diff": replay,
+            "cost": result.metrics["cost"],
+            "solver_failures": result.diagnostics["solver_failures"],
+        },
+    }
 
 
 def saturation() -> dict:
@@ -147,23 +166,38 @@ def saturation() -> dict:
     osqp = solve_all(build(data, spec, solver="osqp", torque_bounds=bounds)[0], problems)
     osqp_active = [t for t, q in zip(osqp["times"], auto["qp"]) if q]
     osqp_plans = [p for p, q in zip(osqp["plans"], auto["qp"]) if q]
-    reference = DeePCProblem(data, spec.params.control_dt,
-                             spec.config.replace(solver="osqp", torque_bounds=bounds), TIGHT)
+    reference = DeePCProblem(
+        data,
+        spec.params.control_dt,
+        spec.config.replace(solver="osqp", torque_bounds=bounds),
+        TIGHT,
+    )
     exact = [reference.solve(*p) for p in active]
 
     def worst(plans):
-        errors = [np.abs(a - b).max() for a, b in zip(plans, exact)
-                  if a is not None and b is not None]
+        errors = [
+            np.abs(a - b).max() for a, b in zip(plans, exact) if a is not None and b is not None
+        ]
         return float(max(errors)) if errors else None
-    return {"solve_us": {"auto_active": harness.median_us(auto_active),
-                         "auto_saturation": harness.median_us(auto["times"]),
-                         "osqp_active": harness.median_us(osqp_active)},
-            "detail": {"solves": len(problems), "active": len(active),
-                       "max_torque": result.metrics["max_torque"],
-                       "cost": result.metrics["cost"],
-                       "solver_failures": result.diagnostics["solver_failures"],
-                       "plan_max_error_vs_tight_reference": {"auto": worst(auto_plans),
-                                                             "osqp": worst(osqp_plans)}}}
+
+    return {
+        "solve_us": {
+            "auto_active": harness.median_us(auto_active),
+            "auto_saturation": harness.median_us(auto["times"]),
+            "osqp_active": harness.median_us(osqp_active),
+        },
+        "detail": {
+            "solves": len(problems),
+            "active": len(active),
+            "max_torque": result.metrics["max_torque"],
+            "cost": result.metrics["cost"],
+            "solver_failures": result.diagnostics["solver_failures"],
+            "plan_max_error_vs_tight_reference": {
+                "auto": worst(auto_plans),
+                "osqp": worst(osqp_plans),
+            },
+        },
+    }
 
 
 def scaling(grid, full_max: int, quick: bool) -> list[dict]:
@@ -179,11 +213,16 @@ def scaling(grid, full_max: int, quick: bool) -> list[dict]:
         result = experiment.run(make_spec(spec, duration=samples * data.sample_period))
         problems = pasts(result)
         reduced, t_reduced = build(data, spec, solver="osqp")
-        row = {"T": T, "hankel_columns": T - 39, "reduced_setup_s": round(t_reduced, 3),
-               "reduced_us": round(harness.median_us(solve_all(reduced, problems)["times"]), 1),
-               "auto_us": round(harness.median_us(
-                   solve_all(build(data, spec)[0], problems)["times"]), 2),
-               "full_us": None}
+        row = {
+            "T": T,
+            "hankel_columns": T - 39,
+            "reduced_setup_s": round(t_reduced, 3),
+            "reduced_us": round(harness.median_us(solve_all(reduced, problems)["times"]), 1),
+            "auto_us": round(
+                harness.median_us(solve_all(build(data, spec)[0], problems)["times"]), 2
+            ),
+            "full_us": None,
+        }
         if T <= full_max:
             full, row["full_setup_s"] = build(data, spec, solver="osqp", rank="none")
             times = solve_all(full, problems, 2 if quick else 4)["times"]
@@ -196,27 +235,34 @@ def scaling(grid, full_max: int, quick: bool) -> list[dict]:
 def run(quick: bool) -> dict:
     free = nominal(quick, full_solves=3 if quick else 10)
     bounded = saturation()
-    return {"deepc_solve_us": {**free["solve_us"], **bounded["solve_us"]},
-            "deepc_detail": {**free["detail"], "saturation": bounded["detail"]},
-            "deepc_scaling": scaling((1000, 2000, 4000, 8000, 16000),
-                                     full_max=2000 if quick else 8000, quick=quick)}
+    return {
+        "deepc_solve_us": {**free["solve_us"], **bounded["solve_us"]},
+        "deepc_detail": {**free["detail"], "saturation": bounded["detail"]},
+        "deepc_scaling": scaling(
+            (1000, 2000, 4000, 8000, 16000), full_max=2000 if quick else 8000, quick=quick
+        ),
+    }
 
 
 def report(r: dict) -> list[str]:
     d, dd = r["deepc_solve_us"], r["deepc_detail"]
     f = harness.fmt
-    lines = [f"DeePC step (µs, median): auto {f(d['auto'])}, reduced OSQP {f(d['reduced'])}, "
-             f"full {f(d['full'])}, cvxpy {f(d.get('cvxpy'))}, linear {f(d['reduced_linear'])}",
-             f"  saturation: auto on active steps {f(d['auto_active'])} (all steps "
-             f"{f(d['auto_saturation'])}), osqp on active steps {f(d['osqp_active'])}; "
-             f"{dd['saturation']['active']} of {dd['saturation']['solves']} active; "
-             f"errors vs tight {dd['saturation']['plan_max_error_vs_tight_reference']}",
-             f"  solves {dd['solves']}; first-input max diff vs auto "
-             f"{dd['first_input_max_diff_vs_auto']}",
-             "DeePC step against T (µs)",
-             f"  {'T':>6} {'auto':>7} {'reduced':>9} {'full':>12} {'full/red':>9} "
-             f"{'setup full s':>13}"]
-    lines += [f"  {row['T']:>6} {f(row['auto_us']):>7} {f(row['reduced_us']):>9} "
-              f"{f(row['full_us']):>12} {f(row.get('full_over_reduced')):>9} "
-              f"{f(row.get('full_setup_s')):>13}" for row in r["deepc_scaling"]]
+    lines = [
+        f"DeePC step (µs, median): auto {f(d['auto'])}, reduced OSQP {f(d['reduced'])}, "
+        f"full {f(d['full'])}, cvxpy {f(d.get('cvxpy'))}, linear {f(d['reduced_linear'])}",
+        f"  saturation: auto on active steps {f(d['auto_active'])} (all steps "
+        f"{f(d['auto_saturation'])}), osqp on active steps {f(d['osqp_active'])}; "
+        f"{dd['saturation']['active']} of {dd['saturation']['solves']} active; "
+        f"errors vs tight {dd['saturation']['plan_max_error_vs_tight_reference']}",
+        f"  solves {dd['solves']}; first-input max diff vs auto "
+        f"{dd['first_input_max_diff_vs_auto']}",
+        "DeePC step against T (µs)",
+        f"  {'T':>6} {'auto':>7} {'reduced':>9} {'full':>12} {'full/red':>9} {'setup full s':>13}",
+    ]
+    lines += [
+        f"  {row['T']:>6} {f(row['auto_us']):>7} {f(row['reduced_us']):>9} "
+        f"{f(row['full_us']):>12} {f(row.get('full_over_reduced')):>9} "
+        f"{f(row.get('full_setup_s')):>13}"
+        for row in r["deepc_scaling"]
+    ]
     return lines

@@ -64,8 +64,9 @@ def table_physics_steps() -> int:
         total += nstep * spec.steps
         if spec.controller == "deepc":
             params, noisy = datacollect.data_params(spec)
-            period = datacollect.auto_sample_period("mujoco", params, noisy, spec.seed,
-                                                    spec.data.pulse_duration)
+            period = datacollect.auto_sample_period(
+                "mujoco", params, noisy, spec.seed, spec.data.pulse_duration
+            )
             hold = int(round(period / params.control_dt))
             pulse = int(round(spec.data.pulse_duration / params.control_dt))
             total += nstep * (pulse + spec.data.samples * hold)
@@ -101,9 +102,13 @@ def in_process(quick: bool) -> dict:
             per_step = statistics.median([step_before[0], step_after[0]])
             per_step_cpu = statistics.median([step_before[1], step_after[1]])
             steps = physics_steps(result, MujocoPlant(spec.params).nstep)
-            out.update(mj_step_us=per_step, mj_step_cpu_us=per_step_cpu,
-                       mujoco_physics_steps=steps, mujoco_floor=steps * per_step * 1e-6,
-                       mujoco_floor_cpu=steps * per_step_cpu * 1e-6)
+            out.update(
+                mj_step_us=per_step,
+                mj_step_cpu_us=per_step_cpu,
+                mujoco_physics_steps=steps,
+                mujoco_floor=steps * per_step * 1e-6,
+                mujoco_floor_cpu=steps * per_step_cpu * 1e-6,
+            )
             out["mujoco_over_floor"] = out["mujoco_deepc"] / out["mujoco_floor"]
             out["mujoco_over_floor_cpu"] = out["mujoco_deepc_cpu"] / out["mujoco_floor_cpu"]
     return out
@@ -111,33 +116,41 @@ def in_process(quick: bool) -> dict:
 
 def end_to_end(quick: bool) -> dict:
     run = [*harness.MJSAT, "run", "--controller", "deepc", "--duration", "150", "--json"]
-    return {"fe_deepc": harness.wall(run + ["--plant", "fe"], 1 if quick else 3),
-            "fe_deepc_one_blas_thread": harness.wall(run + ["--plant", "fe"], 1 if quick else 3,
-                                                     harness.ONE_THREAD_ENV),
-            "mujoco_deepc": harness.wall(run + ["--plant", "mujoco"], 1 if quick else 2),
-            "import_s": harness.wall([sys.executable, "-c", "import mjsat.cli"], 3),
-            "table": harness.wall([*harness.MJSAT, "table", "--json"], 1)}
+    return {
+        "fe_deepc": harness.wall(run + ["--plant", "fe"], 1 if quick else 3),
+        "fe_deepc_one_blas_thread": harness.wall(
+            run + ["--plant", "fe"], 1 if quick else 3, harness.ONE_THREAD_ENV
+        ),
+        "mujoco_deepc": harness.wall(run + ["--plant", "mujoco"], 1 if quick else 2),
+        "import_s": harness.wall([sys.executable, "-c", "import mjsat.cli"], 3),
+        "table": harness.wall([*harness.MJSAT, "table", "--json"], 1),
+    }
 
 
 def run(quick: bool) -> dict:
     e2e = end_to_end(quick)
     steps = table_physics_steps()
     per_step, per_step_cpu = mj_step_us()
-    e2e["table_floor"] = {"physics_steps": steps, "mj_step_us": per_step,
-                          "s": steps * per_step * 1e-6, "cpu_s": steps * per_step_cpu * 1e-6}
-    return {"episode_s": in_process(quick), "end_to_end_detail": e2e,
-            "table_s": e2e["table"]["s"]}
+    e2e["table_floor"] = {
+        "physics_steps": steps,
+        "mj_step_us": per_step,
+        "s": steps * per_step * 1e-6,
+        "cpu_s": steps * per_step_cpu * 1e-6,
+    }
+    return {"episode_s": in_process(quick), "end_to_end_detail": e2e, "table_s": e2e["table"]["s"]}
 
 
 def report(r: dict) -> list[str]:
     e, d, f = r["episode_s"], r["end_to_end_detail"], harness.fmt
-    return [f"In process (s, caches emptied): fe deepc {f(e['fe_deepc'])} (cpu "
-            f"{f(e['fe_deepc_cpu'])}), mujoco deepc {f(e['mujoco_deepc'])} (cpu "
-            f"{f(e['mujoco_deepc_cpu'])}); MuJoCo floor {f(e['mujoco_floor'])} s = "
-            f"{e['mujoco_physics_steps']:,} steps × {f(e['mj_step_us'])} µs; ratio "
-            f"{f(e['mujoco_over_floor'])} (in CPU time {f(e['mujoco_over_floor_cpu'])})",
-            f"End to end (s): fe deepc {f(d['fe_deepc']['s'])} (one BLAS thread "
-            f"{f(d['fe_deepc_one_blas_thread']['s'])}), mujoco deepc "
-            f"{f(d['mujoco_deepc']['s'])}, table {f(r['table_s'])} (its MuJoCo physics "
-            f"alone {f(d['table_floor']['s'])}: {d['table_floor']['physics_steps']:,} steps), "
-            f"import {f(d['import_s']['s'])}"]
+    return [
+        f"In process (s, caches emptied): fe deepc {f(e['fe_deepc'])} (cpu "
+        f"{f(e['fe_deepc_cpu'])}), mujoco deepc {f(e['mujoco_deepc'])} (cpu "
+        f"{f(e['mujoco_deepc_cpu'])}); MuJoCo floor {f(e['mujoco_floor'])} s = "
+        f"{e['mujoco_physics_steps']:,} steps × {f(e['mj_step_us'])} µs; ratio "
+        f"{f(e['mujoco_over_floor'])} (in CPU time {f(e['mujoco_over_floor_cpu'])})",
+        f"End to end (s): fe deepc {f(d['fe_deepc']['s'])} (one BLAS thread "
+        f"{f(d['fe_deepc_one_blas_thread']['s'])}), mujoco deepc "
+        f"{f(d['mujoco_deepc']['s'])}, table {f(r['table_s'])} (its MuJoCo physics "
+        f"alone {f(d['table_floor']['s'])}: {d['table_floor']['physics_steps']:,} steps), "
+        f"import {f(d['import_s']['s'])}",
+    ]

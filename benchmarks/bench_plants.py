@@ -24,8 +24,9 @@ from mjsat.plants.fe import FEPlant
 from mjsat.plants.mujoco import MujocoPlant
 
 
-def fe_step_us(segments: int = 20, count: int = 2000, repeats: int = 7,
-               clock=time.perf_counter) -> float:
+def fe_step_us(
+    segments: int = 20, count: int = 2000, repeats: int = 7, clock=time.perf_counter
+) -> float:
     """Median time [µs] of one FEPlant.step (measurement included)."""
     plant = FEPlant(Params(segments=segments))
     plant.reset(tip_deflection=0.1)
@@ -49,8 +50,13 @@ print(1e6 * statistics.median(out))
 def fe_step_us_default_blas() -> float | None:
     """fe_step_us in a subprocess with the BLAS threading as the caller's
     environment leaves it (OpenBLAS default: one thread per core)."""
-    proc = subprocess.run([sys.executable, "-c", _FE_STEP_SNIPPET], capture_output=True,
-                          text=True, env=harness.SUBPROCESS_ENV, cwd=harness.ROOT)
+    proc = subprocess.run(
+        [sys.executable, "-c", _FE_STEP_SNIPPET],
+        capture_output=True,
+        text=True,
+        env=harness.SUBPROCESS_ENV,
+        cwd=harness.ROOT,
+    )
     return float(proc.stdout) if proc.returncode == 0 else None
 
 
@@ -59,8 +65,13 @@ def fe_scaling(grid, quick: bool) -> list[dict]:
     rows = []
     for ne in grid:
         count = 2000 if ne <= 40 else 300
-        rows.append({"elements": ne, "state_size": 3 * (2 * ne + 1),
-                     "step_us": round(fe_step_us(ne, count, 3 if quick else 5), 2)})
+        rows.append(
+            {
+                "elements": ne,
+                "state_size": 3 * (2 * ne + 1),
+                "step_us": round(fe_step_us(ne, count, 3 if quick else 5), 2),
+            }
+        )
     return rows
 
 
@@ -94,8 +105,15 @@ def mujoco_scaling(grid, quick: bool) -> list[dict]:
         plant = mujoco_plant(links)
         dt = plant.model.opt.timestep
         rate = mujoco_rate(plant, 20_000 if quick else 100_000, 3 if quick else 5)
-        rows.append({"links": links, "nv": int(plant.model.nv), "timestep": dt,
-                     "steps_per_s": round(rate), "realtime_factor": round(rate * dt, 1)})
+        rows.append(
+            {
+                "links": links,
+                "nv": int(plant.model.nv),
+                "timestep": dt,
+                "steps_per_s": round(rate),
+                "realtime_factor": round(rate * dt, 1),
+            }
+        )
     return rows
 
 
@@ -104,21 +122,27 @@ def run(quick: bool) -> dict:
         "fe_step_us": fe_step_us(),
         "fe_step_cpu_us": fe_step_us(clock=time.process_time),
         "fe_step_us_default_blas": fe_step_us_default_blas(),
-        "fe_scaling": fe_scaling((5, 10, 20, 40, 80) if quick else (5, 10, 20, 40, 80, 160),
-                                 quick),
+        "fe_scaling": fe_scaling((5, 10, 20, 40, 80) if quick else (5, 10, 20, 40, 80, 160), quick),
         "mujoco_steps_per_s": mujoco_rate(mujoco_plant(20), 50_000 if quick else 200_000, 5),
         "mujoco_scaling": mujoco_scaling((5, 10, 20, 40, 80), quick),
     }
 
 
 def report(r: dict) -> list[str]:
-    lines = [f"FE step {r['fe_step_us']:.3g} µs (CPU {r['fe_step_cpu_us']:.3g} µs) with one "
-             "BLAS thread, "
-             f"{harness.fmt(r['fe_step_us_default_blas'])} µs with the default BLAS threads",
-             "FE step against elements"]
-    lines += [f"  {row['elements']:>4} elements (state {row['state_size']:>4}): "
-              f"{row['step_us']} µs" for row in r["fe_scaling"]]
+    lines = [
+        f"FE step {r['fe_step_us']:.3g} µs (CPU {r['fe_step_cpu_us']:.3g} µs) with one "
+        "BLAS thread, "
+        f"{harness.fmt(r['fe_step_us_default_blas'])} µs with the default BLAS threads",
+        "FE step against elements",
+    ]
+    lines += [
+        f"  {row['elements']:>4} elements (state {row['state_size']:>4}): {row['step_us']} µs"
+        for row in r["fe_scaling"]
+    ]
     lines.append(f"MuJoCo 20 links: {r['mujoco_steps_per_s']:,.0f} steps/s; against links")
-    lines += [f"  {row['links']:>3} links, dt {row['timestep']:g} s: {row['steps_per_s']:>9,} "
-              f"steps/s ({row['realtime_factor']}× real time)" for row in r["mujoco_scaling"]]
+    lines += [
+        f"  {row['links']:>3} links, dt {row['timestep']:g} s: {row['steps_per_s']:>9,} "
+        f"steps/s ({row['realtime_factor']}× real time)"
+        for row in r["mujoco_scaling"]
+    ]
     return lines

@@ -43,19 +43,24 @@ class CvxpyDeePC:
         self.u_ini = cp.Parameter(ti)
         self.y_ini = cp.Parameter(ti)
         self.y_ref = cp.Parameter(N)
-        objective = (ctrl.q * cp.sum_squares(self.y - self.y_ref)
-                     + ctrl.r * cp.sum_squares(self.u)
-                     + ctrl.lambda_y * cp.sum_squares(self.sigma_y)
-                     + ctrl.lambda_g * cp.sum_squares(self.g))
-        constraints = [ctrl.Up @ self.g == self.u_ini,
-                       ctrl.Uf @ self.g == self.u,
-                       ctrl.Yp @ self.g == self.y_ini + self.sigma_y,
-                       ctrl.Yf @ self.g == self.y]
+        objective = (
+            ctrl.q * cp.sum_squares(self.y - self.y_ref)
+            + ctrl.r * cp.sum_squares(self.u)
+            + ctrl.lambda_y * cp.sum_squares(self.sigma_y)
+            + ctrl.lambda_g * cp.sum_squares(self.g)
+        )
+        constraints = [
+            ctrl.Up @ self.g == self.u_ini,
+            ctrl.Uf @ self.g == self.u,
+            ctrl.Yp @ self.g == self.y_ini + self.sigma_y,
+            ctrl.Yf @ self.g == self.y,
+        ]
         self.problem = cp.Problem(cp.Minimize(objective), constraints)
         s = OSQP_SETTINGS
         # The same OSQP tolerances as mjsat's solver, warm started.
-        self.solver_options = {k: v for k, v in s.items()
-                               if k not in ("verbose", "warm_starting", "warm_start")}
+        self.solver_options = {
+            k: v for k, v in s.items() if k not in ("verbose", "warm_starting", "warm_start")
+        }
         self.solve_time = 0.0
 
     def solve(self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float) -> np.ndarray:

@@ -53,9 +53,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
     env_id = GYM_IDS[args.task]
-    envs = {mode: gymnasium.make_vec(env_id, num_envs=args.num_envs, vectorization_mode=mode,
-                                     backend="fe")
-            for mode in ("vector_entry_point", "sync")}
+    envs = {
+        mode: gymnasium.make_vec(
+            env_id, num_envs=args.num_envs, vectorization_mode=mode, backend="fe"
+        )
+        for mode in ("vector_entry_point", "sync")
+    }
     actions = np.random.default_rng(0).uniform(-1.0, 1.0, (args.steps, args.num_envs, 1))
     rates = {mode: [] for mode in envs}
     for _ in range(args.repeats):
@@ -64,14 +67,19 @@ def main(argv: list[str] | None = None) -> int:
     vector, sync = (max(rates[m]) for m in ("vector_entry_point", "sync"))
     median = {m: statistics.median(r) for m, r in rates.items()}
     result = {
-        "benchmark": "gym_vector", "id": env_id, "num_envs": args.num_envs,
-        "steps": args.steps, "repeats": args.repeats,
-        "vector_steps_per_s": vector, "sync_steps_per_s": sync,
+        "benchmark": "gym_vector",
+        "id": env_id,
+        "num_envs": args.num_envs,
+        "steps": args.steps,
+        "repeats": args.repeats,
+        "vector_steps_per_s": vector,
+        "sync_steps_per_s": sync,
         "gym_vector_speedup": vector / sync,
         "gym_vector_speedup_median": median["vector_entry_point"] / median["sync"],
         "vector_steps_per_s_all": rates["vector_entry_point"],
         "sync_steps_per_s_all": rates["sync"],
-        "target": TARGET, "pass": vector / sync >= TARGET,
+        "target": TARGET,
+        "pass": vector / sync >= TARGET,
         "load_average": os.getloadavg()[0],
     }
     json.dump(result, sys.stdout)

@@ -46,8 +46,9 @@ def median_us(times: list[float]) -> float | None:
     return 1e6 * statistics.median(times) if times else None
 
 
-def per_call_us(fn: Callable[[], Any], count: int, repeats: int,
-                clock: Callable[[], float] = time.perf_counter) -> float:
+def per_call_us(
+    fn: Callable[[], Any], count: int, repeats: int, clock: Callable[[], float] = time.perf_counter
+) -> float:
     """Median over ``repeats`` of the mean time [µs] of ``count`` calls, by
     ``clock`` (wall; ``time.process_time`` for CPU time)."""
     out = []
@@ -81,12 +82,22 @@ def wall(cmd: list[str], repeats: int, env: dict | None = None) -> dict:
     for _ in range(repeats):
         before = os.times()
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              env=env or SUBPROCESS_ENV, cwd=ROOT)
+        proc = subprocess.run(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env or SUBPROCESS_ENV,
+            cwd=ROOT,
+        )
         times.append(time.perf_counter() - t0)
         after = os.times()
-        cpus.append(after.children_user - before.children_user
-                    + after.children_system - before.children_system)
+        cpus.append(
+            after.children_user
+            - before.children_user
+            + after.children_system
+            - before.children_system
+        )
         if proc.returncode != 0:
             return {"s": None, "error": proc.stderr.strip().splitlines()[-1:]}
     return {"s": statistics.median(times), "cpu_s": statistics.median(cpus), "runs": times}
@@ -103,6 +114,7 @@ def machine() -> dict:
     import mujoco
     import osqp
     import scipy
+
     cpu = "unknown"
     try:
         with open("/proc/cpuinfo") as f:
@@ -114,14 +126,22 @@ def machine() -> dict:
         pass
     try:
         import cvxpy
+
         cvxpy_version = cvxpy.__version__
     except ImportError:
         cvxpy_version = None
-    return {"date": datetime.datetime.now().isoformat(timespec="seconds"),
-            "blas_threads_in_process": os.environ["OPENBLAS_NUM_THREADS"],
-            "nproc": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
-            "numpy": np.__version__, "scipy": scipy.__version__,
-            "mujoco": mujoco.__version__, "osqp": osqp.__version__, "cvxpy": cvxpy_version}
+    return {
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "blas_threads_in_process": os.environ["OPENBLAS_NUM_THREADS"],
+        "nproc": os.cpu_count(),
+        "cpu": cpu,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "mujoco": mujoco.__version__,
+        "osqp": osqp.__version__,
+        "cvxpy": cvxpy_version,
+    }
 
 
 # ------------------------------------------------------------ targets
@@ -152,10 +172,18 @@ class Target:
 
     def check(self, result: dict) -> dict:
         value = self.value(result)
-        ok = None if value is None or not math.isfinite(value) else (
-            value <= self.limit if self.kind == "max" else value >= self.limit)
-        return {"value": value, "limit": self.limit, "kind": self.kind, "pass": ok,
-                "what": self.what}
+        ok = (
+            None
+            if value is None or not math.isfinite(value)
+            else (value <= self.limit if self.kind == "max" else value >= self.limit)
+        )
+        return {
+            "value": value,
+            "limit": self.limit,
+            "kind": self.kind,
+            "pass": ok,
+            "what": self.what,
+        }
 
 
 def check_targets(result: dict, targets: list[Target]) -> dict:

@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     times = []
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "run.rrd")
-        record.record_run(traj, path)   # warm-up: imports, first-call setup
+        record.record_run(traj, path)  # warm-up: imports, first-call setup
         for _ in range(args.repeats):
             start = time.perf_counter()
             record.record_run(traj, path)

@@ -78,9 +78,15 @@ class Instant:
 
     def run(self, tasks):
         for key, _ in tasks:
-            yield {"key": key, "status": "ok", "message": None,
-                   "metrics": {"cost": 1.0, "settling_time": 2.0, "max_torque": 3.0},
-                   "diagnostics": {"wall_time": 0.0}, "wall_time": 0.0, "worker": "x:0"}
+            yield {
+                "key": key,
+                "status": "ok",
+                "message": None,
+                "metrics": {"cost": 1.0, "settling_time": 2.0, "max_torque": 3.0},
+                "diagnostics": {"wall_time": 0.0},
+                "wall_time": 0.0,
+                "worker": "x:0",
+            }
 
 
 def spec_file(folder: str, name: str, **fields) -> str:
@@ -104,10 +110,12 @@ def timed_sweep(engine, spec: str, out: str) -> dict:
 def throughput(folder: str, episodes: int, duration: float, repeats: int) -> dict:
     """Each engine ``repeats`` times, interleaved (the machine's load drifts);
     the best rate of each, and every rate."""
-    spec = spec_file(folder, "fe", controller="lyapunov", duration=duration,
-                     samples=episodes)
-    engines = {"local_1": lambda: LocalEngine(1), "local_2": lambda: LocalEngine(2),
-               "ray_2": lambda: RayEngine(2)}
+    spec = spec_file(folder, "fe", controller="lyapunov", duration=duration, samples=episodes)
+    engines = {
+        "local_1": lambda: LocalEngine(1),
+        "local_2": lambda: LocalEngine(2),
+        "ray_2": lambda: RayEngine(2),
+    }
     runs: dict[str, list[dict]] = {name: [] for name in engines}
     for repeat in range(repeats):
         for name, make in engines.items():
@@ -138,12 +146,15 @@ def overhead(folder: str, episodes: int) -> dict:
         rows = db.rows()
     compute = sum(r["wall_time"] for r in rows) / len(rows)
     per_episode = 1.0 / local["episodes_per_s"]
-    return {"episodes": episodes, "spec_ms_per_episode": 1e3 * build,
-            "store_ms_per_episode": 1e3 * store,
-            "local_ms_per_episode": 1e3 * per_episode,
-            "compute_ms": 1e3 * compute,
-            "local_overhead_ms": 1e3 * (per_episode - compute / 2),
-            "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    return {
+        "episodes": episodes,
+        "spec_ms_per_episode": 1e3 * build,
+        "store_ms_per_episode": 1e3 * store,
+        "local_ms_per_episode": 1e3 * per_episode,
+        "compute_ms": 1e3 * compute,
+        "local_overhead_ms": 1e3 * (per_episode - compute / 2),
+        "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
 
 
 def main() -> None:
@@ -155,14 +166,15 @@ def main() -> None:
     args = parser.parse_args()
     load_start = os.getloadavg()
     with tempfile.TemporaryDirectory() as folder:
-        result = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
-                  "load_average_start": load_start,
-                  "duration_s": args.duration,
-                  **throughput(folder, args.episodes, args.duration, args.repeats),
-                  "driver": overhead(folder, args.trivial),
-                  "load_average_end": os.getloadavg()}
-    result["targets"] = {"speedup_2_vs_1": 1.8, "ray_vs_local": 0.9,
-                         "store_ms_per_episode": 5.0}
+        result = {
+            "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+            "load_average_start": load_start,
+            "duration_s": args.duration,
+            **throughput(folder, args.episodes, args.duration, args.repeats),
+            "driver": overhead(folder, args.trivial),
+            "load_average_end": os.getloadavg(),
+        }
+    result["targets"] = {"speedup_2_vs_1": 1.8, "ray_vs_local": 0.9, "store_ms_per_episode": 5.0}
     json.dump({"sweep": result}, sys.stdout, indent=1)
     sys.stdout.write("\n")
 

@@ -49,8 +49,11 @@ ROLLOUT_CHUNK = 100
 def _params_list(params: Params | Sequence[Params], episodes: int | None) -> list[Params]:
     """One Params per episode, from one Params and a count or a sequence."""
     if isinstance(params, Params):
-        if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) \
-                or episodes < 1:
+        if (
+            isinstance(episodes, bool)
+            or not isinstance(episodes, (int, np.integer))
+            or episodes < 1
+        ):
             raise ParameterError(f"episodes={episodes!r} must be an integer >= 1")
         return [params] * int(episodes)
     plist = list(params)
@@ -63,12 +66,17 @@ def _params_list(params: Params | Sequence[Params], episodes: int | None) -> lis
 
 def _per_episode(value, count: int, name: str) -> np.ndarray:
     """``value`` (scalar or (count,)) as a finite float array of shape (count,)."""
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (count,)) \
-        if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+    arr = (
+        np.broadcast_to(np.asarray(value, dtype=float), (count,))
+        if np.ndim(value) == 0
+        else np.asarray(value, dtype=float)
+    )
     if arr.shape != (count,):
         raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
     if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite; episodes {np.flatnonzero(~np.isfinite(arr))[:5].tolist()} are not")
+        raise ParameterError(
+            f"{name} must be finite; episodes {np.flatnonzero(~np.isfinite(arr))[:5].tolist()} are not"
+        )
     return arr
 
 
@@ -90,8 +98,9 @@ class FEBatch:
         for field in ("segments", "control_dt"):
             values = {getattr(p, field) for p in plist}
             if len(values) > 1:
-                raise ParameterError(f"batched FE episodes must share {field}; got "
-                                     f"{sorted(values)}")
+                raise ParameterError(
+                    f"batched FE episodes must share {field}; got {sorted(values)}"
+                )
         self.params = tuple(plist)
         self.episodes = len(plist)
         self.control_dt = plist[0].control_dt
@@ -104,7 +113,7 @@ class FEBatch:
         maps = {p: plant.period_map() for p, plant in self._plants.items()}
         if self.shared:
             phi, c_tau, c_w = maps[plist[0]]
-            self._phi_t = np.ascontiguousarray(phi.T)   # X Φᵀ: rows are episodes
+            self._phi_t = np.ascontiguousarray(phi.T)  # X Φᵀ: rows are episodes
             self._c_tau, self._c_w = c_tau, c_w
         else:
             self._phi = np.stack([maps[p][0] for p in plist])
@@ -117,31 +126,32 @@ class FEBatch:
         self.reset()
 
     # -- state -----------------------------------------------------------
-    def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
-              tip_rate=0.0) -> Measurement:
+    def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0) -> Measurement:
         """Restart every episode (scalars or (B,) arrays, as FEPlant.reset)."""
-        self._X = self._initial_states(np.arange(self.episodes), hub_angle, hub_rate,
-                                       tip_deflection, tip_rate)
+        self._X = self._initial_states(
+            np.arange(self.episodes), hub_angle, hub_rate, tip_deflection, tip_rate
+        )
         self._k = 0
         return self.measure()
 
-    def reset_episodes(self, episodes, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0,
-                       tip_rate=0.0) -> None:
+    def reset_episodes(
+        self, episodes, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0
+    ) -> None:
         """Restart only the episodes ``episodes`` (m indices) from the
         given states (scalars or (m,) arrays, as FEPlant.reset); the others
         go on.  :attr:`time` keeps counting from the last :meth:`reset`: a
         caller that restarts episodes at different times counts their steps."""
         rows = np.asarray(episodes, dtype=int).reshape(-1)
         if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
-            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in "
-                                 f"[0, {self.episodes})")
-        self._X[rows] = self._initial_states(rows, hub_angle, hub_rate, tip_deflection,
-                                             tip_rate)
+            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {self.episodes})")
+        self._X[rows] = self._initial_states(rows, hub_angle, hub_rate, tip_deflection, tip_rate)
 
     def _initial_states(self, rows: np.ndarray, *state) -> np.ndarray:
         """(m, 3n) FEPlant.reset states of the episodes ``rows``."""
-        args = [_per_episode(v, rows.size, name) for v, name in zip(
-            state, ("hub_angle", "hub_rate", "tip_deflection", "tip_rate"))]
+        args = [
+            _per_episode(v, rows.size, name)
+            for v, name in zip(state, ("hub_angle", "hub_rate", "tip_deflection", "tip_rate"))
+        ]
         X = np.empty((rows.size, 3 * self._n))
         for j, i in enumerate(rows):
             plant = self._plants[self.params[i]]
@@ -185,7 +195,8 @@ class FEBatch:
         if bad.any():
             raise SimulationError(
                 f"batched FE state is not finite at t={self.time + self.control_dt:.3f} s "
-                f"in episodes {np.flatnonzero(bad)[:5].tolist()}")
+                f"in episodes {np.flatnonzero(bad)[:5].tolist()}"
+            )
         self._X = X
         self._k += 1
         return self.measure()
@@ -198,7 +209,7 @@ class FEBatch:
         for p, plant in self._plants.items():
             rows = [i for i, q in enumerate(self.params) if q == p]
             xs = np.linspace(0.0, p.L, n)
-            y = self._X[rows, :self._n] @ plant.model.interpolation(xs).T
+            y = self._X[rows, : self._n] @ plant.model.interpolation(xs).T
             theta = self._X[rows, self._n - 1][:, None]
             c, s = np.cos(theta), np.sin(theta)
             out[rows] = np.stack([xs * c - y * s, xs * s + y * c, np.zeros_like(y)], axis=2)
@@ -243,15 +254,21 @@ class BatchTrajectory:
     def cost(self) -> np.ndarray:
         """The paper's cost per episode (mjsat.metrics.cost), shape (B,)."""
         from mjsat.metrics import cost
+
         return cost(self)
 
 
 _FIELDS = tuple(name for name in MEASUREMENT_FIELDS if name != "time")
 
 
-def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarray],
-                duration: float, reference: float = 0.1, impulse: float = 0.0,
-                disturbances: np.ndarray | None = None) -> BatchTrajectory:
+def simulate_fe(
+    batch: FEBatch,
+    policy: Callable[[Measurement, float], np.ndarray],
+    duration: float,
+    reference: float = 0.1,
+    impulse: float = 0.0,
+    disturbances: np.ndarray | None = None,
+) -> BatchTrajectory:
     """:func:`mjsat.experiment.simulate` for B episodes at once (already reset).
 
     Args:
@@ -266,8 +283,9 @@ def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarra
             raise ParameterError(f"{name}={value!r} must be finite")
     B, K = batch.episodes, steps_for(duration, batch.control_dt)
     if disturbances is not None and np.shape(disturbances) != (B, K, 2):
-        raise ParameterError(f"disturbances of shape {np.shape(disturbances)} do not "
-                             f"match ({B}, {K}, 2)")
+        raise ParameterError(
+            f"disturbances of shape {np.shape(disturbances)} do not match ({B}, {K}, 2)"
+        )
     out = {name: np.empty((B, K)) for name in _FIELDS + ("torque",)}
     time = np.empty(K)
     meas = batch.measure()
@@ -287,8 +305,9 @@ def simulate_fe(batch: FEBatch, policy: Callable[[Measurement, float], np.ndarra
 
 
 # ================================================================= MuJoCo
-def mujoco_initial_states(params: Params | Sequence[Params], episodes: int | None = None,
-                          **reset) -> tuple[list, np.ndarray]:
+def mujoco_initial_states(
+    params: Params | Sequence[Params], episodes: int | None = None, **reset
+) -> tuple[list, np.ndarray]:
     """(models, (B, nstate) initial states) for :func:`rollout_mujoco`: each
     episode's model (``mjcf.build_model``) and its full physics state after
     :meth:`MujocoPlant.reset` (``**reset``: the same keyword arguments,
@@ -313,9 +332,14 @@ def mujoco_initial_states(params: Params | Sequence[Params], episodes: int | Non
     return models, np.array(states)
 
 
-def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
-                   substeps: int, threads: int = 1,
-                   chunk: int = ROLLOUT_CHUNK) -> np.ndarray:
+def rollout_mujoco(
+    models,
+    initial_states: np.ndarray,
+    torques: np.ndarray,
+    substeps: int,
+    threads: int = 1,
+    chunk: int = ROLLOUT_CHUNK,
+) -> np.ndarray:
     """Open-loop MuJoCo episodes through ``mujoco.rollout``.
 
     Args:
@@ -339,8 +363,10 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
     torques = np.asarray(torques, dtype=float)
     X0 = np.asarray(initial_states, dtype=float)
     if torques.ndim != 2 or X0.ndim != 2 or X0.shape[0] != torques.shape[0]:
-        raise ParameterError(f"torques {torques.shape} must be (B, K) and initial_states "
-                             f"{X0.shape} (B, nstate) with the same B")
+        raise ParameterError(
+            f"torques {torques.shape} must be (B, K) and initial_states "
+            f"{X0.shape} (B, nstate) with the same B"
+        )
     if not np.all(np.isfinite(torques)):
         raise ParameterError("torques must be finite")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
@@ -354,7 +380,8 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
         # different control periods
         raise ParameterError(
             f"the models' physics time steps differ ({', '.join(f'{t:g}' for t in sorted(steps_used))} s); "
-            f"give the episodes one explicit mujoco_timestep")
+            f"give the episodes one explicit mujoco_timestep"
+        )
     ndata = max(1, int(threads))
     datas = [mujoco.MjData(first) for _ in range(ndata)]
     out = np.empty((B, K, X0.shape[1]))
@@ -365,11 +392,12 @@ def rollout_mujoco(models, initial_states: np.ndarray, torques: np.ndarray,
         for k0 in range(0, K, chunk):
             k1 = min(K, k0 + chunk)
             steps = (k1 - k0) * substeps
-            control = np.ascontiguousarray(np.repeat(torques[:, k0:k1], substeps, axis=1)[:, :, None])
+            control = np.ascontiguousarray(
+                np.repeat(torques[:, k0:k1], substeps, axis=1)[:, :, None]
+            )
             buf = buffer if steps == buffer.shape[1] else np.empty((B, steps, X0.shape[1]))
-            pool.rollout(models if single else list(models), datas, state, control,
-                         state=buf)
-            out[:, k0:k1] = buf[:, substeps - 1::substeps]
+            pool.rollout(models if single else list(models), datas, state, control, state=buf)
+            out[:, k0:k1] = buf[:, substeps - 1 :: substeps]
             state = np.ascontiguousarray(buf[:, -1])
     if not np.all(np.isfinite(out)):
         raise SimulationError("a MuJoCo rollout produced a non-finite state")

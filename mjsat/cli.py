@@ -18,8 +18,15 @@ from typing import Any, Sequence
 from mjsat import __version__
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.spec import (DATA_SOURCES, DEFAULT_PRESET, PAPER_SCENARIOS, PRESETS, SCENARIOS,
-                         RunSpec, make_spec)
+from mjsat.spec import (
+    DATA_SOURCES,
+    DEFAULT_PRESET,
+    PAPER_SCENARIOS,
+    PRESETS,
+    SCENARIOS,
+    RunSpec,
+    make_spec,
+)
 
 
 # Each command imports what it needs inside its function: rerun (1.1 s to
@@ -55,34 +62,52 @@ def _positive_int(text: str) -> int:
 
 
 def _add_preset(parser: argparse.ArgumentParser, default: str | None = DEFAULT_PRESET) -> None:
-    parser.add_argument("--preset", choices=PRESETS, default=default,
-                        help="controller settings: as_written (the paper read literally) "
-                             "or reproduce (documented departures, docs/REPRODUCTION.md); "
-                             f"default {DEFAULT_PRESET}")
+    parser.add_argument(
+        "--preset",
+        choices=PRESETS,
+        default=default,
+        help="controller settings: as_written (the paper read literally) "
+        "or reproduce (documented departures, docs/REPRODUCTION.md); "
+        f"default {DEFAULT_PRESET}",
+    )
 
 
 def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
     """``mjsat run``: flags for every RunSpec field a user sets by hand."""
     p = sub.add_parser("run", parents=[common], help="one closed-loop run")
-    p.add_argument("--spec", metavar="F.json", action="append", default=[],
-                   help="a run spec file (mjsat run --json's 'spec'); flags given "
-                        "override its fields; repeatable, later files override earlier")
+    p.add_argument(
+        "--spec",
+        metavar="F.json",
+        action="append",
+        default=[],
+        help="a run spec file (mjsat run --json's 'spec'); flags given "
+        "override its fields; repeatable, later files override earlier",
+    )
     p.add_argument("--plant", help="fe or mujoco (default fe)")
     p.add_argument("--controller", help="none, pd, lyapunov or deepc (default none)")
-    p.add_argument("--scenario", help="nominal, uncertainty, noise or saturation "
-                                      "(default nominal)")
+    p.add_argument("--scenario", help="nominal, uncertainty, noise or saturation (default nominal)")
     p.add_argument("--reference", type=_finite, help="tip-angle reference [rad] (default 0.1)")
     p.add_argument("--duration", type=_finite, help="run length [s] (default 150)")
-    p.add_argument("--impulse", type=_finite,
-                   help="hub torque [N·m] during the first control period (default 0)")
+    p.add_argument(
+        "--impulse",
+        type=_finite,
+        help="hub torque [N·m] during the first control period (default 0)",
+    )
     p.add_argument("--seed", type=int, help="seed of the run's randomness (default 0)")
-    p.add_argument("--torque-limit", type=_finite, metavar="U",
-                   help="actuator limit ±U [N·m], U > 0 (default: the scenario's; "
-                        "saturation 0.5, else unlimited)")
+    p.add_argument(
+        "--torque-limit",
+        type=_finite,
+        metavar="U",
+        help="actuator limit ±U [N·m], U > 0 (default: the scenario's; "
+        "saturation 0.5, else unlimited)",
+    )
     _add_preset(p, default=None)
-    p.add_argument("--data-from", choices=DATA_SOURCES,
-                   help="DeePC's data: collected on the plant it controls (own, the "
-                        "default) or on the nominal plant")
+    p.add_argument(
+        "--data-from",
+        choices=DATA_SOURCES,
+        help="DeePC's data: collected on the plant it controls (own, the "
+        "default) or on the nominal plant",
+    )
     p.add_argument("--save", metavar="F.npz", help="save the trajectory")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
@@ -91,9 +116,12 @@ def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
     """``mjsat table``: the plants and scenarios of Table I."""
     p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
     p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
-    p.add_argument("--scenarios", default=",".join(PAPER_SCENARIOS),
-                   help=f"comma-separated scenarios of {','.join(SCENARIOS)} "
-                        f"(default {','.join(PAPER_SCENARIOS)})")
+    p.add_argument(
+        "--scenarios",
+        default=",".join(PAPER_SCENARIOS),
+        help=f"comma-separated scenarios of {','.join(SCENARIOS)} "
+        f"(default {','.join(PAPER_SCENARIOS)})",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
     _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
@@ -101,45 +129,72 @@ def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
 
 def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
     """``mjsat sweep SPEC.toml --out DIR`` and ``mjsat sweep summary|export|figures DIR``."""
-    p = sub.add_parser("sweep", parents=[common], help="a study of many episodes",
-                       usage="mjsat sweep SPEC.toml --out DIR [--engine local|ray] "
-                             "[--workers N] [--address ADDR] [--json]\n"
-                             "       mjsat sweep summary|export|figures DIR [-o PATH] "
-                             "[--json]")
-    p.add_argument("target", metavar="SPEC.toml|summary|export|figures",
-                   help="a sweep spec file to run, or what to read from a sweep's folder")
-    p.add_argument("directory", nargs="?", metavar="DIR",
-                   help="the sweep's folder (summary, export, figures)")
+    p = sub.add_parser(
+        "sweep",
+        parents=[common],
+        help="a study of many episodes",
+        usage="mjsat sweep SPEC.toml --out DIR [--engine local|ray] "
+        "[--workers N] [--address ADDR] [--json]\n"
+        "       mjsat sweep summary|export|figures DIR [-o PATH] "
+        "[--json]",
+    )
+    p.add_argument(
+        "target",
+        metavar="SPEC.toml|summary|export|figures",
+        help="a sweep spec file to run, or what to read from a sweep's folder",
+    )
+    p.add_argument(
+        "directory", nargs="?", metavar="DIR", help="the sweep's folder (summary, export, figures)"
+    )
     p.add_argument("--out", metavar="DIR", help="folder of the results store (created)")
-    p.add_argument("--engine", choices=("local", "ray"), default="local",
-                   help="local process pool (default) or Ray tasks")
+    p.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or Ray tasks",
+    )
     p.add_argument("--workers", type=_positive_int, help="worker processes (default: CPUs)")
     p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
-    p.add_argument("-o", "--output", metavar="PATH",
-                   help="export: FILE.csv or FILE.parquet; figures: folder (default DIR)")
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="PATH",
+        help="export: FILE.csv or FILE.parquet; figures: folder (default DIR)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     common = _Parser(add_help=False)
-    common.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter (repeatable), e.g. --param J=800")
-    common.add_argument("--json", action="store_true",
-                        help="print one JSON object on stdout and nothing else")
-    parser = _Parser(prog="mjsat", description="Flexible-spacecraft benchmark: "
-                     "FE and MuJoCo plants, Lyapunov and DeePC control.")
+    common.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a parameter (repeatable), e.g. --param J=800",
+    )
+    common.add_argument(
+        "--json", action="store_true", help="print one JSON object on stdout and nothing else"
+    )
+    parser = _Parser(
+        prog="mjsat",
+        description="Flexible-spacecraft benchmark: "
+        "FE and MuJoCo plants, Lyapunov and DeePC control.",
+    )
     parser.add_argument("--version", action="version", version=f"mjsat {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("modes", parents=[common], help="natural frequencies")
     p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
-    p.add_argument("--count", type=_positive_int, default=4,
-                   help="number of flexible modes (default 4)")
+    p.add_argument(
+        "--count", type=_positive_int, default=4, help="number of flexible modes (default 4)"
+    )
 
     _add_run_parser(sub, common)
 
-    p = sub.add_parser("score", parents=[common],
-                       help="metrics of a trajectory saved by 'mjsat run --save'")
+    p = sub.add_parser(
+        "score", parents=[common], help="metrics of a trajectory saved by 'mjsat run --save'"
+    )
     p.add_argument("trajectory", metavar="F.npz", help="a saved trajectory")
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording of it")
 
@@ -154,8 +209,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("figures", parents=[common], help="PNG figures of the paper's kind")
     p.add_argument("directory", metavar="DIR", help="folder for the PNG files")
 
-    p = sub.add_parser("linearize", parents=[common],
-                       help="the plant's discrete linear model (A, B, C, D) at control_dt")
+    p = sub.add_parser(
+        "linearize",
+        parents=[common],
+        help="the plant's discrete linear model (A, B, C, D) at control_dt",
+    )
     p.add_argument("--plant", default="fe", help="fe or mujoco")
 
     _add_sweep_parser(sub, common)
@@ -201,12 +259,15 @@ class Progress:
 def _cmd_modes(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     if args.plant == "analytic":
         from mjsat.modal import frequencies
+
         omega = frequencies(params, args.count)
     elif args.plant == "fe":
         from mjsat.plants.fe import FEModel
+
         omega = FEModel.build(params).frequencies(args.count)
     else:
         from mjsat.plants.mujoco import frequencies
+
         omega = frequencies(params, args.count)
     return {"plant": args.plant, "omega": [float(w) for w in omega]}
 
@@ -224,9 +285,21 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
     spec = RunSpec()
     for path in args.spec:
         spec = RunSpec.from_json(_read_text(path, "--spec"))
-    flags = {name: getattr(args, name) for name in (
-        "plant", "controller", "scenario", "reference", "duration", "impulse", "seed",
-        "preset", "torque_limit") if getattr(args, name) is not None}
+    flags = {
+        name: getattr(args, name)
+        for name in (
+            "plant",
+            "controller",
+            "scenario",
+            "reference",
+            "duration",
+            "impulse",
+            "seed",
+            "preset",
+            "torque_limit",
+        )
+        if getattr(args, name) is not None
+    }
     if args.data_from is not None:
         flags["data.source"] = args.data_from
     if args.param:
@@ -245,6 +318,7 @@ def _read_text(path: str, what: str) -> str:
 
 def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import experiment
+
     spec = run_spec(args)
     if args.save:
         check_writable(args.save, "--save")
@@ -255,9 +329,15 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
         result.trajectory.save(args.save)
     if args.rerun:
         from mjsat import record
+
         record.record_run(result.trajectory, args.rerun)
-    out = {"plant": spec.plant, "controller": spec.controller, "scenario": spec.scenario,
-           "preset": spec.preset, **result.metrics}
+    out = {
+        "plant": spec.plant,
+        "controller": spec.controller,
+        "scenario": spec.scenario,
+        "preset": spec.preset,
+        **result.metrics,
+    }
     if "solver_failures" in result.diagnostics:
         out["solver_failures"] = result.diagnostics["solver_failures"]
     return {**out, "key": spec.key, "spec": spec.to_dict()}
@@ -266,15 +346,18 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 def _cmd_score(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import metrics
     from mjsat.trajectory import Trajectory
+
     if args.rerun:
         check_writable(args.rerun, "--rerun")
     traj = Trajectory.load(args.trajectory)
     if args.rerun:
         from mjsat import record
+
         record.record_run(traj, args.rerun)
     settings = traj.settings
-    return {key: settings.get(key) for key in ("plant", "controller", "scenario")} | \
-        metrics.summary(traj)
+    return {
+        key: settings.get(key) for key in ("plant", "controller", "scenario")
+    } | metrics.summary(traj)
 
 
 def _print_mapping(result: dict[str, Any]) -> None:
@@ -290,6 +373,7 @@ def _print_mapping(result: dict[str, Any]) -> None:
 
 def _cmd_validate(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import validate
+
     if args.rerun:
         check_writable(args.rerun, "--rerun")
     return validate.validate(params, rerun=args.rerun)
@@ -297,11 +381,13 @@ def _cmd_validate(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 
 def _print_validate(result: dict[str, Any]) -> None:
     from mjsat import validate
+
     print(validate.format_report(result))
 
 
 def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import table
+
     plants = [p.strip() for p in args.plants.split(",") if p.strip()]
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     if args.rerun:
@@ -312,11 +398,13 @@ def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 
 def _print_table(result: dict[str, Any]) -> None:
     from mjsat import table
+
     print(table.format_table(result))
 
 
 def _cmd_mjcf(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import mjcf
+
     if args.output:
         check_writable(args.output, "-o")
     return {"path": mjcf.write_mjcf(params, args.output)}
@@ -324,6 +412,7 @@ def _cmd_mjcf(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 
 def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import figures
+
     if not os.path.isdir(args.directory):
         raise ParameterError(f"figures folder {args.directory!r} does not exist")
     check_writable(os.path.join(args.directory, "x.png"), "figures")
@@ -332,18 +421,23 @@ def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
 
 def _cmd_linearize(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import linearize, modal
+
     model = linearize.linearize(args.plant, params)
     omega = model.frequencies()[:4]
     return model.to_dict() | {
-        "substeps": model.substeps, "unit_eigenvalues": model.unit_eigenvalues(),
+        "substeps": model.substeps,
+        "unit_eigenvalues": model.unit_eigenvalues(),
         "omega": omega.tolist(),
-        "omega_analytic": modal.frequencies(params, omega.size).tolist()}
+        "omega_analytic": modal.frequencies(params, omega.size).tolist(),
+    }
 
 
 def _print_linearize(result: dict[str, Any]) -> None:
     states, outputs = result["states"], result["outputs"]
-    print(f"linear model of the {result['plant']} plant: x[k+1] = A x[k] + B tau[k], "
-          f"y[k] = C x[k] + D tau[k]")
+    print(
+        f"linear model of the {result['plant']} plant: x[k+1] = A x[k] + B tau[k], "
+        f"y[k] = C x[k] + D tau[k]"
+    )
     print(f"  states   {len(states)} ({states[0]} ... {states[-1]})")
     print("  input    hub torque tau [N·m], held over each period")
     print(f"  outputs  {len(outputs)} ({', '.join(outputs)})")
@@ -358,11 +452,13 @@ def _print_linearize(result: dict[str, Any]) -> None:
 
 def _cmd_sweep(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat.sweep import command
+
     return command.command(args, params)
 
 
 def _print_sweep(result: dict[str, Any]) -> None:
     from mjsat.sweep import command
+
     command.show(result)
 
 

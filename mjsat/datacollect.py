@@ -48,9 +48,17 @@ from mjsat.loop import ProgressObserver, drive
 from mjsat.params import Params
 from mjsat.plants import make_plant
 from mjsat.plants.base import Measurement, Plant
-from mjsat.scenarios import (SENSED, STREAM_DATA, STREAM_DATA_NOISE, STREAM_DATA_SENSOR,
-                             STREAM_PERIOD_NOISE, STREAM_PERIOD_SENSOR, make_scenario,
-                             process_noise, sensor_noise)
+from mjsat.scenarios import (
+    SENSED,
+    STREAM_DATA,
+    STREAM_DATA_NOISE,
+    STREAM_DATA_SENSOR,
+    STREAM_PERIOD_NOISE,
+    STREAM_PERIOD_SENSOR,
+    make_scenario,
+    process_noise,
+    sensor_noise,
+)
 from mjsat.spec import DataSpec, RunSpec
 
 #: Default design of the collection run (see the module docstring).
@@ -72,8 +80,9 @@ CACHE_BYTES = 64 * 2**20
 METHODS = ("fast", "step")
 
 
-def excitation_report(data: Dataset, depth: int, state_dim: int | None = None,
-                      rtol: float = RANK_RTOL) -> dict:
+def excitation_report(
+    data: Dataset, depth: int, state_dim: int | None = None, rtol: float = RANK_RTOL
+) -> dict:
     """Ranks of the data's Hankel matrices for DeePC of depth L = ``depth``.
 
     Returns rank H_L(u) (needed: L), rank [H_L(u); H_L(y)] against the
@@ -81,9 +90,15 @@ def excitation_report(data: Dataset, depth: int, state_dim: int | None = None,
     dimension n is given, and whether u is exciting of order L + n.
     """
     Hu, Hy = hankel(data.u, depth), hankel(data.y, depth)
-    report = {"depth": depth, "rank_u": numerical_rank(Hu, rtol), "rank_u_needed": depth,
-              "rank_uy": numerical_rank(np.vstack([Hu, Hy]), rtol), "rows": 2 * depth,
-              "columns": Hu.shape[1], "rtol": rtol}
+    report = {
+        "depth": depth,
+        "rank_u": numerical_rank(Hu, rtol),
+        "rank_u_needed": depth,
+        "rank_uy": numerical_rank(np.vstack([Hu, Hy]), rtol),
+        "rows": 2 * depth,
+        "columns": Hu.shape[1],
+        "rtol": rtol,
+    }
     if state_dim is not None:
         report["state_dim"] = state_dim
         report["rank_uy_lemma"] = min(depth + state_dim, 2 * depth)
@@ -94,23 +109,32 @@ def excitation_report(data: Dataset, depth: int, state_dim: int | None = None,
     return report
 
 
-def setpoint_schedule(count: int, sample_period: float, rng: np.random.Generator,
-                      angles: tuple[float, float] = ANGLES,
-                      dwell: tuple[float, float] = DWELL) -> np.ndarray:
+def setpoint_schedule(
+    count: int,
+    sample_period: float,
+    rng: np.random.Generator,
+    angles: tuple[float, float] = ANGLES,
+    dwell: tuple[float, float] = DWELL,
+) -> np.ndarray:
     """Piecewise-constant desired angles [rad], one per sample: values
     uniform in ``angles``, each held for a uniform time in ``dwell`` [s]."""
     out = np.empty(count)
     k = 0
     while k < count:
         length = max(1, int(round(rng.uniform(*dwell) / sample_period)))
-        out[k:k + length] = rng.uniform(*angles)
+        out[k : k + length] = rng.uniform(*angles)
         k += length
     return out
 
 
-def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0,
-                    disturbances: np.ndarray | None = None, method: str = "fast",
-                    sensor: np.ndarray | None = None) -> float:
+def dominant_period(
+    plant: Plant,
+    duration: float = 300.0,
+    impulse: float = 10.0,
+    disturbances: np.ndarray | None = None,
+    method: str = "fast",
+    sensor: np.ndarray | None = None,
+) -> float:
     """The period [s] of the strongest oscillation of the elastic tip angle
     (tip angle − hub angle) after a hub torque pulse of ``impulse`` N·m over
     one control period (a disturbance, beside the actuator), from the plant
@@ -130,8 +154,13 @@ def dominant_period(plant: Plant, duration: float = 300.0, impulse: float = 10.0
     return float(1.0 / freqs[peak])
 
 
-def pulse_response(plant: Plant, steps: int, impulse: float = 10.0,
-                   disturbances: np.ndarray | None = None, method: str = "fast") -> np.ndarray:
+def pulse_response(
+    plant: Plant,
+    steps: int,
+    impulse: float = 10.0,
+    disturbances: np.ndarray | None = None,
+    method: str = "fast",
+) -> np.ndarray:
     """The elastic tip angle (tip angle − hub angle) [rad] after each of
     ``steps`` control periods of zero torque from rest, with ``impulse``
     [N·m] on the hub in the first and the optional (steps, 2) process noise
@@ -147,8 +176,14 @@ def pulse_response(plant: Plant, steps: int, impulse: float = 10.0,
     def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
         signal[k] = after.tip_angle - after.hub_angle
 
-    drive(plant, lambda meas, reference: 0.0, steps, impulse=impulse,
-          disturbances=disturbances, observers=[record])
+    drive(
+        plant,
+        lambda meas, reference: 0.0,
+        steps,
+        impulse=impulse,
+        disturbances=disturbances,
+        observers=[record],
+    )
     return signal
 
 
@@ -158,8 +193,7 @@ def _fe_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | None
     m_i = e_tip Φⁱ [c_τ, c_w] and the loads w_l (the impulse in w_0)."""
     phi, c_tau, c_w = plant.period_map()
     n, L = plant.model.size, plant.params.L
-    markov = markov_parameters(phi, np.eye(3 * n)[n - 3], np.stack([c_tau, c_w], axis=1),
-                               steps)
+    markov = markov_parameters(phi, np.eye(3 * n)[n - 3], np.stack([c_tau, c_w], axis=1), steps)
     if disturbances is None:
         tip = impulse * markov[:, 0, 0]
     else:
@@ -170,8 +204,9 @@ def _fe_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | None
     return np.arctan2(tip, L)
 
 
-def markov_parameters(A: np.ndarray, C: np.ndarray, B: np.ndarray, count: int,
-                      block: int = 64) -> np.ndarray:
+def markov_parameters(
+    A: np.ndarray, C: np.ndarray, B: np.ndarray, count: int, block: int = 64
+) -> np.ndarray:
     """(count, p, m) Markov parameters C Aⁱ B, i = 0..count−1, of the
     (s, s) matrix A, (p, s) outputs C and (s, m) inputs B, in blocks of
     ``block`` lags: one product by the stacked C Aⁱ (i < block) and one by
@@ -187,7 +222,7 @@ def markov_parameters(A: np.ndarray, C: np.ndarray, B: np.ndarray, count: int,
     out = np.empty((count, p, B.shape[1]))
     for start in range(0, count, block):
         stop = min(count, start + block)
-        out[start:stop] = (rows[:(stop - start) * p] @ B).reshape(stop - start, p, -1)
+        out[start:stop] = (rows[: (stop - start) * p] @ B).reshape(stop - start, p, -1)
         B = jump @ B
     return out
 
@@ -197,19 +232,20 @@ def convolve(kernels: np.ndarray, signals: np.ndarray) -> np.ndarray:
     Σ_c Σ_(l ≤ k) kernels[k − l, o, c] · signals[l, c] (length of the inputs)."""
     count = signals.shape[0]
     size = 1 << (2 * count - 1).bit_length()
-    spectra = np.einsum("foc,fc->fo", np.fft.rfft(kernels, size, axis=0),
-                        np.fft.rfft(signals, size, axis=0))
+    spectra = np.einsum(
+        "foc,fc->fo", np.fft.rfft(kernels, size, axis=0), np.fft.rfft(signals, size, axis=0)
+    )
     return np.fft.irfft(spectra, size, axis=0)[:count]
 
 
-def _mujoco_pulse(plant, steps: int, impulse: float,
-                  disturbances: np.ndarray | None) -> np.ndarray:
+def _mujoco_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | None) -> np.ndarray:
     """:func:`pulse_response` on MuJoCo: the pulse period stepped, the rest
     through ``mujoco.rollout`` (without noise) or one ``mj_step`` call per
     period (the beam load's direction follows the hub)."""
     import mujoco
 
     from mjsat import batch
+
     signal = np.empty(steps)
     first = np.zeros((1, 2)) if disturbances is None else np.array(disturbances[:1], float)
     first[0, 0] += impulse
@@ -218,7 +254,7 @@ def _mujoco_pulse(plant, steps: int, impulse: float,
     signal[0] = tip - theta
     if disturbances is not None:
         for k in range(1, steps):
-            plant.hold(0.0, 1, disturbances[k:k + 1])
+            plant.hold(0.0, 1, disturbances[k : k + 1])
             theta, _, tip = plant.hub_and_tip()
             signal[k] = tip - theta
         return signal
@@ -240,18 +276,19 @@ def _check_finite(values: np.ndarray, what: str) -> None:
         raise SimulationError(f"the {what} is not finite: the plant diverged")
 
 
-def _sensed_pd_error(sensor: np.ndarray, samples: int, hold: int, kp: float,
-                     kd: float) -> np.ndarray:
+def _sensed_pd_error(
+    sensor: np.ndarray, samples: int, hold: int, kp: float, kd: float
+) -> np.ndarray:
     """The collection PD law's torque error [N·m] at each sample's start from
     the measurement errors: −kp e_θ − kd e_θt (the law feeds back the hub)."""
-    starts = sensor[0:samples * hold:hold]
+    starts = sensor[0 : samples * hold : hold]
     return -kp * starts[:, SENSED.index("hub_angle")] - kd * starts[:, SENSED.index("hub_rate")]
 
 
 def _sensed_elastic_error(sensor: np.ndarray, steps: int) -> np.ndarray:
     """The measured elastic tip angle's error after each of ``steps``
     control periods [rad]."""
-    after = sensor[1:steps + 1]
+    after = sensor[1 : steps + 1]
     return after[:, SENSED.index("tip_angle")] - after[:, SENSED.index("hub_angle")]
 
 
@@ -275,10 +312,16 @@ class DitheredPD:
         return self._torque
 
 
-def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int = 0,
-            disturbances: np.ndarray | None = None,
-            progress: Callable[[int, int], None] | None = None,
-            method: str = "fast", sensor: np.ndarray | None = None) -> Dataset:
+def collect(
+    plant: Plant,
+    spec: DataSpec | None = None,
+    hold: int = 1,
+    seed: int = 0,
+    disturbances: np.ndarray | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    method: str = "fast",
+    sensor: np.ndarray | None = None,
+) -> Dataset:
     """Run the PD law with a dither on ``plant`` (reset here, at rest) and
     record ``spec.samples`` input/output pairs, one per ``hold`` control
     periods; the inputs are the torques the actuator applied (saturated at
@@ -308,8 +351,9 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
         raise ParameterError(f"hold={hold!r} must be an integer >= 1 (control periods)")
     samples, steps = spec.samples, spec.samples * hold
     if disturbances is not None and np.shape(disturbances) != (steps, 2):
-        raise ParameterError(f"disturbances of shape {np.shape(disturbances)} do not match "
-                             f"({steps}, 2)")
+        raise ParameterError(
+            f"disturbances of shape {np.shape(disturbances)} do not match ({steps}, 2)"
+        )
     rng = np.random.default_rng(seed)
     period = hold * plant.params.control_dt
     targets = setpoint_schedule(samples, period, rng, spec.angles, spec.dwell)
@@ -325,22 +369,34 @@ def collect(plant: Plant, spec: DataSpec | None = None, hold: int = 1, seed: int
     else:
         u, y = _step_collect(plant, design, disturbances, progress)
     if sensor is not None:
-        y = y + sensor[hold:steps + 1:hold, SENSED.index("tip_angle")]
+        y = y + sensor[hold : steps + 1 : hold, SENSED.index("tip_angle")]
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise SimulationError("collected data are not finite: the PD loop diverged")
-    settings = {"samples": int(samples), "hold": int(hold), "seed": int(seed),
-                "kp": spec.kp, "kd": spec.kd, "angles": list(spec.angles),
-                "dwell": list(spec.dwell), "dither": spec.dither,
-                "noisy": disturbances is not None, "sensed": sensor is not None,
-                "plant": plant.name,
-                "params": plant.params.to_dict()}
+    settings = {
+        "samples": int(samples),
+        "hold": int(hold),
+        "seed": int(seed),
+        "kp": spec.kp,
+        "kd": spec.kd,
+        "angles": list(spec.angles),
+        "dwell": list(spec.dwell),
+        "dither": spec.dither,
+        "noisy": disturbances is not None,
+        "sensed": sensor is not None,
+        "plant": plant.name,
+        "params": plant.params.to_dict(),
+    }
     if plant.torque_limit is not None:
         settings["torque_limit"] = plant.torque_limit
     return Dataset(u, y, period, settings)
 
 
-def _step_collect(plant: Plant, design: tuple, disturbances: np.ndarray | None,
-                  progress: Callable[[int, int], None] | None) -> tuple[np.ndarray, np.ndarray]:
+def _step_collect(
+    plant: Plant,
+    design: tuple,
+    disturbances: np.ndarray | None,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[np.ndarray, np.ndarray]:
     """(u, y) of :func:`collect` through the driver, one period at a time."""
     targets, noise, hold, kp, kd = design
     samples = targets.size
@@ -352,13 +408,23 @@ def _step_collect(plant: Plant, design: tuple, disturbances: np.ndarray | None,
 
     steps = samples * hold
     observers = [record] + ([ProgressObserver(progress, steps)] if progress else [])
-    drive(plant, DitheredPD(PD(kp, kd), targets, noise, hold), steps,
-          disturbances=disturbances, observers=observers, check=False)
+    drive(
+        plant,
+        DitheredPD(PD(kp, kd), targets, noise, hold),
+        steps,
+        disturbances=disturbances,
+        observers=observers,
+        check=False,
+    )
     return u, y
 
 
-def _fe_collect(plant, design: tuple, disturbances: np.ndarray | None,
-                progress: Callable[[int, int], None] | None) -> tuple[np.ndarray, np.ndarray]:
+def _fe_collect(
+    plant,
+    design: tuple,
+    disturbances: np.ndarray | None,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[np.ndarray, np.ndarray]:
     """(u, y) of :func:`collect` on the FE plant, one affine map per sample."""
     targets, dither, hold, kp, kd = design
     phi, c_tau, c_w = plant.period_map()
@@ -394,8 +460,9 @@ def _fe_collect(plant, design: tuple, disturbances: np.ndarray | None,
     return u, theta + np.arctan2(tip, L)
 
 
-def _fe_collect_linear(plant, design: tuple, phi_hold: np.ndarray,
-                       c_hold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _fe_collect_linear(
+    plant, design: tuple, phi_hold: np.ndarray, c_hold: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(u, y) of :func:`collect` on the FE plant without noise or torque
     limit: the PD loop is then linear, x_(j+1) = (Φʰ + c_h k) x_j + c_h v_j
     with the feedback row k (−kp on θ, −kd on θ_t) and v_j = kp θ_d,j + the
@@ -415,8 +482,12 @@ def _fe_collect_linear(plant, design: tuple, phi_hold: np.ndarray,
     return u, after[:, 1] + np.arctan2(after[:, 2], L)
 
 
-def _mujoco_collect(plant, design: tuple, disturbances: np.ndarray | None,
-                    progress: Callable[[int, int], None] | None) -> tuple[np.ndarray, np.ndarray]:
+def _mujoco_collect(
+    plant,
+    design: tuple,
+    disturbances: np.ndarray | None,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[np.ndarray, np.ndarray]:
     """(u, y) of :func:`collect` on MuJoCo, one ``hold`` call per sample."""
     targets, dither, hold, kp, kd = design
     samples = targets.size
@@ -424,7 +495,7 @@ def _mujoco_collect(plant, design: tuple, disturbances: np.ndarray | None,
     theta, rate, _ = plant.hub_and_tip()
     for j in range(samples):
         tau = -kp * (theta - targets[j]) - kd * rate + dither[j]
-        block = None if disturbances is None else disturbances[j * hold:(j + 1) * hold]
+        block = None if disturbances is None else disturbances[j * hold : (j + 1) * hold]
         plant.hold(tau, hold, block)
         theta, rate, y[j] = plant.hub_and_tip()
         u[j] = plant.actuator_torque(tau)
@@ -460,28 +531,44 @@ def deepc_data(spec: RunSpec) -> Dataset:
     params, noisy, sensed = data_params(spec)
     period = spec.config.sample_period
     if period == "auto":
-        period = auto_sample_period(spec.plant, params, noisy, spec.seed,
-                                    spec.data.pulse_duration, sensed)
+        period = auto_sample_period(
+            spec.plant, params, noisy, spec.seed, spec.data.pulse_duration, sensed
+        )
     hold = hold_steps(period, params.control_dt)
     limit = data_torque_limit(spec)
     key = (spec.plant, params, noisy, sensed, limit, hold, spec.seed, spec.data.key)
     data = CACHE.get(key)
     if data is None:
-        data = CACHE.put(key, _collect_for(spec.plant, params, (noisy, sensed), limit, hold,
-                                           spec.seed, spec.data))
+        data = CACHE.put(
+            key,
+            _collect_for(spec.plant, params, (noisy, sensed), limit, hold, spec.seed, spec.data),
+        )
     return data
 
 
-def _collect_for(plant: str, params: Params, environment: tuple[bool, bool],
-                 limit: float | None, hold: int, seed: int, spec: DataSpec) -> Dataset:
+def _collect_for(
+    plant: str,
+    params: Params,
+    environment: tuple[bool, bool],
+    limit: float | None,
+    hold: int,
+    seed: int,
+    spec: DataSpec,
+) -> Dataset:
     """:func:`collect` on a fresh plant; ``environment`` = (process noise,
     sensor noise)."""
     noisy, sensed = environment
     steps = spec.samples * hold
     dist = process_noise(steps, seed, STREAM_DATA_NOISE) if noisy else None
     sensor = sensor_noise(steps + 1, seed, STREAM_DATA_SENSOR) if sensed else None
-    return collect(make_plant(plant, params, limit), spec, hold=hold, seed=data_seed(seed),
-                   disturbances=dist, sensor=sensor)
+    return collect(
+        make_plant(plant, params, limit),
+        spec,
+        hold=hold,
+        seed=data_seed(seed),
+        disturbances=dist,
+        sensor=sensor,
+    )
 
 
 class DataCache:
@@ -509,8 +596,7 @@ class DataCache:
         with self._lock:
             self._items[key] = data
             self._items.move_to_end(key)
-            while self._items and (len(self._items) > self.size
-                                   or self.nbytes > self.budget):
+            while self._items and (len(self._items) > self.size or self.nbytes > self.budget):
                 self._items.popitem(last=False)
         return data
 
@@ -533,9 +619,14 @@ CACHE = DataCache()
 
 
 @functools.lru_cache(maxsize=CACHE_SIZE)
-def auto_sample_period(plant: str, params: Params, noisy: bool, seed: int,
-                       duration: float = DataSpec.pulse_duration,
-                       sensed: bool = False) -> float:
+def auto_sample_period(
+    plant: str,
+    params: Params,
+    noisy: bool,
+    seed: int,
+    duration: float = DataSpec.pulse_duration,
+    sensed: bool = False,
+) -> float:
     """DeePC's sampling period [s] by a data-driven rule: the dominant
     oscillation period of a pulse response (:func:`dominant_period`, on the
     plant, with the scenario's noise) divided by AUTO_HORIZON, rounded to a
@@ -544,8 +635,7 @@ def auto_sample_period(plant: str, params: Params, noisy: bool, seed: int,
     steps = max(1, int(round(duration / params.control_dt)))
     dist = process_noise(steps, seed, STREAM_PERIOD_NOISE) if noisy else None
     sensor = sensor_noise(steps + 1, seed, STREAM_PERIOD_SENSOR) if sensed else None
-    period = dominant_period(make_plant(plant, params), duration, disturbances=dist,
-                             sensor=sensor)
+    period = dominant_period(make_plant(plant, params), duration, disturbances=dist, sensor=sensor)
     hold = max(1, int(round(period / AUTO_HORIZON / params.control_dt)))
     return hold * params.control_dt
 

@@ -50,11 +50,16 @@ class RunResult:
     diagnostics: dict[str, Any]
 
 
-def simulate(plant: Plant, controller: Controller, duration: float,
-             reference: float = 0.1, impulse: float = 0.0,
-             disturbances: np.ndarray | None = None,
-             progress: Callable[[int, int], None] | None = None,
-             settings: dict | None = None) -> Trajectory:
+def simulate(
+    plant: Plant,
+    controller: Controller,
+    duration: float,
+    reference: float = 0.1,
+    impulse: float = 0.0,
+    disturbances: np.ndarray | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    settings: dict | None = None,
+) -> Trajectory:
     """Run ``controller`` (reset here) on ``plant`` (already reset) for
     ``duration`` [s] and record the trajectory.
 
@@ -73,16 +78,35 @@ def simulate(plant: Plant, controller: Controller, duration: float,
     K = steps_for(duration, plant.params.control_dt)
     if disturbances is not None and np.shape(disturbances) != (K, 2):
         raise ParameterError(
-            f"disturbances of shape {np.shape(disturbances)} do not match ({K}, 2)")
+            f"disturbances of shape {np.shape(disturbances)} do not match ({K}, 2)"
+        )
     controller.reset()
     recorder = Recorder(plant, K, BEAM_POINTS)
     observers = [recorder] + ([ProgressObserver(progress, K)] if progress else [])
-    drive(plant, controller, K, reference=reference, impulse=impulse,
-          disturbances=disturbances, observers=observers)
-    record = {"plant": plant.name, **controller.settings(), "duration": duration,
-              "reference": reference, "impulse": impulse, **(settings or {})}
-    return Trajectory(**recorder.columns, reference=np.full(K, float(reference)),
-                      beam_points=recorder.beam_points, params=plant.params, settings=record)
+    drive(
+        plant,
+        controller,
+        K,
+        reference=reference,
+        impulse=impulse,
+        disturbances=disturbances,
+        observers=observers,
+    )
+    record = {
+        "plant": plant.name,
+        **controller.settings(),
+        "duration": duration,
+        "reference": reference,
+        "impulse": impulse,
+        **(settings or {}),
+    }
+    return Trajectory(
+        **recorder.columns,
+        reference=np.full(K, float(reference)),
+        beam_points=recorder.beam_points,
+        params=plant.params,
+        settings=record,
+    )
 
 
 def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> RunResult:
@@ -97,30 +121,46 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     t0 = time.perf_counter()
     scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
     data = deepc_data(spec) if spec.controller == "deepc" else None
-    controller = build_controller(spec.config, scenario.assumed_params, data,
-                                  scenario.torque_limit)
+    controller = build_controller(spec.config, scenario.assumed_params, data, scenario.torque_limit)
     plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
     plant.reset()
     disturbances = process_noise(spec.steps, spec.seed) if scenario.noisy else None
-    policy = NoisySensors(controller, sensor_noise(spec.steps, spec.seed)) \
-        if scenario.sensed else controller
-    traj = simulate(plant, policy, spec.duration, reference=spec.reference,
-                    impulse=spec.impulse, disturbances=disturbances, progress=progress,
-                    settings=_record(spec, scenario))
+    policy = (
+        NoisySensors(controller, sensor_noise(spec.steps, spec.seed))
+        if scenario.sensed
+        else controller
+    )
+    traj = simulate(
+        plant,
+        policy,
+        spec.duration,
+        reference=spec.reference,
+        impulse=spec.impulse,
+        disturbances=disturbances,
+        progress=progress,
+        settings=_record(spec, scenario),
+    )
     diagnostics: dict[str, Any] = {}
     if data is not None:
         problem = controller.problem
-        diagnostics.update(controller.diagnostics(),
-                           data={**data.settings,
-                                 "excitation": excitation_report(data, problem.depth)})
+        diagnostics.update(
+            controller.diagnostics(),
+            data={**data.settings, "excitation": excitation_report(data, problem.depth)},
+        )
     diagnostics["wall_time"] = time.perf_counter() - t0
     return RunResult(spec, traj, metrics.summary(traj), diagnostics)
 
 
 def _record(spec: RunSpec, scenario) -> dict[str, Any]:
     """What the trajectory file keeps of its spec (to score and label it)."""
-    return {"plant": spec.plant, "scenario": spec.scenario, "seed": spec.seed,
-            "preset": spec.preset, "spec": spec.to_dict(), "key": spec.key,
-            "torque_limit": scenario.torque_limit,
-            "plant_params": scenario.plant_params.to_dict(),
-            "assumed_params": scenario.assumed_params.to_dict()}
+    return {
+        "plant": spec.plant,
+        "scenario": spec.scenario,
+        "seed": spec.seed,
+        "preset": spec.preset,
+        "spec": spec.to_dict(),
+        "key": spec.key,
+        "torque_limit": scenario.torque_limit,
+        "plant_params": scenario.plant_params.to_dict(),
+        "assumed_params": scenario.assumed_params.to_dict(),
+    }

@@ -62,7 +62,7 @@ def _matplotlib():
 def _figure(width: float, height: float) -> "Figure":
     Figure, FigureCanvasAgg = _matplotlib()
     fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)   # attach the Agg canvas: savefig renders with Agg
+    FigureCanvasAgg(fig)  # attach the Agg canvas: savefig renders with Agg
     return fig
 
 
@@ -73,6 +73,7 @@ def save(fig: "Figure", path: str | os.PathLike) -> str:
 
 
 # --- data -------------------------------------------------------------------
+
 
 def body_deflection(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """(x, y): stations x [m] (n,) along the appendage and the deflection
@@ -93,6 +94,7 @@ def _label(traj: Trajectory) -> tuple[str, str]:
 
 # --- single figures ---------------------------------------------------------
 
+
 def _free_axes(ax_angle, ax_deflection, traj: Trajectory) -> None:
     ax_angle.plot(traj.time, traj.hub_angle, label="hub angle θ")
     ax_angle.plot(traj.time, traj.tip_angle, label="tip angle", lw=0.8)
@@ -110,22 +112,24 @@ def free_response(traj: Trajectory) -> "Figure":
     fig = _figure(8, 5.5)
     ax_angle, ax_deflection = fig.subplots(2, 1, sharex=True)
     _free_axes(ax_angle, ax_deflection, traj)
-    fig.suptitle(f"Free response to a {traj.settings.get('impulse', IMPULSE):g} N·m "
-                 f"impulse, no control ({traj.settings.get('plant', '?')} plant)")
+    fig.suptitle(
+        f"Free response to a {traj.settings.get('impulse', IMPULSE):g} N·m "
+        f"impulse, no control ({traj.settings.get('plant', '?')} plant)"
+    )
     return fig
 
 
 def _heat_map(ax, traj: Trajectory, limit: float):
     x, y = body_deflection(traj)
     # Gouraud shading puts each value exactly at its station and time.
-    image = ax.pcolormesh(traj.time, x, y.T, shading="gouraud", cmap="RdBu_r",
-                          vmin=-limit, vmax=limit)
+    image = ax.pcolormesh(
+        traj.time, x, y.T, shading="gouraud", cmap="RdBu_r", vmin=-limit, vmax=limit
+    )
     ax.set_xlabel("time [s]")
     return image
 
 
-def deformation(trajs: Sequence[Trajectory], titles: Sequence[str],
-                suptitle: str) -> "Figure":
+def deformation(trajs: Sequence[Trajectory], titles: Sequence[str], suptitle: str) -> "Figure":
     """Figs. 3, 5, 7, 9: y(x, t) heat maps side by side, one colour scale."""
     if not trajs:
         raise ParameterError("deformation figure needs at least one trajectory")
@@ -168,6 +172,7 @@ def comparison(trajs: Sequence[Trajectory], suptitle: str) -> "Figure":
 def _shapes_axes(ax, traj: Trajectory, count: int = 8) -> None:
     """Snapshots of y(x) over the first period of the first flexible mode."""
     from mjsat.modal import frequencies
+
     period = 2 * np.pi / frequencies(traj.params, 1)[0]
     x, y = body_deflection(traj)
     end = int(np.searchsorted(traj.time, traj.time[0] + period))
@@ -212,8 +217,15 @@ def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> "Figure":
 
 # --- all figures ------------------------------------------------------------
 
-def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe",
-                 duration: float = 150.0, seed: int = 0) -> list[str]:
+
+def make_figures(
+    directory: str | os.PathLike,
+    params=None,
+    *,
+    plant: str = "fe",
+    duration: float = 150.0,
+    seed: int = 0,
+) -> list[str]:
     """Simulate and write the figures into ``directory``; returns the paths.
 
     Args:
@@ -222,7 +234,7 @@ def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe"
         duration: Length of every run [s].
         seed: Seed of the runs' randomness (process noise).
     """
-    _matplotlib()   # fail before minutes of simulation, not after
+    _matplotlib()  # fail before minutes of simulation, not after
     directory = os.fspath(directory)
     if not os.path.isdir(directory):
         raise ParameterError(f"figures folder {directory!r} does not exist")
@@ -230,19 +242,32 @@ def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe"
     base = make_spec(plant=plant, params=params or Params(), duration=duration, seed=seed)
     free = experiment.run(make_spec(base, impulse=IMPULSE)).trajectory
     paths.append(save(free_response(free), os.path.join(directory, "fig2_free_response.png")))
-    paths.append(save(deformation([free], ["no control"],
-                                  f"Deformation under no control ({plant} plant)"),
-                      os.path.join(directory, "fig3_free_deformation.png")))
+    paths.append(
+        save(
+            deformation([free], ["no control"], f"Deformation under no control ({plant} plant)"),
+            os.path.join(directory, "fig3_free_deformation.png"),
+        )
+    )
     nominal: list[Trajectory] = []
     for scenario, (n_cmp, n_def) in SCENARIO_FIGURES.items():
-        runs = [experiment.run(make_spec(base, controller=controller, scenario=scenario))
-                .trajectory for controller in CONTROLLERS]
+        runs = [
+            experiment.run(make_spec(base, controller=controller, scenario=scenario)).trajectory
+            for controller in CONTROLLERS
+        ]
         if scenario == "nominal":
             nominal = runs
         names = [_label(t)[0] for t in runs]
-        paths.append(save(comparison(runs, f"{' vs '.join(names)}, {scenario} ({plant} plant)"),
-                          os.path.join(directory, f"fig{n_cmp}_{scenario}_comparison.png")))
-        paths.append(save(deformation(runs, names, f"Deformation, {scenario} ({plant} plant)"),
-                          os.path.join(directory, f"fig{n_def}_{scenario}_deformation.png")))
+        paths.append(
+            save(
+                comparison(runs, f"{' vs '.join(names)}, {scenario} ({plant} plant)"),
+                os.path.join(directory, f"fig{n_cmp}_{scenario}_comparison.png"),
+            )
+        )
+        paths.append(
+            save(
+                deformation(runs, names, f"Deformation, {scenario} ({plant} plant)"),
+                os.path.join(directory, f"fig{n_def}_{scenario}_deformation.png"),
+            )
+        )
     paths.append(save(overview(free, nominal), os.path.join(directory, "overview.png")))
     return paths

@@ -149,6 +149,7 @@ class LinearModel:
         of :meth:`modes` with ζ < :data:`FLEXIBLE_DAMPING` (the ``count``
         lowest, or all)."""
         from mjsat.modal import check_count
+
         omega, zeta = self.modes()
         omega = omega[zeta < FLEXIBLE_DAMPING]
         if count is None:
@@ -164,11 +165,19 @@ class LinearModel:
 
     def to_dict(self) -> dict[str, Any]:
         """The model as plain JSON-serializable data (matrices as nested lists)."""
-        return {"plant": self.plant, "params": self.params.to_dict(), "dt": self.dt,
-                "A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(),
-                "D": self.D.tolist(), "states": list(self.states),
-                "state_units": list(self.state_units), "outputs": list(self.outputs),
-                "output_units": list(self.output_units)}
+        return {
+            "plant": self.plant,
+            "params": self.params.to_dict(),
+            "dt": self.dt,
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "D": self.D.tolist(),
+            "states": list(self.states),
+            "state_units": list(self.state_units),
+            "outputs": list(self.outputs),
+            "output_units": list(self.output_units),
+        }
 
     def to_control(self):
         """The model as a python-control discrete ``StateSpace``,
@@ -177,10 +186,20 @@ class LinearModel:
         try:
             import control  # type: ignore[import-not-found]
         except ImportError:
-            raise ImportError("LinearModel.to_control needs python-control, which mjsat "
-                              "does not install: pip install control") from None
-        return control.ss(self.A, self.B, self.C, self.D, self.dt, inputs=["hub_torque"],
-                          outputs=list(self.outputs), states=list(self.states))
+            raise ImportError(
+                "LinearModel.to_control needs python-control, which mjsat "
+                "does not install: pip install control"
+            ) from None
+        return control.ss(
+            self.A,
+            self.B,
+            self.C,
+            self.D,
+            self.dt,
+            inputs=["hub_torque"],
+            outputs=list(self.outputs),
+            states=list(self.states),
+        )
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -241,10 +260,12 @@ def fe_continuous(params: Params | None = None) -> SecondOrderModel:
     Cq[rows["tip_angle"], tip] = 1.0 / L
     Cq[rows["root_curvature"]] = model.root_curvature_row
     Cv[rows["root_curvature_rate"]] = model.root_curvature_row
-    coordinates = tuple(f"{kind}_{i}" for i in range(1, model.params.segments + 1)
-                        for kind in ("w", "slope")) + ("theta",)
-    return SecondOrderModel(model.mass, np.zeros((n, n)), model.stiffness,
-                            model.hub_input(), Cq, Cv, coordinates)
+    coordinates = tuple(
+        f"{kind}_{i}" for i in range(1, model.params.segments + 1) for kind in ("w", "slope")
+    ) + ("theta",)
+    return SecondOrderModel(
+        model.mass, np.zeros((n, n)), model.stiffness, model.hub_input(), Cq, Cv, coordinates
+    )
 
 
 def _linearize_fe(params: Params) -> LinearModel:
@@ -257,12 +278,18 @@ def _linearize_fe(params: Params) -> LinearModel:
     acc_units = tuple("m/s²" if u == "m" else "1/s²" for u in units)
     names = second.coordinates
     return LinearModel(
-        plant="fe", params=params, A=phi, B=torque_column[:, None],
+        plant="fe",
+        params=params,
+        A=phi,
+        B=torque_column[:, None],
         C=np.hstack([second.Cq, second.Cv, np.zeros_like(second.Cq)]),
-        D=np.zeros((len(OUTPUTS), 1)), dt=params.control_dt,
+        D=np.zeros((len(OUTPUTS), 1)),
+        dt=params.control_dt,
         states=names + tuple(f"{c}_t" for c in names) + tuple(f"{c}_tt" for c in names),
         state_units=units + ("rad",) + rate_units + ("rad/s",) + acc_units + ("rad/s²",),
-        substep_A=sub_A, substeps=params.fe_substeps)
+        substep_A=sub_A,
+        substeps=params.fe_substeps,
+    )
 
 
 def _linearize_mujoco(params: Params) -> LinearModel:
@@ -278,14 +305,20 @@ def _linearize_mujoco(params: Params) -> LinearModel:
         A, B = A1 @ A, A1 @ B + B1
     names, units = _mujoco_dofs(model)
     C = np.zeros((len(OUTPUTS), nx))
-    C[:, :2 * model.nv] = _mujoco_outputs(model, params)
+    C[:, : 2 * model.nv] = _mujoco_outputs(model, params)
     return LinearModel(
-        plant="mujoco", params=params, A=A, B=B, C=C,
-        D=np.zeros((len(OUTPUTS), model.nu)), dt=params.control_dt,
-        states=names + tuple(f"{n}_t" for n in names)
-        + tuple(f"act_{i}" for i in range(model.na)),
+        plant="mujoco",
+        params=params,
+        A=A,
+        B=B,
+        C=C,
+        D=np.zeros((len(OUTPUTS), model.nu)),
+        dt=params.control_dt,
+        states=names + tuple(f"{n}_t" for n in names) + tuple(f"act_{i}" for i in range(model.na)),
         state_units=units + tuple(f"{u}/s" for u in units) + ("-",) * model.na,
-        substep_A=A1, substeps=steps)
+        substep_A=A1,
+        substeps=steps,
+    )
 
 
 def _mujoco_dofs(model: mujoco.MjModel) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -335,5 +368,4 @@ def state_of(plant: Plant) -> np.ndarray:
         dq = np.zeros(m.nv)
         mujoco.mj_differentiatePos(m, dq, 1.0, m.qpos0, d.qpos)
         return np.concatenate([dq, d.qvel, d.act])
-    raise ParameterError(f"plant {plant!r} has no linear model; valid plants: "
-                         f"{', '.join(PLANTS)}")
+    raise ParameterError(f"plant {plant!r} has no linear model; valid plants: {', '.join(PLANTS)}")

@@ -39,9 +39,14 @@ class Observer(Protocol):
     def __call__(self, k: int, before: Any, action: Any, after: Any) -> None: ...
 
 
-def drive_steps(first: Any, step: Callable[[int, Any], Any], policy: Callable[[Any], Any],
-                steps: int | None, observers: Sequence[Observer] = (),
-                done: Callable[[Any], bool] | None = None) -> Any:
+def drive_steps(
+    first: Any,
+    step: Callable[[int, Any], Any],
+    policy: Callable[[Any], Any],
+    steps: int | None,
+    observers: Sequence[Observer] = (),
+    done: Callable[[Any], bool] | None = None,
+) -> Any:
     """The loop itself, over any step function: from observation ``first``,
     ``action = policy(obs)``, ``nxt = step(k, action)``, observers, until
     ``steps`` steps or ``done(nxt)``.  Returns the last observation."""
@@ -59,9 +64,16 @@ def drive_steps(first: Any, step: Callable[[int, Any], Any], policy: Callable[[A
     return obs
 
 
-def drive(plant: Plant, policy: Policy, steps: int, reference: float = 0.0,
-          impulse: float = 0.0, disturbances: np.ndarray | None = None,
-          observers: Sequence[Observer] = (), check: bool = True) -> Measurement:
+def drive(
+    plant: Plant,
+    policy: Policy,
+    steps: int,
+    reference: float = 0.0,
+    impulse: float = 0.0,
+    disturbances: np.ndarray | None = None,
+    observers: Sequence[Observer] = (),
+    check: bool = True,
+) -> Measurement:
     """Step ``plant`` (already reset) ``steps`` control periods under ``policy``.
 
     Args:
@@ -89,8 +101,10 @@ def drive(plant: Plant, policy: Policy, steps: int, reference: float = 0.0,
     def act(meas: Measurement) -> float:
         tau = policy(meas, reference)
         if check and not math.isfinite(tau):
-            raise SimulationError(f"{name} torque {tau!r} is not finite at "
-                                  f"t={meas.time:.3f} s: the closed loop diverged")
+            raise SimulationError(
+                f"{name} torque {tau!r} is not finite at "
+                f"t={meas.time:.3f} s: the closed loop diverged"
+            )
         return tau
 
     def step(k: int, tau: float) -> Measurement:
@@ -98,8 +112,9 @@ def drive(plant: Plant, policy: Policy, steps: int, reference: float = 0.0,
         if k == 0 and impulse:
             # The impulse is a disturbance: it acts beside the actuator and
             # its limit.
-            dist = Disturbance(impulse + (dist.hub_torque if dist else 0.0),
-                               dist.beam_load if dist else 0.0)
+            dist = Disturbance(
+                impulse + (dist.hub_torque if dist else 0.0), dist.beam_load if dist else 0.0
+            )
         meas = plant.step(tau, dist)
         if check:
             check_state(meas, limit)
@@ -120,6 +135,7 @@ def _as_held(observer: Observer, plant: Plant, impulse: float) -> Observer:
     def observe(k: int, before: Any, tau: float, after: Any) -> None:
         held = plant.actuator_torque(tau)
         observer(k, before, held + impulse if k == 0 else held, after)
+
     return observe
 
 
@@ -130,7 +146,8 @@ def check_state(meas: Measurement, limit: float) -> None:
         raise SimulationError(
             f"the closed loop diverged at t={meas.time:.2f} s: tip angle "
             f"{meas.tip_angle:.3g} rad, tip deflection {meas.tip_deflection:.3g} m "
-            f"(limits {DIVERGED:g} rad, {limit:g} m)")
+            f"(limits {DIVERGED:g} rad, {limit:g} m)"
+        )
 
 
 class Recorder:
@@ -158,8 +175,7 @@ class ProgressObserver:
     """An observer calling ``progress(k + 1, total)`` after every step, with
     ``offset`` steps already done (several runs sharing one bar)."""
 
-    def __init__(self, progress: Callable[[int, int], None], total: int,
-                 offset: int = 0) -> None:
+    def __init__(self, progress: Callable[[int, int], None], total: int, offset: int = 0) -> None:
         self.progress, self.total, self.offset = progress, total, offset
 
     def __call__(self, k: int, before: Any, action: Any, after: Any) -> None:

@@ -19,8 +19,9 @@ SETTLING_BAND = 0.02
 TAIL_WINDOW = 30.0
 
 
-def cost(traj, q: float = COST_Q, r: float = COST_R,
-         output: str = "tip_angle") -> float | np.ndarray:
+def cost(
+    traj, q: float = COST_Q, r: float = COST_R, output: str = "tip_angle"
+) -> float | np.ndarray:
     """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m].
 
     ``traj`` is a :class:`Trajectory`, or anything with the same fields whose
@@ -32,8 +33,9 @@ def cost(traj, q: float = COST_Q, r: float = COST_R,
     return float(total) if np.ndim(total) == 0 else total
 
 
-def settling_time(traj: Trajectory, output: str = "tip_angle",
-                  band: float = SETTLING_BAND) -> float | None:
+def settling_time(
+    traj: Trajectory, output: str = "tip_angle", band: float = SETTLING_BAND
+) -> float | None:
     """When y entered the band for good [s]: the first grid time after the
     last sample with |y − r| > ``band`` · |r − y_0| (so it lags the last
     exit by at most one control period); 0 if y never leaves the band and

@@ -167,7 +167,8 @@ def substeps(params: Params) -> int:
     if steps < 1 or abs(ratio - steps) > 1e-9 * ratio:
         raise ParameterError(
             f"mujoco_timestep={params.mujoco_timestep!r} must divide "
-            f"control_dt={params.control_dt!r} into a whole number of steps")
+            f"control_dt={params.control_dt!r} into a whole number of steps"
+        )
     return steps
 
 
@@ -188,20 +189,25 @@ def _check_stable(model: mujoco.MjModel, params: Params, timestep: float) -> Non
             f"mujoco_timestep={timestep!r} is too large for the "
             f"stiffest mode of the {params.mujoco_model} model with "
             f"segments={params.segments} (explicit Euler needs < {limit:.3g} s); "
-            f"use a smaller mujoco_timestep, 'auto', or fewer segments")
+            f"use a smaller mujoco_timestep, 'auto', or fewer segments"
+        )
 
 
 def _check_representable(params: Params) -> None:
     if params.segments > MAX_SEGMENTS:
         raise ParameterError(
-            f"segments={params.segments!r} exceeds the MuJoCo models' limit "
-            f"of {MAX_SEGMENTS}")
+            f"segments={params.segments!r} exceeds the MuJoCo models' limit of {MAX_SEGMENTS}"
+        )
 
 
 # ----------------------------------------------------------------------
-def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
-               hub_com: float, spec: mujoco.MjSpec | None = None
-               ) -> tuple[mujoco.MjSpec, mujoco.MjsBody]:
+def _base_spec(
+    params: Params,
+    hub_inertia: float,
+    hub_mass: float,
+    hub_com: float,
+    spec: mujoco.MjSpec | None = None,
+) -> tuple[mujoco.MjSpec, mujoco.MjsBody]:
     """Spec with options, the hub body, its joint, actuator, root site and
     hub sensors.  ``hub_inertia`` [kg·m²] is about the hub axis, ``hub_mass``
     [kg] sits at x = ``hub_com`` [m] (the parts of the beam rigid with it).
@@ -216,13 +222,11 @@ def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
     opt = spec.option
     # "auto" is resolved on the compiled spec (build_spec); the modes it
     # comes from do not depend on the step
-    opt.timestep = (params.control_dt if params.mujoco_timestep == AUTO
-                    else params.mujoco_timestep)
+    opt.timestep = params.control_dt if params.mujoco_timestep == AUTO else params.mujoco_timestep
     opt.gravity = [0.0, 0.0, 0.0]
     opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     # No contacts; no silent reset on a bad acceleration, so divergence shows.
-    opt.disableflags = (mujoco.mjtDisableBit.mjDSBL_CONTACT
-                        | mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    opt.disableflags = mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_AUTORESET
     hub.explicitinertial = True
     hub.mass = max(hub_mass, 1e-6)
     hub.ipos = [hub_com, 0.0, 0.0]
@@ -231,20 +235,25 @@ def _base_spec(params: Params, hub_inertia: float, hub_mass: float,
     # 6-digit rounding of the written MJCF
     hub.inertia = [0.6 * izz, 0.6 * izz, izz]
     hub.add_joint(name="hub", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
-    hub.add_geom(name="hub", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                 size=[_HUB_RADIUS, 0.05, 0], contype=0, conaffinity=0,
-                 rgba=[0.6, 0.6, 0.7, 1])
+    hub.add_geom(
+        name="hub",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[_HUB_RADIUS, 0.05, 0],
+        contype=0,
+        conaffinity=0,
+        rgba=[0.6, 0.6, 0.7, 1],
+    )
     hub.add_site(name="root", pos=[0, 0, 0])
     _add_cameras(spec, params)
-    act = spec.add_actuator(name="hub_torque", target="hub",
-                            trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    act = spec.add_actuator(name="hub_torque", target="hub", trntype=mujoco.mjtTrn.mjTRN_JOINT)
     act.set_to_motor()
     act.gear = [1, 0, 0, 0, 0, 0]
     act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    for name, kind in (("hub_angle", mujoco.mjtSensor.mjSENS_JOINTPOS),
-                       ("hub_rate", mujoco.mjtSensor.mjSENS_JOINTVEL)):
-        spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_JOINT,
-                        objname="hub")
+    for name, kind in (
+        ("hub_angle", mujoco.mjtSensor.mjSENS_JOINTPOS),
+        ("hub_rate", mujoco.mjtSensor.mjSENS_JOINTVEL),
+    ):
+        spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname="hub")
     return spec, hub
 
 
@@ -265,8 +274,12 @@ def _add_cameras(spec: mujoco.MjSpec, params: Params) -> None:
 
 
 def _add_tip_sensor(spec: mujoco.MjSpec) -> None:
-    spec.add_sensor(name="tip_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
-                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname="tip")
+    spec.add_sensor(
+        name="tip_pos",
+        type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="tip",
+    )
 
 
 def _links_spec(p: Params) -> mujoco.MjSpec:
@@ -285,11 +298,21 @@ def _links_spec(p: Params) -> mujoco.MjSpec:
         body.ipos = [length / 2.0, 0, 0]
         iyy = mass * length**2 / 12.0
         body.inertia = [1e-3 * iyy, iyy, iyy]  # a thin rod along x
-        body.add_joint(name=f"hinge_{j}", type=mujoco.mjtJoint.mjJNT_HINGE,
-                       axis=[0, 0, 1], stiffness=[p.EI / l])
-        body.add_geom(name=f"link_{j}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                      fromto=[0, 0, 0, length, 0, 0], size=[_LINK_RADIUS, 0, 0],
-                      contype=0, conaffinity=0, rgba=[0.8, 0.5, 0.2, 1])
+        body.add_joint(
+            name=f"hinge_{j}",
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0, 0, 1],
+            stiffness=[p.EI / l],
+        )
+        body.add_geom(
+            name=f"link_{j}",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0, 0, 0, length, 0, 0],
+            size=[_LINK_RADIUS, 0, 0],
+            contype=0,
+            conaffinity=0,
+            rgba=[0.8, 0.5, 0.2, 1],
+        )
         parent, x_prev = body, x
     parent.add_site(name="tip", pos=[l / 2.0, 0, 0])
     _add_tip_sensor(spec)
@@ -300,8 +323,7 @@ def flex_points(p: Params) -> np.ndarray:
     """x coordinates [m] of the flexcomp points in the hub frame: the short
     clamped edge [−ε, 0] then the nodes ℓ, 2ℓ, …, L."""
     l = p.element_length
-    return np.concatenate([[-FLEX_ROOT_EDGE * l, 0.0],
-                           l * np.arange(1, p.segments + 1)])
+    return np.concatenate([[-FLEX_ROOT_EDGE * l, 0.0], l * np.arange(1, p.segments + 1)])
 
 
 def _flexcomp_spec(p: Params) -> mujoco.MjSpec:
@@ -377,8 +399,14 @@ def _add_scenery(spec: mujoco.MjSpec, params: Params) -> None:
     # A whole number of squares from the centre: square edges at x, y = k·FLOOR_SQUARE.
     half = FLOOR_SQUARE * math.ceil(4 * L / FLOOR_SQUARE)
     spec.worldbody.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0.0, 0.0, -FLOOR_DEPTH],
-        size=[half, half, 0.1], material="grid", contype=0, conaffinity=0)
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        pos=[0.0, 0.0, -FLOOR_DEPTH],
+        size=[half, half, 0.1],
+        material="grid",
+        contype=0,
+        conaffinity=0,
+    )
     for geom in spec.geoms:
         if geom.name == "hub":
             geom.material, geom.rgba = "decoration", [0.5, 0.5, 0.5, 1]
@@ -388,36 +416,70 @@ def _add_scenery(spec: mujoco.MjSpec, params: Params) -> None:
         flex.material, flex.rgba = "self", [0.5, 0.5, 0.5, 1]
     _visual_line(spec.body("hub"), "hub_axis", L, [1.0, 1.0, 1.0, 0.7], z=0.0, radius=0.01)
     reference = spec.worldbody.add_body(name=REFERENCE_BODY, mocap=True)
-    _visual_line(reference, "reference", REFERENCE_LENGTH * L, [0.3, 0.85, 0.35, 0.8],
-                 z=-0.06, radius=0.015)
-    reference.add_geom(name="reference_tip", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                       pos=[L, 0.0, -0.06], size=[0.07, 0, 0], rgba=[0.3, 0.85, 0.35, 0.5],
-                       contype=0, conaffinity=0, mass=0.0)
+    _visual_line(
+        reference, "reference", REFERENCE_LENGTH * L, [0.3, 0.85, 0.35, 0.8], z=-0.06, radius=0.015
+    )
+    reference.add_geom(
+        name="reference_tip",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        pos=[L, 0.0, -0.06],
+        size=[0.07, 0, 0],
+        rgba=[0.3, 0.85, 0.35, 0.5],
+        contype=0,
+        conaffinity=0,
+        mass=0.0,
+    )
 
 
-def _visual_line(body: mujoco.MjsBody, name: str, length: float, rgba: list[float],
-                 z: float, radius: float) -> None:
+def _visual_line(
+    body: mujoco.MjsBody, name: str, length: float, rgba: list[float], z: float, radius: float
+) -> None:
     """A massless, contact-free capsule from (0, 0, z) to (length, 0, z) in
     ``body``'s frame [m]."""
-    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                  fromto=[0.0, 0.0, z, length, 0.0, z], size=[radius, 0, 0], rgba=rgba,
-                  contype=0, conaffinity=0, mass=0.0)
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0.0, 0.0, z, length, 0.0, z],
+        size=[radius, 0, 0],
+        rgba=rgba,
+        contype=0,
+        conaffinity=0,
+        mass=0.0,
+    )
 
 
 def _add_materials(spec: mujoco.MjSpec) -> None:
     """dm_control's skybox, grid texture and the materials used here."""
-    spec.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.4, 0.6, 0.8],
-                     rgb2=[0.0, 0.0, 0.0], width=800, height=800,
-                     mark=mujoco.mjtMark.mjMARK_RANDOM, markrgb=[1.0, 1.0, 1.0])
-    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, rgb1=[0.1, 0.2, 0.3],
-                     rgb2=[0.2, 0.3, 0.4], width=300, height=300,
-                     mark=mujoco.mjtMark.mjMARK_EDGE, markrgb=[0.2, 0.3, 0.4])
-    grid = spec.add_material(name="grid", texuniform=True, reflectance=0.2,
-                             # one repetition per square (tests/test_suite.py
-                             # measures it on a rendered frame)
-                             texrepeat=[1.0 / FLOOR_SQUARE, 1.0 / FLOOR_SQUARE])
+    spec.add_texture(
+        name="skybox",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.4, 0.6, 0.8],
+        rgb2=[0.0, 0.0, 0.0],
+        width=800,
+        height=800,
+        mark=mujoco.mjtMark.mjMARK_RANDOM,
+        markrgb=[1.0, 1.0, 1.0],
+    )
+    spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.1, 0.2, 0.3],
+        rgb2=[0.2, 0.3, 0.4],
+        width=300,
+        height=300,
+        mark=mujoco.mjtMark.mjMARK_EDGE,
+        markrgb=[0.2, 0.3, 0.4],
+    )
+    grid = spec.add_material(
+        name="grid",
+        texuniform=True,
+        reflectance=0.2,
+        # one repetition per square (tests/test_suite.py
+        # measures it on a rendered frame)
+        texrepeat=[1.0 / FLOOR_SQUARE, 1.0 / FLOOR_SQUARE],
+    )
     grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     for name, rgba in (("self", [0.7, 0.5, 0.3, 1]), ("decoration", [0.3, 0.5, 0.7, 1])):
         spec.add_material(name=name, rgba=rgba)

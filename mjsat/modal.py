@@ -36,8 +36,9 @@ def characteristic(b: float, mu: float) -> float:
         mu: Inertia ratio J / (ρ L³) [-].
     """
     g = mu * b**3
-    return float((g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b))
-                 / (1.0 + g))
+    return float(
+        (g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b)) / (1.0 + g)
+    )
 
 
 def wavenumbers(params: Params, count: int = 4) -> np.ndarray:
@@ -71,5 +72,6 @@ def check_count(count: int, available: int | None = None) -> None:
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ParameterError(f"count={count!r} must be a positive integer")
     if available is not None and count > available:
-        raise ParameterError(f"count={count!r} exceeds the {available} flexible modes of "
-                             f"this model (raise segments)")
+        raise ParameterError(
+            f"count={count!r} exceeds the {available} flexible modes of this model (raise segments)"
+        )

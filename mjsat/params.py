@@ -84,8 +84,8 @@ class Params:
             raise ParameterError(f"rho_inf={value!r} must lie in [0, 1]")
         if self.mujoco_model not in MUJOCO_MODELS:
             raise ParameterError(
-                f"mujoco_model={self.mujoco_model!r} is not one of "
-                f"{', '.join(MUJOCO_MODELS)}")
+                f"mujoco_model={self.mujoco_model!r} is not one of {', '.join(MUJOCO_MODELS)}"
+            )
 
     # ------------------------------------------------------------------
     @property
@@ -114,8 +114,7 @@ class Params:
             name, sep, text = item.partition("=")
             name, text = name.strip(), text.strip()
             if not sep or not name or not text:
-                raise ParameterError(
-                    f"--param {item!r} is not of the form NAME=VALUE")
+                raise ParameterError(f"--param {item!r} is not of the form NAME=VALUE")
             changes[name] = _parse_value(name, text)
         return (base or cls()).replace(**changes)
 
@@ -139,8 +138,7 @@ def field_names() -> tuple[str, ...]:
 
 
 def _unknown_message(name: str) -> str:
-    return (f"unknown parameter {name!r}; valid names: "
-            f"{', '.join(field_names())}")
+    return f"unknown parameter {name!r}; valid names: {', '.join(field_names())}"
 
 
 def _parse_value(name: str, text: str) -> Any:
@@ -171,8 +169,7 @@ def _check_float(name: str, value: Any) -> None:
 
 def _check_timestep(value: Any) -> None:
     if isinstance(value, str):
-        raise ParameterError(
-            f"mujoco_timestep={value!r} must be a number > 0 or {AUTO!r}")
+        raise ParameterError(f"mujoco_timestep={value!r} must be a number > 0 or {AUTO!r}")
     _check_positive_float("mujoco_timestep", value)
 
 

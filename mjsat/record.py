@@ -66,8 +66,16 @@ EYE_DIRECTION = (0.0, -0.35, 1.0)
 #: measured on the web viewer), so the whole scene fits in a square view.
 EYE_HALF_ANGLE = 24.0
 #: One colour per run, in order (tab10), as RGB.
-PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
-           (148, 103, 189), (140, 86, 75), (227, 119, 194), (127, 127, 127))
+PALETTE = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+)
 REFERENCE_COLOR = (128, 128, 128)
 _PART = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
@@ -76,9 +84,9 @@ _PART = re.compile(r"^[A-Za-z0-9_.\-]+$")
 class _Run:
     """A trajectory with where and how it is drawn."""
 
-    root: str          # entity path, e.g. "/fe/deepc/nominal"
+    root: str  # entity path, e.g. "/fe/deepc/nominal"
     traj: Trajectory
-    label: str         # legend text, e.g. "fe/deepc"
+    label: str  # legend text, e.g. "fe/deepc"
     color: tuple[int, int, int]
 
 
@@ -86,12 +94,17 @@ def run_root(settings: dict, label: str | None = None) -> str:
     """The entity path of a run: ``/<plant>/<controller>/<scenario>``, with
     ``label`` in place of the plant when given (controller defaults to
     ``none``, scenario to ``nominal``)."""
-    parts = (label if label is not None else settings.get("plant", "plant"),
-             settings.get("controller", "none"), settings.get("scenario", "nominal"))
+    parts = (
+        label if label is not None else settings.get("plant", "plant"),
+        settings.get("controller", "none"),
+        settings.get("scenario", "nominal"),
+    )
     for part in parts:
         if not isinstance(part, str) or not _PART.match(part):
-            raise ParameterError(f"entity path part {part!r} must be a non-empty name of "
-                                 "letters, digits, '_', '-' or '.'")
+            raise ParameterError(
+                f"entity path part {part!r} must be a non-empty name of "
+                "letters, digits, '_', '-' or '.'"
+            )
     return "/" + "/".join(parts)
 
 
@@ -141,28 +154,50 @@ def _log_run(rec: rr.RecordingStream, run: _Run) -> None:
     colors = {"hub_angle": _lighter(run.color), "reference": REFERENCE_COLOR}
     for name, legend in SCALARS.items():
         path = f"{root}/{name}"
-        rec.log(path, rr.SeriesLines(colors=[colors.get(name, run.color)],
-                                     names=f"{run.label} {legend}"), static=True)
-        rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(
-            scalars=np.asarray(getattr(traj, name), dtype=np.float64)))
+        rec.log(
+            path,
+            rr.SeriesLines(colors=[colors.get(name, run.color)], names=f"{run.label} {legend}"),
+            static=True,
+        )
+        rec.send_columns(
+            path,
+            indexes=index,
+            columns=rr.Scalars.columns(scalars=np.asarray(getattr(traj, name), dtype=np.float64)),
+        )
     rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    rec.log(f"{root}/beam", rr.LineStrips3D.from_fields(
-        radii=[BEAM_RADIUS], colors=[run.color]), static=True)
+    rec.log(
+        f"{root}/beam",
+        rr.LineStrips3D.from_fields(radii=[BEAM_RADIUS], colors=[run.color]),
+        static=True,
+    )
     # A (K, n, 3) array is K strips; the default unit partition gives one
     # strip per row, i.e. per control step.
-    rec.send_columns(f"{root}/beam", indexes=index, columns=rr.LineStrips3D.columns(
-        strips=np.asarray(traj.beam_points, dtype=np.float32)))
+    rec.send_columns(
+        f"{root}/beam",
+        indexes=index,
+        columns=rr.LineStrips3D.columns(strips=np.asarray(traj.beam_points, dtype=np.float32)),
+    )
     half = 0.5 * np.asarray(traj.hub_angle, dtype=np.float64)
-    quaternion = np.zeros((K, 4))   # (x, y, z, w): a rotation about z
+    quaternion = np.zeros((K, 4))  # (x, y, z, w): a rotation about z
     quaternion[:, 2], quaternion[:, 3] = np.sin(half), np.cos(half)
-    rec.send_columns(f"{root}/hub", indexes=index,
-                     columns=rr.Transform3D.columns(quaternion=quaternion))
-    rec.log(f"{root}/hub/body", rr.Boxes3D(half_sizes=[HUB_HALF_SIZES],
-                                           colors=[_lighter(run.color, 0.6)]), static=True)
-    rec.log(f"{root}/hub/x_axis", rr.Arrows3D(vectors=[(2 * HUB_HALF_SIZES[0], 0, 0)],
-                                              colors=[run.color]), static=True)
-    rec.log(f"{root}/info", rr.TextDocument(_markdown(run), media_type=rr.MediaType.MARKDOWN),
-            static=True)
+    rec.send_columns(
+        f"{root}/hub", indexes=index, columns=rr.Transform3D.columns(quaternion=quaternion)
+    )
+    rec.log(
+        f"{root}/hub/body",
+        rr.Boxes3D(half_sizes=[HUB_HALF_SIZES], colors=[_lighter(run.color, 0.6)]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/hub/x_axis",
+        rr.Arrows3D(vectors=[(2 * HUB_HALF_SIZES[0], 0, 0)], colors=[run.color]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/info",
+        rr.TextDocument(_markdown(run), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
 
 
 def _save(path: str | os.PathLike, blueprint: rrb.Blueprint, runs: Sequence[_Run]) -> None:
@@ -170,10 +205,12 @@ def _save(path: str | os.PathLike, blueprint: rrb.Blueprint, runs: Sequence[_Run
     roots = [run.root for run in runs]
     duplicates = sorted({r for r in roots if roots.count(r) > 1})
     if duplicates:
-        raise ParameterError(f"several runs share the entity paths {duplicates}; "
-                             "give each run a distinct plant/controller/scenario")
+        raise ParameterError(
+            f"several runs share the entity paths {duplicates}; "
+            "give each run a distinct plant/controller/scenario"
+        )
     for run in runs:
-        _check(run.traj)   # before the file is opened: no half-written file
+        _check(run.traj)  # before the file is opened: no half-written file
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
     try:
         rec.save(os.fspath(path), default_blueprint=blueprint)
@@ -185,6 +222,7 @@ def _save(path: str | os.PathLike, blueprint: rrb.Blueprint, runs: Sequence[_Run
 
 
 # --- blueprints -------------------------------------------------------------
+
 
 @dataclasses.dataclass(frozen=True)
 class ViewFrame:
@@ -212,37 +250,53 @@ def view_frame(trajectories: Sequence[Trajectory]) -> ViewFrame:
         points = np.asarray(traj.beam_points, dtype=np.float64).reshape(-1, 3)
         lows.append(points.min(axis=0))
         highs.append(points.max(axis=0))
-    return ViewFrame(float(min(starts)), float(max(ends)),
-                     tuple(float(v) for v in np.min(lows, axis=0)),
-                     tuple(float(v) for v in np.max(highs, axis=0)))
+    return ViewFrame(
+        float(min(starts)),
+        float(max(ends)),
+        tuple(float(v) for v in np.min(lows, axis=0)),
+        tuple(float(v) for v in np.max(highs, axis=0)),
+    )
 
 
 def _time_axis(frame: ViewFrame) -> rrb.TimeAxis:
     """An x axis fixed on the whole run (the viewer's default follows the
     time cursor and shows only a recent window)."""
-    return rrb.TimeAxis(view_range=rrb.TimeRange(
-        start=rrb.TimeRangeBoundary.absolute(seconds=frame.start),
-        end=rrb.TimeRangeBoundary.absolute(seconds=frame.end)))
+    return rrb.TimeAxis(
+        view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=frame.start),
+            end=rrb.TimeRangeBoundary.absolute(seconds=frame.end),
+        )
+    )
 
 
-def _plots(roots: Sequence[str], names: Iterable[str], title: str, frame: ViewFrame,
-           legend: rrb.Corner2D = rrb.Corner2D.RightBottom) -> rrb.TimeSeriesView:
+def _plots(
+    roots: Sequence[str],
+    names: Iterable[str],
+    title: str,
+    frame: ViewFrame,
+    legend: rrb.Corner2D = rrb.Corner2D.RightBottom,
+) -> rrb.TimeSeriesView:
     """A time-series view overlaying ``names`` of every run in ``roots``,
     over the whole run, the legend in the ``legend`` corner (where a slew's
     curves, settled near their final value, leave room)."""
-    return rrb.TimeSeriesView(name=title, origin="/",
-                              contents=[f"{r}/{n}" for r in roots for n in names],
-                              axis_x=_time_axis(frame),
-                              plot_legend=rrb.PlotLegend(corner=legend))
+    return rrb.TimeSeriesView(
+        name=title,
+        origin="/",
+        contents=[f"{r}/{n}" for r in roots for n in names],
+        axis_x=_time_axis(frame),
+        plot_legend=rrb.PlotLegend(corner=legend),
+    )
 
 
-def _quantity_plots(roots: Sequence[str], frame: ViewFrame,
-                    prefix: str = "") -> list[rrb.TimeSeriesView]:
+def _quantity_plots(
+    roots: Sequence[str], frame: ViewFrame, prefix: str = ""
+) -> list[rrb.TimeSeriesView]:
     """Angle, torque and deflection plots overlaying the runs in ``roots``."""
-    return [_plots(roots, ("tip_angle", "hub_angle", "reference"), f"{prefix}angle [rad]",
-                   frame),
-            _plots(roots, ("torque",), f"{prefix}torque [N·m]", frame),
-            _plots(roots, ("tip_deflection",), f"{prefix}tip deflection [m]", frame)]
+    return [
+        _plots(roots, ("tip_angle", "hub_angle", "reference"), f"{prefix}angle [rad]", frame),
+        _plots(roots, ("torque",), f"{prefix}torque [N·m]", frame),
+        _plots(roots, ("tip_deflection",), f"{prefix}tip deflection [m]", frame),
+    ]
 
 
 def _eye(frame: ViewFrame) -> rrb.EyeControls3D:
@@ -256,17 +310,23 @@ def _eye(frame: ViewFrame) -> rrb.EyeControls3D:
     center = 0.5 * (low + high)
     distance = 0.5 * float(np.linalg.norm(high - low)) / np.tan(np.radians(EYE_HALF_ANGLE))
     direction = np.asarray(EYE_DIRECTION) / np.linalg.norm(EYE_DIRECTION)
-    return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=center + distance * direction,
-                             look_target=center, eye_up=(0.0, 0.0, 1.0))
+    return rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=center + distance * direction,
+        look_target=center,
+        eye_up=(0.0, 0.0, 1.0),
+    )
 
 
 def _beam_view(root: str, frame: ViewFrame, name: str | None = None) -> rrb.Spatial3DView:
     """The hub and appendage of one run, over a 1 m grid in the plane of motion."""
-    return rrb.Spatial3DView(name=name or f"{root.strip('/')} appendage", origin=root,
-                             contents=[f"{root}/beam", f"{root}/hub/**"],
-                             eye_controls=_eye(frame),
-                             line_grid=rrb.LineGrid3D(visible=True, spacing=GRID_SPACING,
-                                                       color=GRID_COLOR))
+    return rrb.Spatial3DView(
+        name=name or f"{root.strip('/')} appendage",
+        origin=root,
+        contents=[f"{root}/beam", f"{root}/hub/**"],
+        eye_controls=_eye(frame),
+        line_grid=rrb.LineGrid3D(visible=True, spacing=GRID_SPACING, color=GRID_COLOR),
+    )
 
 
 def run_blueprint(root: str, frame: ViewFrame) -> rrb.Blueprint:
@@ -274,11 +334,15 @@ def run_blueprint(root: str, frame: ViewFrame) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*_quantity_plots([root], frame)),
-            rrb.Vertical(_beam_view(root, frame),
-                         rrb.TextDocumentView(name="info", origin=f"{root}/info"),
-                         row_shares=[2, 1]),
-            column_shares=[3, 2]),
-        collapse_panels=True)
+            rrb.Vertical(
+                _beam_view(root, frame),
+                rrb.TextDocumentView(name="info", origin=f"{root}/info"),
+                row_shares=[2, 1],
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
 
 
 def validate_blueprint(roots: Sequence[str], frame: ViewFrame) -> rrb.Blueprint:
@@ -286,14 +350,24 @@ def validate_blueprint(roots: Sequence[str], frame: ViewFrame) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Vertical(
             # Free responses fill the bottom right: the legends go top left.
-            rrb.Grid(*(_plots(roots, (name,), SCALARS[name], frame, rrb.Corner2D.LeftTop)
-                       for name in ("hub_angle", "tip_deflection", "tip_angle", "torque")),
-                     grid_columns=2),
+            rrb.Grid(
+                *(
+                    _plots(roots, (name,), SCALARS[name], frame, rrb.Corner2D.LeftTop)
+                    for name in ("hub_angle", "tip_deflection", "tip_angle", "torque")
+                ),
+                grid_columns=2,
+            ),
             rrb.Horizontal(*(_beam_view(r, frame) for r in roots)),
-            rrb.Horizontal(*(rrb.TextDocumentView(name=f"{r.strip('/')} info",
-                                                  origin=f"{r}/info") for r in roots)),
-            row_shares=[3, 2, 1]),
-        collapse_panels=True)
+            rrb.Horizontal(
+                *(
+                    rrb.TextDocumentView(name=f"{r.strip('/')} info", origin=f"{r}/info")
+                    for r in roots
+                )
+            ),
+            row_shares=[3, 2, 1],
+        ),
+        collapse_panels=True,
+    )
 
 
 def _table_cell(plant: str, controller: str, root: str, frame: ViewFrame) -> rrb.Horizontal:
@@ -302,9 +376,12 @@ def _table_cell(plant: str, controller: str, root: str, frame: ViewFrame) -> rrb
     return rrb.Horizontal(
         rrb.Vertical(
             _plots([root], ("tip_angle", "reference"), f"{plant}/{controller} angle", frame),
-            _plots([root], ("torque",), f"{plant}/{controller} torque", frame)),
+            _plots([root], ("torque",), f"{plant}/{controller} torque", frame),
+        ),
         _beam_view(root, frame, f"{plant}/{controller} appendage"),
-        column_shares=[3, 2], name=f"{plant}/{controller}")
+        column_shares=[3, 2],
+        name=f"{plant}/{controller}",
+    )
 
 
 def table_blueprint(runs: Sequence[tuple[str, str, str]], frame: ViewFrame) -> rrb.Blueprint:
@@ -321,24 +398,37 @@ def table_blueprint(runs: Sequence[tuple[str, str, str]], frame: ViewFrame) -> r
             for controller in controllers:
                 root = f"/{plant}/{controller}/{scenario}"
                 if (plant, controller, scenario) not in runs:
-                    cells.append(rrb.TextDocumentView(name=f"{plant}/{controller}: no run",
-                                                      origin=f"{root}/info"))
+                    cells.append(
+                        rrb.TextDocumentView(
+                            name=f"{plant}/{controller}: no run", origin=f"{root}/info"
+                        )
+                    )
                     continue
                 cells.append(_table_cell(plant, controller, root, frame))
         overlays = []
         for plant in plants:
-            roots = [f"/{plant}/{c}/{scenario}" for c in controllers
-                     if (plant, c, scenario) in runs]
-            overlays.append(rrb.Vertical(*_quantity_plots(roots, frame, prefix=f"{plant}: "),
-                                         name=f"{plant}: {' vs '.join(controllers)}"))
-        tabs.append(rrb.Vertical(
-            rrb.Grid(*cells, grid_columns=len(controllers), name="plant × controller"),
-            rrb.Horizontal(*overlays, name="overlays per plant"),
-            row_shares=[3, 2], name=scenario))
+            roots = [
+                f"/{plant}/{c}/{scenario}" for c in controllers if (plant, c, scenario) in runs
+            ]
+            overlays.append(
+                rrb.Vertical(
+                    *_quantity_plots(roots, frame, prefix=f"{plant}: "),
+                    name=f"{plant}: {' vs '.join(controllers)}",
+                )
+            )
+        tabs.append(
+            rrb.Vertical(
+                rrb.Grid(*cells, grid_columns=len(controllers), name="plant × controller"),
+                rrb.Horizontal(*overlays, name="overlays per plant"),
+                row_shares=[3, 2],
+                name=scenario,
+            )
+        )
     return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
 
 
 # --- public entry points ----------------------------------------------------
+
 
 def record_run(traj: Trajectory, path: str | os.PathLike) -> None:
     """Write one run to the rerun file ``path`` (``.rrd``) with the ``run``
@@ -355,10 +445,15 @@ def record_validation(trajectories: dict[str, Trajectory], path: str | os.PathLi
     overlaid in the same plots, side by side in 3D."""
     if not trajectories:
         raise ParameterError("record_validation needs at least one trajectory")
-    runs = [_Run(run_root(traj.settings, label), traj, label, PALETTE[i % len(PALETTE)])
-            for i, (label, traj) in enumerate(trajectories.items())]
-    _save(path, validate_blueprint([run.root for run in runs],
-                                   view_frame([run.traj for run in runs])), runs)
+    runs = [
+        _Run(run_root(traj.settings, label), traj, label, PALETTE[i % len(PALETTE)])
+        for i, (label, traj) in enumerate(trajectories.items())
+    ]
+    _save(
+        path,
+        validate_blueprint([run.root for run in runs], view_frame([run.traj for run in runs])),
+        runs,
+    )
 
 
 def record_table(trajectories: list[Trajectory], path: str | os.PathLike) -> None:
@@ -373,11 +468,18 @@ def record_table(trajectories: list[Trajectory], path: str | os.PathLike) -> Non
     for traj in trajectories:
         missing = [k for k in ("plant", "controller", "scenario") if k not in traj.settings]
         if missing:
-            raise ParameterError(f"table trajectory settings lack {missing}: "
-                                 f"{sorted(traj.settings)}")
+            raise ParameterError(
+                f"table trajectory settings lack {missing}: {sorted(traj.settings)}"
+            )
         keys.append(tuple(traj.settings[k] for k in ("plant", "controller", "scenario")))
     controllers = list(dict.fromkeys(c for _, c, _ in keys))
-    runs = [_Run(run_root(traj.settings), traj, f"{plant}/{controller}",
-                 PALETTE[controllers.index(controller) % len(PALETTE)])
-            for traj, (plant, controller, _) in zip(trajectories, keys)]
+    runs = [
+        _Run(
+            run_root(traj.settings),
+            traj,
+            f"{plant}/{controller}",
+            PALETTE[controllers.index(controller) % len(PALETTE)],
+        )
+        for traj, (plant, controller, _) in zip(trajectories, keys)
+    ]
     _save(path, table_blueprint(keys, view_frame(trajectories)), runs)

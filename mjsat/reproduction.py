@@ -35,14 +35,24 @@ def cell(spec: RunSpec) -> dict[str, Any]:
     try:
         result = experiment.run(spec)
     except SimulationError as exc:
-        return {"cost": None, "settling_time": None, "hub_settling_time": None,
-                "diverged": str(exc)}
+        return {
+            "cost": None,
+            "settling_time": None,
+            "hub_settling_time": None,
+            "diverged": str(exc),
+        }
     s = metrics.summary(on_paper_grid(result.trajectory))
-    out = {"cost": s["cost"], "settling_time": s["settling_time"],
-           "hub_settling_time": s["hub_settling_time"], "max_torque": s["max_torque"]}
+    out = {
+        "cost": s["cost"],
+        "settling_time": s["settling_time"],
+        "hub_settling_time": s["hub_settling_time"],
+        "max_torque": s["max_torque"],
+    }
     if spec.controller == "deepc":
-        out.update(sample_period=result.diagnostics["sample_period"],
-                   r_kept=result.diagnostics["rank_kept"])
+        out.update(
+            sample_period=result.diagnostics["sample_period"],
+            r_kept=result.diagnostics["rank_kept"],
+        )
     return out
 
 
@@ -52,12 +62,17 @@ def on_paper_grid(traj: Trajectory, dt: float = PAPER_GRID) -> Trajectory:
     ratio = dt / traj.params.control_dt
     step = int(round(ratio))
     if step < 1 or abs(ratio - step) > 1e-9 * ratio:
-        raise ParameterError(f"the {dt} s cost grid is not a whole multiple of "
-                             f"control_dt={traj.params.control_dt!r} s")
+        raise ParameterError(
+            f"the {dt} s cost grid is not a whole multiple of "
+            f"control_dt={traj.params.control_dt!r} s"
+        )
     if step == 1:
         return traj
-    fields = {f.name: getattr(traj, f.name)[::step] for f in dataclasses.fields(traj)
-              if isinstance(getattr(traj, f.name), np.ndarray)}
+    fields = {
+        f.name: getattr(traj, f.name)[::step]
+        for f in dataclasses.fields(traj)
+        if isinstance(getattr(traj, f.name), np.ndarray)
+    }
     return dataclasses.replace(traj, **fields)
 
 
@@ -69,33 +84,75 @@ def study_specs(name: str, plants: Sequence[str] = ("fe", "mujoco")) -> list[tup
         for plant in plants:
             for scenario in ("nominal", "uncertainty"):
                 for curvature in ("sensor", "hub_balance", "difference", "none"):
-                    runs.append(({"plant": plant, "scenario": scenario, "curvature": curvature,
-                                  "control_dt": 0.05},
-                                 make_spec(plant=plant, controller="lyapunov", scenario=scenario,
-                                           **{"config.curvature": curvature})))
-                runs.append(({"plant": plant, "scenario": scenario, "curvature": "sensor",
-                              "control_dt": 0.01},
-                             make_spec(plant=plant, controller="lyapunov", scenario=scenario,
-                                       control_dt=0.01, duration=600.0,
-                                       **{"config.curvature": "sensor"})))
+                    runs.append(
+                        (
+                            {
+                                "plant": plant,
+                                "scenario": scenario,
+                                "curvature": curvature,
+                                "control_dt": 0.05,
+                            },
+                            make_spec(
+                                plant=plant,
+                                controller="lyapunov",
+                                scenario=scenario,
+                                **{"config.curvature": curvature},
+                            ),
+                        )
+                    )
+                runs.append(
+                    (
+                        {
+                            "plant": plant,
+                            "scenario": scenario,
+                            "curvature": "sensor",
+                            "control_dt": 0.01,
+                        },
+                        make_spec(
+                            plant=plant,
+                            controller="lyapunov",
+                            scenario=scenario,
+                            control_dt=0.01,
+                            duration=600.0,
+                            **{"config.curvature": "sensor"},
+                        ),
+                    )
+                )
     elif name == "deepc-period":
         for period in (0.05, 0.1, 0.25, 0.5, "auto", 1.0):
             for start in ("paper", "rest"):
-                runs.append(({"plant": "fe", "sample_period_option": period, "start": start},
-                              make_spec(controller="deepc", **{"config.sample_period": period,
-                                                               "config.start": start})))
+                runs.append(
+                    (
+                        {"plant": "fe", "sample_period_option": period, "start": start},
+                        make_spec(
+                            controller="deepc",
+                            **{"config.sample_period": period, "config.start": start},
+                        ),
+                    )
+                )
     elif name == "deepc-rank":
         for rank in ("full", "turning", 60, 45):
             for scenario in ("nominal", "noise"):
-                runs.append(({"plant": "fe", "rank": rank, "scenario": scenario},
-                             make_spec(controller="deepc", scenario=scenario,
-                                       **{"config.rank": rank})))
+                runs.append(
+                    (
+                        {"plant": "fe", "rank": rank, "scenario": scenario},
+                        make_spec(controller="deepc", scenario=scenario, **{"config.rank": rank}),
+                    )
+                )
     else:
         for plant in plants:
             for source in ("own", "nominal"):
-                runs.append(({"plant": plant, "data_from": source},
-                             make_spec(plant=plant, controller="deepc", scenario="uncertainty",
-                                       **{"data.source": source})))
+                runs.append(
+                    (
+                        {"plant": plant, "data_from": source},
+                        make_spec(
+                            plant=plant,
+                            controller="deepc",
+                            scenario="uncertainty",
+                            **{"data.source": source},
+                        ),
+                    )
+                )
     return runs
 
 
@@ -108,8 +165,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m mjsat.reproduction NAME [PLANTS]``: one JSON row per run."""
     args = list(sys.argv[1:] if argv is None else argv)
     if not args:
-        print(f"usage: python -m mjsat.reproduction {{{','.join(STUDIES)}}} [fe,mujoco]",
-              file=sys.stderr)
+        print(
+            f"usage: python -m mjsat.reproduction {{{','.join(STUDIES)}}} [fe,mujoco]",
+            file=sys.stderr,
+        )
         return 2
     plants = args[1].split(",") if len(args) > 1 else ("fe", "mujoco")
     for row in study(args[0], plants):

@@ -61,8 +61,14 @@ NOISE_BEAM_LOAD = 0.01
 #: Measurement noise of the sensor_noise scenario: std of the white error on
 #: each measured signal, in its units ([rad], [rad/s], [m], [rad], [1/m],
 #: [1/(m·s)]); 1 % of its peak in the nominal Lyapunov slew.
-SENSOR_NOISE = {"hub_angle": 1e-3, "hub_rate": 5e-5, "tip_deflection": 5e-4,
-                "tip_angle": 1e-3, "root_curvature": 8e-5, "root_curvature_rate": 4e-5}
+SENSOR_NOISE = {
+    "hub_angle": 1e-3,
+    "hub_rate": 5e-5,
+    "tip_deflection": 5e-4,
+    "tip_angle": 1e-3,
+    "root_curvature": 8e-5,
+    "root_curvature_rate": 4e-5,
+}
 #: Factor on ρ and J of the plant in the uncertainty scenario [-].
 UNCERTAINTY_FACTOR = 2.0
 
@@ -105,8 +111,9 @@ def check_scenario(name: str) -> str:
     return name
 
 
-def make_scenario(name: str, params: Params | None = None,
-                  torque_limit: float | None = None) -> Scenario:
+def make_scenario(
+    name: str, params: Params | None = None, torque_limit: float | None = None
+) -> Scenario:
     """The scenario ``name`` around the nominal ``params`` (default: the
     paper's); ``torque_limit`` [N·m], if given, is the actuator's limit
     instead of the scenario's."""
@@ -114,18 +121,28 @@ def make_scenario(name: str, params: Params | None = None,
     nominal = params or Params()
     plant = nominal
     if name == "uncertainty":
-        plant = nominal.replace(rho=UNCERTAINTY_FACTOR * nominal.rho,
-                                J=UNCERTAINTY_FACTOR * nominal.J)
+        plant = nominal.replace(
+            rho=UNCERTAINTY_FACTOR * nominal.rho, J=UNCERTAINTY_FACTOR * nominal.J
+        )
     if torque_limit is None and name == "saturation":
         torque_limit = SATURATION_LIMIT
-    return Scenario(name, plant, nominal, noisy=name == "noise",
-                    torque_limit=check_torque_limit(torque_limit),
-                    sensed=name == "sensor_noise")
+    return Scenario(
+        name,
+        plant,
+        nominal,
+        noisy=name == "noise",
+        torque_limit=check_torque_limit(torque_limit),
+        sensed=name == "sensor_noise",
+    )
 
 
-def process_noise(steps: int, seed: int, stream: int = STREAM_RUN_NOISE,
-                  hub_torque: float = NOISE_HUB_TORQUE,
-                  beam_load: float = NOISE_BEAM_LOAD) -> np.ndarray:
+def process_noise(
+    steps: int,
+    seed: int,
+    stream: int = STREAM_RUN_NOISE,
+    hub_torque: float = NOISE_HUB_TORQUE,
+    beam_load: float = NOISE_BEAM_LOAD,
+) -> np.ndarray:
     """(steps, 2) disturbances (hub torque [N·m], beam load [N/m]) of the
     noise model, from ``numpy.random.default_rng([seed, stream])``."""
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
@@ -147,9 +164,9 @@ def sensor_noise(steps: int, seed: int, stream: int = STREAM_RUN_SENSOR) -> np.n
         raise ParameterError(f"seed={seed!r} must be an integer >= 0")
     rng = np.random.default_rng([int(seed), int(stream)])
     return rng.standard_normal((steps, len(SENSED))) * np.array(
-        [SENSOR_NOISE[name] for name in SENSED])
+        [SENSOR_NOISE[name] for name in SENSED]
+    )
 
 
 #: The measured signals, in the column order of :func:`sensor_noise`.
 SENSED = tuple(SENSOR_NOISE)
-

@@ -20,8 +20,10 @@ from mjsat.scenarios import SENSED
 def sensed(measurement: Measurement, errors: np.ndarray) -> Measurement:
     """``measurement`` with ``errors`` (one per signal of
     :data:`mjsat.scenarios.SENSED`, in its units) added."""
-    return dataclasses.replace(measurement, **{
-        name: getattr(measurement, name) + float(error) for name, error in zip(SENSED, errors)})
+    return dataclasses.replace(
+        measurement,
+        **{name: getattr(measurement, name) + float(error) for name, error in zip(SENSED, errors)},
+    )
 
 
 class NoisySensors(Controller):
@@ -37,8 +39,9 @@ class NoisySensors(Controller):
     def __init__(self, controller: Controller, errors: np.ndarray) -> None:
         errors = np.asarray(errors, dtype=float)
         if errors.ndim != 2 or errors.shape[1] != len(SENSED):
-            raise ParameterError(f"sensor errors of shape {errors.shape} must be (K, "
-                                 f"{len(SENSED)})")
+            raise ParameterError(
+                f"sensor errors of shape {errors.shape} must be (K, {len(SENSED)})"
+            )
         self.controller, self.errors = controller, errors
         self.name = controller.name
         self._k = 0
@@ -49,8 +52,9 @@ class NoisySensors(Controller):
 
     def __call__(self, measurement: Measurement, reference: float) -> float:
         if self._k >= len(self.errors):
-            raise ParameterError(f"sensor errors hold {len(self.errors)} steps; step "
-                                 f"{self._k} asked for one more")
+            raise ParameterError(
+                f"sensor errors hold {len(self.errors)} steps; step {self._k} asked for one more"
+            )
         errors = self.errors[self._k]
         self._k += 1
         return self.controller(sensed(measurement, errors), reference)

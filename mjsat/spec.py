@@ -48,8 +48,9 @@ MAX_STEPS = 1_000_000
 
 
 # -- value checks ------------------------------------------------------------
-def _number(owner: str, name: str, value: Any, *, positive: bool = False,
-            nonnegative: bool = False) -> float:
+def _number(
+    owner: str, name: str, value: Any, *, positive: bool = False, nonnegative: bool = False
+) -> float:
     """``value`` as a finite float (0.0 for −0.0), or a ParameterError."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ParameterError(f"{owner}{name}={value!r} must be a finite number")
@@ -136,8 +137,7 @@ class PDConfig(_Config):
 
     def __post_init__(self) -> None:
         for name in ("kp", "kd"):
-            object.__setattr__(self, name, _number("PD ", name, getattr(self, name),
-                                                   positive=True))
+            object.__setattr__(self, name, _number("PD ", name, getattr(self, name), positive=True))
         check_choice("PD output", self.output, ERROR_DEFINITIONS)
 
 
@@ -162,8 +162,9 @@ class LyapunovConfig(_Config):
 
     def __post_init__(self) -> None:
         for name in ("a1", "a2", "k1", "k2"):
-            object.__setattr__(self, name, _number("Lyapunov gain ", name, getattr(self, name),
-                                                   positive=True))
+            object.__setattr__(
+                self, name, _number("Lyapunov gain ", name, getattr(self, name), positive=True)
+            )
         check_choice("curvature source", self.curvature, CURVATURE_SOURCES)
         check_choice("error definition", self.error, ERROR_DEFINITIONS)
 
@@ -206,8 +207,7 @@ class DeePCConfig(_Config):
         for name in ("t_ini", "horizon"):
             set_(self, name, _integer("DeePC ", name, getattr(self, name), 1))
         for name in ("q", "r", "lambda_g", "lambda_y"):
-            set_(self, name, _number("DeePC weight ", name, getattr(self, name),
-                                     nonnegative=True))
+            set_(self, name, _number("DeePC weight ", name, getattr(self, name), nonnegative=True))
         if isinstance(self.rank, str) and self.rank not in RANK_CHOICES:
             raise choice_error("DeePC rank", self.rank, RANK_CHOICES + ("an integer r",))
         if isinstance(self.rank, str):
@@ -215,24 +215,31 @@ class DeePCConfig(_Config):
         else:
             set_(self, "rank", _integer("DeePC ", "rank", self.rank, 1))
         if self.sample_period != "auto":
-            set_(self, "sample_period", _number("DeePC ", "sample_period",
-                                                self.sample_period, positive=True))
+            set_(
+                self,
+                "sample_period",
+                _number("DeePC ", "sample_period", self.sample_period, positive=True),
+            )
         check_choice("DeePC start", self.start, START_CHOICES)
         check_choice("DeePC solver", self.solver, SOLVER_CHOICES)
         if self.torque_bounds is not None:
             bounds = _pair("DeePC ", "torque_bounds", self.torque_bounds)
             if not bounds[0] < bounds[1]:
-                raise ParameterError(f"DeePC torque_bounds={list(bounds)!r} must satisfy "
-                                     "min < max")
+                raise ParameterError(f"DeePC torque_bounds={list(bounds)!r} must satisfy min < max")
             set_(self, "torque_bounds", bounds)
             if self.solver == "linear":
                 raise ParameterError(
                     "DeePC solver='linear' solves the problem without inequalities; "
-                    f"torque_bounds={list(self.torque_bounds)!r} need 'auto' or 'osqp'")
+                    f"torque_bounds={list(self.torque_bounds)!r} need 'auto' or 'osqp'"
+                )
 
 
-CONFIGS: dict[str, type[_Config]] = {"none": NoneConfig, "pd": PDConfig,
-                                     "lyapunov": LyapunovConfig, "deepc": DeePCConfig}
+CONFIGS: dict[str, type[_Config]] = {
+    "none": NoneConfig,
+    "pd": PDConfig,
+    "lyapunov": LyapunovConfig,
+    "deepc": DeePCConfig,
+}
 
 #: Each preset's departures from the configs' defaults (the paper's values).
 _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
@@ -362,8 +369,9 @@ class RunSpec(_Config):
         elif isinstance(self.config, Mapping):
             set_(self, "config", kind.from_dict(self.config))
         elif type(self.config) is not kind:
-            raise ParameterError(f"config {self.config!r} is not a {kind.__name__} "
-                                 f"(controller {self.controller!r})")
+            raise ParameterError(
+                f"config {self.config!r} is not a {kind.__name__} (controller {self.controller!r})"
+            )
         if isinstance(self.data, Mapping):
             set_(self, "data", DataSpec.from_dict(self.data))
         elif not isinstance(self.data, DataSpec):
@@ -377,8 +385,9 @@ class RunSpec(_Config):
         set_(self, "duration", _number("", "duration", self.duration, positive=True))
         set_(self, "seed", _integer("", "seed", self.seed, 0))
         if self.torque_limit is not None:
-            set_(self, "torque_limit", _number("", "torque_limit", self.torque_limit,
-                                               positive=True))
+            set_(
+                self, "torque_limit", _number("", "torque_limit", self.torque_limit, positive=True)
+            )
         steps_for(self.duration, self.params.control_dt)
 
     @property
@@ -432,24 +441,29 @@ class RunSpec(_Config):
         controller and preset (config and params flattened), for display."""
         base = RunSpec(controller=self.controller, preset=self.preset).to_dict()
         mine = self.to_dict()
-        out = {k: v for k, v in mine.items() if k not in ("config", "data", "params")
-               and v != base[k]}
+        out = {
+            k: v for k, v in mine.items() if k not in ("config", "data", "params") and v != base[k]
+        }
         for table in ("config", "data", "params"):
-            out.update({f"{table}.{k}": v for k, v in mine[table].items()
-                        if v != base[table][k]})
+            out.update({f"{table}.{k}": v for k, v in mine[table].items() if v != base[table][k]})
         return out
 
 
 def steps_for(duration: float, control_dt: float) -> int:
     """Number of control steps in ``duration`` [s] (>= 1); a ParameterError
     unless ``duration`` is finite, positive and at most MAX_STEPS steps."""
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
-            or not math.isfinite(duration) or duration <= 0:
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, (int, float))
+        or not math.isfinite(duration)
+        or duration <= 0
+    ):
         raise ParameterError(f"duration={duration!r} must be a finite number > 0 (seconds)")
     steps = max(1, int(round(duration / control_dt)))
     if steps > MAX_STEPS:
-        raise ParameterError(f"duration={duration!r} s is {steps} control steps; at most "
-                             f"{MAX_STEPS} are allowed")
+        raise ParameterError(
+            f"duration={duration!r} s is {steps} control steps; at most {MAX_STEPS} are allowed"
+        )
     return steps
 
 
@@ -504,16 +518,22 @@ def make_spec(base: RunSpec | None = None, **fields: Any) -> RunSpec:
     else:
         config = base.config
     if tables["config"]:
-        config = CONFIGS[check_choice("controller", controller, CONTROLLERS)]. \
-            from_dict({**_as_dict(config), **tables["config"]})
+        config = CONFIGS[check_choice("controller", controller, CONTROLLERS)].from_dict(
+            {**_as_dict(config), **tables["config"]}
+        )
     data = top.pop("data", base.data)
     if tables["data"]:
         data = DataSpec.from_dict({**_as_dict(data), **tables["data"]})
     params = top.pop("params", base.params)
     if tables["params"]:
         params = Params.from_dict({**_as_dict(params), **tables["params"]})
-    merged = {**{f: getattr(base, f) for f in own}, **top,
-              "config": config, "data": data, "params": params}
+    merged = {
+        **{f: getattr(base, f) for f in own},
+        **top,
+        "config": config,
+        "data": data,
+        "params": params,
+    }
     return RunSpec(**merged)
 
 

@@ -33,9 +33,12 @@ PAPER = {
 }
 
 
-def table_specs(plants: Sequence[str], base: RunSpec | None = None,
-                scenarios: Sequence[str] = PAPER_SCENARIOS,
-                configs: dict[str, dict] | None = None) -> list[RunSpec]:
+def table_specs(
+    plants: Sequence[str],
+    base: RunSpec | None = None,
+    scenarios: Sequence[str] = PAPER_SCENARIOS,
+    configs: dict[str, dict] | None = None,
+) -> list[RunSpec]:
     """The RunSpecs of the table's cells: plant × controller × scenario.
 
     Args:
@@ -57,16 +60,29 @@ def table_specs(plants: Sequence[str], base: RunSpec | None = None,
             raise ParameterError(f"{label}s {','.join(names)!r} name a {label} twice")
     base = base or RunSpec()
     configs = configs or {}
-    return [make_spec(base, plant=p, controller=c, scenario=s,
-                      **({"config": configs[c]} if c in configs else {}))
-            for p in plants for c in TABLE_CONTROLLERS for s in scenarios]
+    return [
+        make_spec(
+            base,
+            plant=p,
+            controller=c,
+            scenario=s,
+            **({"config": configs[c]} if c in configs else {}),
+        )
+        for p in plants
+        for c in TABLE_CONTROLLERS
+        for s in scenarios
+    ]
 
 
-def table(plants: Sequence[str], base: RunSpec | None = None,
-          scenarios: Sequence[str] = PAPER_SCENARIOS, configs: dict[str, dict] | None = None,
-          rerun: str | None = None,
-          progress: Callable[[int, int], None] | None = None,
-          workers: int | None = None) -> dict:
+def table(
+    plants: Sequence[str],
+    base: RunSpec | None = None,
+    scenarios: Sequence[str] = PAPER_SCENARIOS,
+    configs: dict[str, dict] | None = None,
+    rerun: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    workers: int | None = None,
+) -> dict:
     """Run every cell of Table I on each plant in ``plants``.
 
     Args:
@@ -96,19 +112,28 @@ def table(plants: Sequence[str], base: RunSpec | None = None,
         rows.append(_row(outcome))
     if rerun:
         from mjsat import record
+
         record.record_table(trajectories, rerun)
     params = base.params
     if "mujoco" in plants:  # record the physics step "auto" gave
         params = mjcf.resolve_timestep(params)
-    return {"rows": rows, "seed": base.seed, "preset": base.preset, "duration": base.duration,
-            "reference": base.reference, "params": params.to_dict()}
+    return {
+        "rows": rows,
+        "seed": base.seed,
+        "preset": base.preset,
+        "duration": base.duration,
+        "reference": base.reference,
+        "params": params.to_dict(),
+    }
 
 
-def _run_cells(specs: list[RunSpec], progress: Callable[[int, int], None] | None,
-               workers: int | None) -> list:
+def _run_cells(
+    specs: list[RunSpec], progress: Callable[[int, int], None] | None, workers: int | None
+) -> list:
     """Each cell's RunResult, or the SimulationError it ended in, in the
     order of ``specs``; the longest cells (DeePC on MuJoCo: its data) start
     first."""
+
     def cell(spec: RunSpec):
         try:
             return experiment.run(spec, progress=progress)
@@ -118,8 +143,10 @@ def _run_cells(specs: list[RunSpec], progress: Callable[[int, int], None] | None
     workers = workers or min(WORKERS, os.cpu_count() or 1)
     if workers <= 1:
         return [cell(spec) for spec in specs]
-    order = sorted(range(len(specs)), key=lambda i: (specs[i].plant != "mujoco",
-                                                     specs[i].controller != "deepc"))
+    order = sorted(
+        range(len(specs)),
+        key=lambda i: (specs[i].plant != "mujoco", specs[i].controller != "deepc"),
+    )
     with concurrent.futures.ThreadPoolExecutor(workers) as pool:
         futures = {i: pool.submit(cell, specs[i]) for i in order}
         return [futures[i].result() for i in range(len(specs))]
@@ -146,13 +173,20 @@ def _paper(spec: RunSpec) -> tuple[float | None, float | None]:
 def _row(result: experiment.RunResult) -> dict:
     spec, summary = result.spec, result.metrics
     paper_cost, paper_settling = _paper(spec)
-    row = {"plant": spec.plant, "controller": spec.controller, "scenario": spec.scenario,
-           "cost": summary["cost"], "settling_time": summary["settling_time"],
-           "paper_cost": paper_cost, "paper_settling_time": paper_settling,
-           "cost_ratio": None if paper_cost is None else summary["cost"] / paper_cost,
-           "hub_settling_time": summary["hub_settling_time"],
-           "overshoot": summary["overshoot"], "max_torque": summary["max_torque"],
-           "max_tip_deflection": summary["max_tip_deflection"]}
+    row = {
+        "plant": spec.plant,
+        "controller": spec.controller,
+        "scenario": spec.scenario,
+        "cost": summary["cost"],
+        "settling_time": summary["settling_time"],
+        "paper_cost": paper_cost,
+        "paper_settling_time": paper_settling,
+        "cost_ratio": None if paper_cost is None else summary["cost"] / paper_cost,
+        "hub_settling_time": summary["hub_settling_time"],
+        "overshoot": summary["overshoot"],
+        "max_torque": summary["max_torque"],
+        "max_tip_deflection": summary["max_tip_deflection"],
+    }
     if "solver_failures" in result.diagnostics:
         row["solver_failures"] = result.diagnostics["solver_failures"]
     row["key"] = spec.key
@@ -161,11 +195,22 @@ def _row(result: experiment.RunResult) -> dict:
 
 def _diverged_row(spec: RunSpec, message: str) -> dict:
     paper_cost, paper_settling = _paper(spec)
-    return {"plant": spec.plant, "controller": spec.controller, "scenario": spec.scenario,
-            "cost": None, "settling_time": None, "paper_cost": paper_cost,
-            "paper_settling_time": paper_settling, "cost_ratio": None,
-            "hub_settling_time": None, "overshoot": None, "max_torque": None,
-            "max_tip_deflection": None, "diverged": message, "key": spec.key}
+    return {
+        "plant": spec.plant,
+        "controller": spec.controller,
+        "scenario": spec.scenario,
+        "cost": None,
+        "settling_time": None,
+        "paper_cost": paper_cost,
+        "paper_settling_time": paper_settling,
+        "cost_ratio": None,
+        "hub_settling_time": None,
+        "overshoot": None,
+        "max_torque": None,
+        "max_tip_deflection": None,
+        "diverged": message,
+        "key": spec.key,
+    }
 
 
 def _fmt(value: float | None, spec: str, missing: str = "never") -> str:
@@ -179,16 +224,23 @@ def _fmt(value: float | None, spec: str, missing: str = "never") -> str:
 
 def format_table(result: dict) -> str:
     """The table as text: our cost and settling time beside the paper's."""
-    head = (f"{'plant':<7}{'controller':<11}{'scenario':<12}{'cost':>10}{'paper':>8}"
-            f"{'ratio':>9}{'settle[s]':>11}{'paper':>7}{'hub[s]':>8}{'max|tau|':>11}")
-    lines = [f"Table I (preset {result.get('preset')}, seed {result.get('seed')}, "
-             f"{result.get('duration')} s, reference {result.get('reference')} rad)",
-             head, "-" * len(head)]
+    head = (
+        f"{'plant':<7}{'controller':<11}{'scenario':<12}{'cost':>10}{'paper':>8}"
+        f"{'ratio':>9}{'settle[s]':>11}{'paper':>7}{'hub[s]':>8}{'max|tau|':>11}"
+    )
+    lines = [
+        f"Table I (preset {result.get('preset')}, seed {result.get('seed')}, "
+        f"{result.get('duration')} s, reference {result.get('reference')} rad)",
+        head,
+        "-" * len(head),
+    ]
     for r in result["rows"]:
         if r.get("diverged"):
-            lines.append(f"{r['plant']:<7}{r['controller']:<11}{r['scenario']:<12}"
-                         f"{'diverged':>10}{_fmt(r['paper_cost'], '.0f', '-'):>8}"
-                         f"   ({r['diverged']})")
+            lines.append(
+                f"{r['plant']:<7}{r['controller']:<11}{r['scenario']:<12}"
+                f"{'diverged':>10}{_fmt(r['paper_cost'], '.0f', '-'):>8}"
+                f"   ({r['diverged']})"
+            )
             continue
         paper_ts = _fmt(r["paper_settling_time"], ".1f", "-")
         lines.append(
@@ -197,5 +249,6 @@ def format_table(result: dict) -> str:
             f"{_fmt(r['cost_ratio'], '.2f', '-'):>9}"
             f"{_fmt(r['settling_time'], '.2f'):>11}{paper_ts:>7}"
             f"{_fmt(r['hub_settling_time'], '.2f'):>8}{_fmt(r['max_torque'], '.3f'):>11}"
-            + (f"  solver failures {r['solver_failures']}" if r.get("solver_failures") else ""))
+            + (f"  solver failures {r['solver_failures']}" if r.get("solver_failures") else "")
+        )
     return "\n".join(lines)

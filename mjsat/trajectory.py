@@ -52,17 +52,21 @@ class Trajectory:
         """Write the arrays, the parameters and the settings to ``path``."""
         arrays = {name: np.asarray(getattr(self, name)) for name in ARRAYS}
         np.savez_compressed(
-            path, **arrays, format=np.array(FORMAT),
+            path,
+            **arrays,
+            format=np.array(FORMAT),
             params=np.array(self.params.to_json()),
-            settings=np.array(json.dumps(self.settings, sort_keys=True)))
+            settings=np.array(json.dumps(self.settings, sort_keys=True)),
+        )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Trajectory":
         """Read a trajectory written by :meth:`save`; a foreign or corrupted
         file raises :class:`DataError` naming the path."""
         try:
-            foreign = DataError(f"{os.fspath(path)!r} is not an mjsat trajectory "
-                                f"(expected format {FORMAT})")
+            foreign = DataError(
+                f"{os.fspath(path)!r} is not an mjsat trajectory (expected format {FORMAT})"
+            )
             data = np.load(path, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
                 raise foreign
@@ -80,8 +84,9 @@ class Trajectory:
         except FileNotFoundError:
             raise DataError(f"trajectory file {os.fspath(path)!r} does not exist") from None
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
-            raise DataError(f"{os.fspath(path)!r} is not a readable mjsat trajectory: "
-                            f"{exc}") from None
+            raise DataError(
+                f"{os.fspath(path)!r} is not a readable mjsat trajectory: {exc}"
+            ) from None
         lengths = {name: arrays[name].shape[0] if arrays[name].ndim else None for name in ARRAYS}
         if len(set(lengths.values())) != 1 or None in lengths.values():
             raise DataError(f"{os.fspath(path)!r} has arrays of unequal length {lengths}")

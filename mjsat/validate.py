@@ -35,13 +35,13 @@ from mjsat.plants.mujoco import MujocoPlant, frequencies
 from mjsat.trajectory import Trajectory
 
 MODE_COUNT = 4
-IMPULSE = 5.0          # [N·m] over the first control period
-FREE_DURATION = 60.0   # [s]
+IMPULSE = 5.0  # [N·m] over the first control period
+FREE_DURATION = 60.0  # [s]
 CONVERGENCE_SEGMENTS = (5, 10, 20, 40)
-SLEW_ANGLE = 1.0       # [rad]
-SLEW_TIME = 20.0       # [s] of bang-bang torque (about 2 first-mode periods)
-SLEW_DURATION = 40.0   # [s] simulated (the last 20 s free)
-SMALL_SLEW = 0.01      # [rad] the same slew in the linear regime
+SLEW_ANGLE = 1.0  # [rad]
+SLEW_TIME = 20.0  # [s] of bang-bang torque (about 2 first-mode periods)
+SLEW_DURATION = 40.0  # [s] simulated (the last 20 s free)
+SMALL_SLEW = 0.01  # [rad] the same slew in the linear regime
 SIGNALS = ("hub_angle", "tip_deflection", "tip_angle", "root_curvature")
 
 
@@ -75,14 +75,20 @@ class BangBang(Controller):
         return -self.torque if t < self.period - 1e-9 else 0.0
 
     def settings(self) -> dict:
-        return {"controller": self.name, "slew_angle": self.angle,
-                "slew_time": self.period, "slew_torque": self.torque}
+        return {
+            "controller": self.name,
+            "slew_angle": self.angle,
+            "slew_time": self.period,
+            "slew_torque": self.torque,
+        }
 
 
 def _plants(params: Params) -> dict[str, Plant]:
-    return {"fe": FEPlant(params),
-            "mujoco": MujocoPlant(params.replace(mujoco_model="links")),
-            "flexcomp": MujocoPlant(params.replace(mujoco_model="flexcomp"))}
+    return {
+        "fe": FEPlant(params),
+        "mujoco": MujocoPlant(params.replace(mujoco_model="links")),
+        "flexcomp": MujocoPlant(params.replace(mujoco_model="flexcomp")),
+    }
 
 
 def _errors(omega: np.ndarray, reference: np.ndarray) -> list[float]:
@@ -92,33 +98,37 @@ def _errors(omega: np.ndarray, reference: np.ndarray) -> list[float]:
 def mode_table(params: Params, count: int = MODE_COUNT) -> dict[str, Any]:
     """Frequencies [rad/s] of each model and relative errors vs analytic."""
     analytic = modal.frequencies(params, count)
-    omega = {"analytic": analytic, "fe": FEModel.build(params).frequencies(count),
-             "mujoco": frequencies(params.replace(mujoco_model="links"), count),
-             "flexcomp": frequencies(params.replace(mujoco_model="flexcomp"), count)}
+    omega = {
+        "analytic": analytic,
+        "fe": FEModel.build(params).frequencies(count),
+        "mujoco": frequencies(params.replace(mujoco_model="links"), count),
+        "flexcomp": frequencies(params.replace(mujoco_model="flexcomp"), count),
+    }
     table: dict[str, Any] = {k: [float(w) for w in v] for k, v in omega.items()}
-    table["relative_error"] = {k: _errors(omega[k], analytic)
-                               for k in ("fe", "mujoco", "flexcomp")}
+    table["relative_error"] = {k: _errors(omega[k], analytic) for k in ("fe", "mujoco", "flexcomp")}
     return table
 
 
-def convergence(params: Params, segments=CONVERGENCE_SEGMENTS,
-                count: int = 3) -> dict[str, Any]:
+def convergence(params: Params, segments=CONVERGENCE_SEGMENTS, count: int = 3) -> dict[str, Any]:
     """Relative mode errors vs analytic of both MuJoCo models per N."""
     analytic = modal.frequencies(params, count)
     result: dict[str, Any] = {"segments": list(segments)}
     for kind in ("links", "flexcomp"):
         result[kind] = [
             _errors(frequencies(params.replace(mujoco_model=kind, segments=n), count), analytic)
-            for n in segments]
+            for n in segments
+        ]
     return result
 
 
 def _compare(runs: dict[str, Trajectory]) -> dict[str, dict[str, float]]:
     """NRMSE of every MuJoCo run's signals against the FE run."""
     fe = runs["fe"]
-    return {label: {f"nrmse_{name}": nrmse(getattr(traj, name), getattr(fe, name))
-                    for name in SIGNALS}
-            for label, traj in runs.items() if label != "fe"}
+    return {
+        label: {f"nrmse_{name}": nrmse(getattr(traj, name), getattr(fe, name)) for name in SIGNALS}
+        for label, traj in runs.items()
+        if label != "fe"
+    }
 
 
 def free_response(params: Params) -> tuple[dict[str, Any], dict[str, Trajectory]]:
@@ -126,27 +136,42 @@ def free_response(params: Params) -> tuple[dict[str, Any], dict[str, Trajectory]
     runs = {}
     for label, plant in _plants(params).items():
         plant.reset()
-        runs[label] = simulate(plant, ZeroTorque(), FREE_DURATION, reference=0.0,
-                               impulse=IMPULSE, settings={"scenario": "free_response",
-                                                          "label": label})
+        runs[label] = simulate(
+            plant,
+            ZeroTorque(),
+            FREE_DURATION,
+            reference=0.0,
+            impulse=IMPULSE,
+            settings={"scenario": "free_response", "label": label},
+        )
     scores = _compare(runs)
-    result = {**scores["mujoco"], "flexcomp": scores["flexcomp"],
-              "impulse": IMPULSE, "duration": FREE_DURATION}
+    result = {
+        **scores["mujoco"],
+        "flexcomp": scores["flexcomp"],
+        "impulse": IMPULSE,
+        "duration": FREE_DURATION,
+    }
     return result, runs
 
 
 def large_angle(params: Params) -> dict[str, Any]:
     """The 1 rad slew on FE and MuJoCo (links), against the same slew at
     0.01 rad scaled by 100 (linear regime)."""
-    result: dict[str, Any] = {"slew_angle": SLEW_ANGLE, "slew_time": SLEW_TIME,
-                              "duration": SLEW_DURATION}
+    result: dict[str, Any] = {
+        "slew_angle": SLEW_ANGLE,
+        "slew_time": SLEW_TIME,
+        "duration": SLEW_DURATION,
+    }
     for key, angle in (("large", SLEW_ANGLE), ("small", SMALL_SLEW)):
         runs = {}
-        for label, plant in (("fe", FEPlant(params)),
-                             ("mujoco", MujocoPlant(params.replace(mujoco_model="links")))):
+        for label, plant in (
+            ("fe", FEPlant(params)),
+            ("mujoco", MujocoPlant(params.replace(mujoco_model="links"))),
+        ):
             plant.reset()
-            runs[label] = simulate(plant, BangBang(params, angle, SLEW_TIME),
-                                   SLEW_DURATION, reference=angle)
+            runs[label] = simulate(
+                plant, BangBang(params, angle, SLEW_TIME), SLEW_DURATION, reference=angle
+            )
         fe, mj = runs["fe"], runs["mujoco"]
         result[key] = {
             **_compare(runs)["mujoco"],
@@ -156,8 +181,9 @@ def large_angle(params: Params) -> dict[str, Any]:
             "final_hub_angle_mujoco": float(mj.hub_angle[-1]),
         }
         result["torque"] = BangBang(params, SLEW_ANGLE, SLEW_TIME).torque
-    result["nonlinearity_tip_deflection"] = (result["large"]["nrmse_tip_deflection"]
-                                             - result["small"]["nrmse_tip_deflection"])
+    result["nonlinearity_tip_deflection"] = (
+        result["large"]["nrmse_tip_deflection"] - result["small"]["nrmse_tip_deflection"]
+    )
     return result
 
 
@@ -169,11 +195,16 @@ def validate(params: Params | None = None, rerun: str | None = None) -> dict[str
     recorded there (mjsat.record)."""
     params = params or Params()
     free, runs = free_response(params)
-    result = {"params": mjcf.resolve_timestep(params).to_dict(), "modes": mode_table(params),
-              "free_response": free, "convergence": convergence(params),
-              "large_angle": large_angle(params)}
+    result = {
+        "params": mjcf.resolve_timestep(params).to_dict(),
+        "modes": mode_table(params),
+        "free_response": free,
+        "convergence": convergence(params),
+        "large_angle": large_angle(params),
+    }
     if rerun is not None:
         from mjsat import record  # rerun takes 1.1 s to import: only when asked
+
         record.record_validation(runs, rerun)
     return result
 
@@ -188,8 +219,9 @@ def format_report(result: dict[str, Any]) -> str:
     modes, lines = result["modes"], []
     err = modes["relative_error"]
     lines.append("natural frequencies [rad/s] (error vs analytic)")
-    lines.append(f"{'mode':>4}  {'analytic':>9}  {'FE':>20}  {'MuJoCo links':>20}  "
-                 f"{'MuJoCo flexcomp':>20}")
+    lines.append(
+        f"{'mode':>4}  {'analytic':>9}  {'FE':>20}  {'MuJoCo links':>20}  {'MuJoCo flexcomp':>20}"
+    )
     for i, w in enumerate(modes["analytic"]):
         cells = [f"{modes[k][i]:9.5f} {_pct(err[k][i]):>10}" for k in ("fe", "mujoco", "flexcomp")]
         lines.append(f"{i + 1:>4}  {w:9.5f}  " + "  ".join(f"{c:>20}" for c in cells))
@@ -201,21 +233,31 @@ def format_report(result: dict[str, Any]) -> str:
             lines.append(f"  {kind:<9} N={n:<3} " + " / ".join(_pct(x) for x in e))
     free = result["free_response"]
     lines.append("")
-    lines.append(f"free response ({free['impulse']:g} N·m impulse, {free['duration']:g} s), "
-                 "NRMSE vs FE (RMS error / FE range)")
+    lines.append(
+        f"free response ({free['impulse']:g} N·m impulse, {free['duration']:g} s), "
+        "NRMSE vs FE (RMS error / FE range)"
+    )
     for label, scores in (("MuJoCo links", free), ("MuJoCo flexcomp", free["flexcomp"])):
-        lines.append(f"  {label:<16} " + "  ".join(
-            f"{name} {100 * scores['nrmse_' + name]:.3f} %" for name in SIGNALS))
+        lines.append(
+            f"  {label:<16} "
+            + "  ".join(f"{name} {100 * scores['nrmse_' + name]:.3f} %" for name in SIGNALS)
+        )
     big = result["large_angle"]
     lines.append("")
-    lines.append(f"large angle: {big['slew_angle']:g} rad bang-bang slew in "
-                 f"{big['slew_time']:g} s (±{big['torque']:.3g} N·m), MuJoCo links vs linear FE")
+    lines.append(
+        f"large angle: {big['slew_angle']:g} rad bang-bang slew in "
+        f"{big['slew_time']:g} s (±{big['torque']:.3g} N·m), MuJoCo links vs linear FE"
+    )
     for key, label in (("large", f"{big['slew_angle']:g} rad"), ("small", "0.01 rad")):
         r = big[key]
-        lines.append(f"  {label:<8} NRMSE hub angle {100 * r['nrmse_hub_angle']:.3f} %, "
-                     f"tip deflection {100 * r['nrmse_tip_deflection']:.3f} %; max |tip| "
-                     f"FE {r['max_tip_deflection_fe']:.4g} m, MuJoCo "
-                     f"{r['max_tip_deflection_mujoco']:.4g} m")
-    lines.append(f"  geometric nonlinearity (tip NRMSE large − small): "
-                 f"{100 * big['nonlinearity_tip_deflection']:+.3f} %")
+        lines.append(
+            f"  {label:<8} NRMSE hub angle {100 * r['nrmse_hub_angle']:.3f} %, "
+            f"tip deflection {100 * r['nrmse_tip_deflection']:.3f} %; max |tip| "
+            f"FE {r['max_tip_deflection_fe']:.4g} m, MuJoCo "
+            f"{r['max_tip_deflection_mujoco']:.4g} m"
+        )
+    lines.append(
+        f"  geometric nonlinearity (tip NRMSE large − small): "
+        f"{100 * big['nonlinearity_tip_deflection']:+.3f} %"
+    )
     return "\n".join(lines)

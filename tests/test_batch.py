@@ -20,8 +20,9 @@ FIELDS = [f for f in MEASUREMENT_FIELDS if f != "time"]
 def _loop(params: Params, duration: float, disturbances=None, **reset):
     plant = FEPlant(params)
     plant.reset(**reset)
-    return experiment.simulate(plant, PD(), duration, reference=0.1, impulse=2.0,
-                               disturbances=disturbances)
+    return experiment.simulate(
+        plant, PD(), duration, reference=0.1, impulse=2.0, disturbances=disturbances
+    )
 
 
 def _assert_same(bt: batch.BatchTrajectory, i: int, traj) -> None:
@@ -34,8 +35,9 @@ def _assert_same(bt: batch.BatchTrajectory, i: int, traj) -> None:
         ref = getattr(traj, name)
         scale = max(1.0, float(np.max(np.abs(ref))))
         atol = (1e-11 if name == "root_curvature_rate" else 1e-12) * scale
-        np.testing.assert_allclose(getattr(bt, name)[i], ref, rtol=0, atol=atol,
-                                   err_msg=f"episode {i}, {name}")
+        np.testing.assert_allclose(
+            getattr(bt, name)[i], ref, rtol=0, atol=atol, err_msg=f"episode {i}, {name}"
+        )
     assert bt.cost()[i] == pytest.approx(metrics.cost(traj), rel=1e-12)
 
 
@@ -51,8 +53,7 @@ def test_fe_batch_noise_seeds_equal_the_loop():
     fb.reset(tip_deflection=tips, hub_angle=0.01)
     bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
     for i in range(B):
-        _assert_same(bt, i, _loop(p, duration, noise[i], tip_deflection=tips[i],
-                                  hub_angle=0.01))
+        _assert_same(bt, i, _loop(p, duration, noise[i], tip_deflection=tips[i], hub_angle=0.01))
 
 
 def test_fe_batch_parameter_perturbations_equal_the_loop():
@@ -146,9 +147,9 @@ def test_fe_batch_restarts_single_episodes_and_draws_their_beams():
         expected = [plant.step(1.0) for plant in plants]
     for i, plant in enumerate(plants):
         for name in FIELDS:
-            assert getattr(meas, name)[i] == pytest.approx(getattr(expected[i], name),
-                                                           rel=1e-11, abs=1e-13), name
-        np.testing.assert_allclose(fb.beam_points(9)[i], plant.beam_points(9), rtol=0,
-                                   atol=1e-13)
+            assert getattr(meas, name)[i] == pytest.approx(
+                getattr(expected[i], name), rel=1e-11, abs=1e-13
+            ), name
+        np.testing.assert_allclose(fb.beam_points(9)[i], plant.beam_points(9), rtol=0, atol=1e-13)
     with pytest.raises(ParameterError, match="episodes"):
         fb.reset_episodes([4])

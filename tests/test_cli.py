@@ -25,8 +25,20 @@ def test_modes_fe_human_readable(run_cli):
 
 def test_run_impulse_json_and_save(run_cli, tmp_path):
     path = tmp_path / "free.npz"
-    out = run_cli("run", "--plant", "fe", "--controller", "none", "--impulse", "5",
-                  "--duration", "20", "--save", str(path), "--json")
+    out = run_cli(
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "none",
+        "--impulse",
+        "5",
+        "--duration",
+        "20",
+        "--save",
+        str(path),
+        "--json",
+    )
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     for key in ("cost", "settling_time", "max_torque", "max_tip_deflection", "final_error"):
@@ -45,4 +57,3 @@ def test_json_output_is_strict_json(run_cli):
     obj = json.loads(out.stdout, parse_constant=lambda c: math.nan)
     assert all(math.isfinite(w) for w in obj["omega"])
     assert out.stdout.count("\n") == 1
-

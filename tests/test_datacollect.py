@@ -44,8 +44,11 @@ def test_not_exciting_inputs_raise_with_ranks():
         check_persistent_excitation(np.ones(10), 10)
     # Without dither and with a single setpoint the PD data are one smooth
     # transient: numerically not exciting of order 40.
-    flat = collect(FEPlant(Params()), DataSpec(samples=400, dither=0.0, angles=(0.1, 0.1),
-                                               dwell=(1e4, 1e4)), hold=10)
+    flat = collect(
+        FEPlant(Params()),
+        DataSpec(samples=400, dither=0.0, angles=(0.1, 0.1), dwell=(1e4, 1e4)),
+        hold=10,
+    )
     with pytest.raises(DataError, match=r"rank H_40\(u\) = \d+, needed 40"):
         check_persistent_excitation(flat.u, 40)
 
@@ -72,6 +75,7 @@ def test_noisy_collection_differs_and_is_reproducible():
 def test_hold_steps():
     from mjsat.control.hankel import hold_steps
     from mjsat.errors import ParameterError
+
     assert hold_steps(0.55, 0.05) == 11 and hold_steps(0.05, 0.05) == 1
     for bad in (0.07, 0.02):
         with pytest.raises(ParameterError, match=f"sample_period={bad}"):
@@ -99,11 +103,11 @@ def test_fast_fe_collection_equals_the_step_by_step_one(noisy, limit):
 def test_fast_mujoco_collection_is_the_step_by_step_one(noisy):
     # One mj_step call per sample does the same physics steps: bit for bit.
     from mjsat.plants.mujoco import MujocoPlant
+
     hold = 3
     dist = process_noise(120 * hold, seed=2, stream=3) if noisy else None
     spec = DataSpec(samples=120, dwell=(1.0, 3.0))
-    step = collect(MujocoPlant(Params(), 0.5), spec, hold, seed=4, disturbances=dist,
-                   method="step")
+    step = collect(MujocoPlant(Params(), 0.5), spec, hold, seed=4, disturbances=dist, method="step")
     fast = collect(MujocoPlant(Params(), 0.5), spec, hold, seed=4, disturbances=dist)
     np.testing.assert_array_equal(fast.u, step.u)
     np.testing.assert_array_equal(fast.y, step.y)
@@ -115,6 +119,7 @@ def test_fast_mujoco_collection_is_the_step_by_step_one(noisy):
 def test_fast_pulse_response_equals_the_step_by_step_one(plant, noisy):
     from mjsat.datacollect import pulse_response
     from mjsat.plants import make_plant
+
     dist = process_noise(400, seed=1, stream=4) if noisy else None
     step = pulse_response(make_plant(plant), 400, 10.0, dist, method="step")
     fast = pulse_response(make_plant(plant), 400, 10.0, dist)
@@ -126,6 +131,7 @@ def test_fast_pulse_response_equals_the_step_by_step_one(plant, noisy):
 def test_data_cache_is_bounded_and_keyed_by_the_data_spec():
     from mjsat.datacollect import CACHE, DataCache, deepc_data
     from mjsat.spec import make_spec
+
     CACHE.clear()
     spec = make_spec(controller="deepc", **{"data.samples": 300, "data.pulse_duration": 60.0})
     first = deepc_data(spec)

@@ -82,8 +82,9 @@ def test_fundamental_lemma():
 def _kkt_plan(ctrl, u_ini, y_ini, reference):
     """The equality-constrained QP solved in closed form (no OSQP)."""
     P = ctrl.P
-    q = -2 * (ctrl.q * ctrl.Yf.T @ np.full(ctrl.horizon, reference)
-              + ctrl.lambda_y * ctrl.Yp.T @ y_ini)
+    q = -2 * (
+        ctrl.q * ctrl.Yf.T @ np.full(ctrl.horizon, reference) + ctrl.lambda_y * ctrl.Yp.T @ y_ini
+    )
     A = ctrl.Up
     m, n = A.shape
     K = np.block([[P, A.T], [A, np.zeros((m, m))]])
@@ -96,13 +97,15 @@ def test_reduced_and_full_deepc_agree():
     tight = {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True}
     reduced = make(data, DT, t_ini=10, horizon=10, rank="full", osqp_settings=tight)
     full = make(data, DT, t_ini=10, horizon=10, rank="none", osqp_settings=tight)
-    assert reduced.problem.rank_kept == numerical_rank(np.vstack([hankel(data.u, 20), hankel(data.y, 20)]), 1e-13)
+    assert reduced.problem.rank_kept == numerical_rank(
+        np.vstack([hankel(data.u, 20), hankel(data.y, 20)]), 1e-13
+    )
     assert full.problem.rank_kept == 300 - 20 + 1
     rng = np.random.default_rng(3)
     u = rng.standard_normal(60)
     y, _ = simulate_lti(sys, u, rng.standard_normal(sys[0].shape[0]) * 0.05)
     for k in (10, 30, 50):
-        u_ini, y_ini = u[k - 10:k], y[k - 10:k]
+        u_ini, y_ini = u[k - 10 : k], y[k - 10 : k]
         a = reduced.plan(u_ini, y_ini, 0.1)
         b = full.plan(u_ini, y_ini, 0.1)
         c = _kkt_plan(full.problem, u_ini, y_ini, 0.1)
@@ -119,8 +122,9 @@ def test_problem_solve_is_the_kkt_optimum_without_a_controller():
     tight = {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True}
     problem = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10), tight)
     rng = np.random.default_rng(11)
-    pasts = [(rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1))
-             for _ in range(4)]
+    pasts = [
+        (rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1)) for _ in range(4)
+    ]
     plans = [problem.solve(*past) for past in pasts]
     for past, plan in zip(pasts, plans):
         np.testing.assert_allclose(plan, _kkt_plan(problem, *past), atol=1e-6)
@@ -158,8 +162,15 @@ def test_not_persistently_exciting_data_raise():
 
 def test_solver_failure_falls_back_and_is_counted():
     sys, data = lti_data(T=300)
-    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest", solver="osqp",
-                 osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
+    ctrl = make(
+        data,
+        DT,
+        t_ini=10,
+        horizon=10,
+        start="rest",
+        solver="osqp",
+        osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12},
+    )
     torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
     assert all(np.isfinite(torques))
     assert ctrl.solver_failures == 5 and torques == [0.0] * 5
@@ -186,8 +197,13 @@ def test_turning_point():
 
 def test_bad_settings():
     sys, data = lti_data(T=300)
-    for kw in (dict(rank="half"), dict(rank=10**6), dict(start="later"), dict(t_ini=0),
-               dict(lambda_g=-1.0)):
+    for kw in (
+        dict(rank="half"),
+        dict(rank=10**6),
+        dict(start="later"),
+        dict(t_ini=0),
+        dict(lambda_g=-1.0),
+    ):
         with pytest.raises(ParameterError):
             make(data, DT, **{"t_ini": 10, "horizon": 10, **kw})
     with pytest.raises(ParameterError, match="multiple"):
@@ -204,7 +220,7 @@ def test_paper_size_problem_and_solve_time():
     assert ctrl.problem.hankel_shape == (80, 3961) and ctrl.problem.rank_kept == 80
     t0 = time.perf_counter()
     for k in range(50):
-        ctrl.plan(u[k:k + 20], y[k:k + 20], 0.1)
+        ctrl.plan(u[k : k + 20], y[k : k + 20], 0.1)
     per_solve = (time.perf_counter() - t0) / 50
     assert ctrl.solver_failures == 0 and per_solve < 0.02
 
@@ -217,8 +233,9 @@ def test_linear_solver_equals_osqp_and_refuses_bounds():
     rng = np.random.default_rng(3)
     for _ in range(5):
         u_ini, y_ini, r = rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1)
-        np.testing.assert_allclose(b.plan(u_ini, y_ini, r), a.plan(u_ini, y_ini, r),
-                                   rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(
+            b.plan(u_ini, y_ini, r), a.plan(u_ini, y_ini, r), rtol=1e-5, atol=1e-7
+        )
     with pytest.raises(ParameterError, match="torque_bounds"):
         make(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **kw)
     with pytest.raises(ParameterError, match="valid choices: auto, osqp, linear"):
@@ -230,8 +247,10 @@ TIGHT = {"eps_abs": 1e-11, "eps_rel": 1e-11, "polishing": True, "max_iter": 2000
 
 def _pasts(count, seed=3, t_ini=10):
     rng = np.random.default_rng(seed)
-    return [(rng.standard_normal(t_ini), rng.standard_normal(t_ini), rng.uniform(-1, 1))
-            for _ in range(count)]
+    return [
+        (rng.standard_normal(t_ini), rng.standard_normal(t_ini), rng.uniform(-1, 1))
+        for _ in range(count)
+    ]
 
 
 def test_auto_equals_osqp_with_and_without_active_bounds():
@@ -243,8 +262,7 @@ def test_auto_equals_osqp_with_and_without_active_bounds():
     bound = float(np.median(peaks))  # about half the plans break it
     for bounds in (None, (-bound, bound)):
         auto = DeePCProblem(data, DT, DeePCConfig(torque_bounds=bounds, **kw), TIGHT)
-        osqp = DeePCProblem(data, DT, DeePCConfig(solver="osqp", torque_bounds=bounds, **kw),
-                            TIGHT)
+        osqp = DeePCProblem(data, DT, DeePCConfig(solver="osqp", torque_bounds=bounds, **kw), TIGHT)
         for past in pasts:
             a, b = auto.solve(*past), osqp.solve(*past)
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 * np.abs(b).max())
@@ -268,16 +286,16 @@ def test_exact_path_is_the_unconstrained_optimum():
     n, m = P.shape[0], Up.shape[0]
     K = np.block([[P, Up.T], [Up, np.zeros((m, m))]])
     for u_ini, y_ini, r in _pasts(5, seed=8):
-        q = -2 * (problem.q * problem.Yf.T @ np.full(10, r)
-                  + problem.lambda_y * problem.Yp.T @ y_ini)
+        q = -2 * (
+            problem.q * problem.Yf.T @ np.full(10, r) + problem.lambda_y * problem.Yp.T @ y_ini
+        )
         rhs = np.concatenate([-q, u_ini])
         sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
         g, nu = sol[:n], sol[n:]
         assert np.linalg.norm(P @ g + q + Up.T @ nu) <= 1e-9 * np.linalg.norm(q)
         assert np.linalg.norm(Up @ g - u_ini) <= 1e-9 * np.linalg.norm(u_ini)
         plan = problem.solve(u_ini, y_ini, r)
-        np.testing.assert_allclose(plan, problem.Uf @ g, rtol=0,
-                                   atol=1e-9 * np.abs(plan).max())
+        np.testing.assert_allclose(plan, problem.Uf @ g, rtol=0, atol=1e-9 * np.abs(plan).max())
     assert problem.stats.exact == 5 and problem.stats.qp == 0
 
 
@@ -288,8 +306,15 @@ def test_auto_failure_on_an_active_bound_step_is_handled():
     sys, data = lti_data(T=300)
     free = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10))
     peak = np.abs(free.solve(np.zeros(10), np.zeros(10), 0.1)).max()
-    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest",
-                torque_bounds=(-0.5 * peak, 0.5 * peak), osqp_settings={"max_iter": 1})
+    ctrl = make(
+        data,
+        DT,
+        t_ini=10,
+        horizon=10,
+        start="rest",
+        torque_bounds=(-0.5 * peak, 0.5 * peak),
+        osqp_settings={"max_iter": 1},
+    )
     torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
     assert all(np.isfinite(torques)) and torques == [0.0] * 5
     diagnostics = ctrl.diagnostics()
@@ -298,8 +323,9 @@ def test_auto_failure_on_an_active_bound_step_is_handled():
     pasts = _pasts(12)
     plans = [free.solve(*past) for past in pasts]
     bound = float(np.median([np.abs(p).max() for p in plans]))
-    failing = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10,
-                                                 torque_bounds=(-bound, bound)), {"max_iter": 1})
+    failing = DeePCProblem(
+        data, DT, DeePCConfig(t_ini=10, horizon=10, torque_bounds=(-bound, bound)), {"max_iter": 1}
+    )
     for past, plan in zip(pasts, plans):
         got = failing.solve(*past)
         if np.abs(plan).max() <= bound:
@@ -311,6 +337,7 @@ def test_auto_failure_on_an_active_bound_step_is_handled():
 
 def test_identical_builds_are_shared_and_reset_restores_a_run():
     from mjsat.control.deepc import clear_build_cache
+
     sys, data = lti_data(T=300)
     clear_build_cache()
     config = DeePCConfig(t_ini=10, horizon=10, torque_bounds=(-0.2, 0.2))

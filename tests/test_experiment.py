@@ -17,13 +17,16 @@ def run(plant="fe", controller="none", scenario="nominal", **fields):
     return run_spec(make_spec(plant=plant, controller=controller, scenario=scenario, **fields))
 
 
-@pytest.mark.parametrize("kw, choices", [
-    (dict(plant="ode"), "fe, mujoco"),
-    (dict(controller="lqr"), "none, pd, lyapunov, deepc"),
-    (dict(scenario="storm"), "nominal, uncertainty, noise"),
-    (dict(controller="lyapunov", preset="best"), "as_written, reproduce"),
-    (dict(controller="deepc", **{"data.source": "elsewhere"}), "own, nominal"),
-])
+@pytest.mark.parametrize(
+    "kw, choices",
+    [
+        (dict(plant="ode"), "fe, mujoco"),
+        (dict(controller="lqr"), "none, pd, lyapunov, deepc"),
+        (dict(scenario="storm"), "nominal, uncertainty, noise"),
+        (dict(controller="lyapunov", preset="best"), "as_written, reproduce"),
+        (dict(controller="deepc", **{"data.source": "elsewhere"}), "own, nominal"),
+    ],
+)
 def test_unknown_names_list_the_choices(kw, choices):
     with pytest.raises(ParameterError, match=choices):
         run(**{"duration": 1.0, **kw})
@@ -63,16 +66,17 @@ def test_noise_is_the_same_for_every_controller():
 
 def test_data_from_nominal_plant():
     own = run("fe", "deepc", "uncertainty", duration=2.0, **QUICK)
-    nom = run("fe", "deepc", "uncertainty", duration=2.0, **QUICK,
-              **{"data.source": "nominal"})
+    nom = run("fe", "deepc", "uncertainty", duration=2.0, **QUICK, **{"data.source": "nominal"})
     assert own.diagnostics["data"]["params"]["J"] == 800.0
     assert nom.diagnostics["data"]["params"]["J"] == 400.0
     assert own.spec.key != nom.spec.key
 
 
-@pytest.mark.parametrize("plant, params", [("fe", OTHER_PARAMS[0]), ("fe", OTHER_PARAMS[1]),
-                                           ("mujoco", OTHER_PARAMS[1])],
-                         ids=["fe-small", "fe-large", "mujoco-large"])
+@pytest.mark.parametrize(
+    "plant, params",
+    [("fe", OTHER_PARAMS[0]), ("fe", OTHER_PARAMS[1]), ("mujoco", OTHER_PARAMS[1])],
+    ids=["fe-small", "fe-large", "mujoco-large"],
+)
 def test_deepc_settles_on_plants_far_from_the_papers(plant, params):
     # DeePC collects its own data on each plant and settles (2 % band).  (The
     # small beam on MuJoCo needs a 1 ms physics step and 11 s: left out.)

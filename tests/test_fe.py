@@ -22,8 +22,9 @@ def test_frequencies_match_analytic(params):
 
 def test_frequencies_converge_with_elements():
     exact = modal.frequencies(Params(), 3)
-    errors = [np.abs(FEModel.build(Params(segments=n)).frequencies(3) / exact - 1)
-              for n in (4, 8, 16, 32)]
+    errors = [
+        np.abs(FEModel.build(Params(segments=n)).frequencies(3) / exact - 1) for n in (4, 8, 16, 32)
+    ]
     for coarse, fine in zip(errors[:-1], errors[1:]):
         assert np.all(fine < coarse / 8)  # Hermite cubics: O(h^4) in frequency
 
@@ -68,7 +69,7 @@ def test_trapezoidal_rule_conserves_energy():
 
 def _modal_amplitude(model: FEModel, vec: np.ndarray, omega: float, state: np.ndarray) -> float:
     n = model.size
-    q, qd = state[:n], state[n:2 * n]
+    q, qd = state[:n], state[n : 2 * n]
     a, ad = vec @ model.mass @ q, vec @ model.mass @ qd
     return math.hypot(a, ad / omega)
 
@@ -80,11 +81,13 @@ def test_numerical_damping_spares_the_first_mode_only():
     model = plant.model
     w2, vecs = scipy.linalg.eigh(model.stiffness, model.mass)
     first, last = vecs[:, 1], vecs[:, -1]
-    for vec, omega, check in ((first, math.sqrt(w2[1]), "kept"),
-                              (last, math.sqrt(w2[-1]), "damped")):
+    for vec, omega, check in (
+        (first, math.sqrt(w2[1]), "kept"),
+        (last, math.sqrt(w2[-1]), "damped"),
+    ):
         plant.reset()
-        plant._x[:model.size] = 1e-3 * vec
-        plant._x[2 * model.size:] = -(omega**2) * 1e-3 * vec
+        plant._x[: model.size] = 1e-3 * vec
+        plant._x[2 * model.size :] = -(omega**2) * 1e-3 * vec
         a0 = _modal_amplitude(model, vec, omega, plant.state)
         for _ in range(2000):  # 100 s
             plant.step(0.0)
@@ -200,9 +203,11 @@ def test_reset_shape_and_measurement():
 
 def test_substeps_converge_to_exact():
     params = Params()
+
     def hub_after(p):
         plant = FEPlant(p)
         return [m.hub_angle for m in _impulse_run(plant, 5.0, 200)]
+
     coarse = np.array(hub_after(params.replace(fe_substeps=1, rho_inf=1.0)))
     fine = np.array(hub_after(params.replace(fe_substeps=4, rho_inf=1.0)))
     finest = np.array(hub_after(params.replace(fe_substeps=16, rho_inf=1.0)))

@@ -36,8 +36,9 @@ def png_size(path) -> tuple[int, int]:
     return struct.unpack(">II", head[16:24])
 
 
-def synthetic(controller="lyapunov", scenario="nominal", K=200, n=11, tau=3.0,
-              amplitude=0.004) -> Trajectory:
+def synthetic(
+    controller="lyapunov", scenario="nominal", K=200, n=11, tau=3.0, amplitude=0.004
+) -> Trajectory:
     """A made-up tracking run: θ(t) = r (1 − e^(−t/τ)), y(x, t) = a(t) x²/L²
     with a(t) = A e^(−t/τ) sin t, beam points rotated into the inertial frame."""
     params = Params()
@@ -49,12 +50,19 @@ def synthetic(controller="lyapunov", scenario="nominal", K=200, n=11, tau=3.0,
     c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
     points = np.stack([c * x - s * y, s * x + c * y, np.zeros_like(y)], axis=-1)
     return Trajectory(
-        time=t, hub_angle=theta, hub_rate=np.gradient(theta, t), tip_deflection=a,
-        tip_angle=theta + np.arctan2(a, params.L), root_curvature=2 * a / params.L**2,
-        root_curvature_rate=np.zeros(K), torque=50 * np.exp(-t / tau),
-        reference=np.full(K, 0.1), beam_points=points, params=params,
-        settings={"plant": "fe", "controller": controller, "scenario": scenario,
-                  "impulse": 0.0})
+        time=t,
+        hub_angle=theta,
+        hub_rate=np.gradient(theta, t),
+        tip_deflection=a,
+        tip_angle=theta + np.arctan2(a, params.L),
+        root_curvature=2 * a / params.L**2,
+        root_curvature_rate=np.zeros(K),
+        torque=50 * np.exp(-t / tau),
+        reference=np.full(K, 0.1),
+        beam_points=points,
+        params=params,
+        settings={"plant": "fe", "controller": controller, "scenario": scenario, "impulse": 0.0},
+    )
 
 
 def test_body_deflection_undoes_the_hub_rotation():
@@ -68,9 +76,9 @@ def test_body_deflection_undoes_the_hub_rotation():
 def test_body_deflection_of_the_fe_plant_matches_its_tip_deflection():
     traj = experiment.run(make_spec(plant="fe", duration=10.0, impulse=5.0)).trajectory
     x, y = figures.body_deflection(traj)
-    assert np.max(np.abs(traj.tip_deflection)) > 1e-3        # it does vibrate
+    assert np.max(np.abs(traj.tip_deflection)) > 1e-3  # it does vibrate
     np.testing.assert_allclose(y[:, -1], traj.tip_deflection, atol=1e-9)
-    np.testing.assert_allclose(y[:, 0], 0.0, atol=1e-12)     # clamped root
+    np.testing.assert_allclose(y[:, 0], 0.0, atol=1e-12)  # clamped root
 
 
 def test_free_response_figure_plots_the_trajectory(tmp_path):
@@ -83,7 +91,7 @@ def test_free_response_figure_plots_the_trajectory(tmp_path):
     np.testing.assert_array_equal(fig.axes[1].lines[0].get_ydata(), traj.tip_deflection)
     path = figures.save(fig, tmp_path / "free.png")
     assert png_size(path) == (8 * figures.DPI, int(5.5 * figures.DPI))
-    assert imread(path).std() > 0.05                        # not a blank image
+    assert imread(path).std() > 0.05  # not a blank image
 
 
 def test_comparison_figure_overlays_both_controllers(tmp_path):
@@ -91,8 +99,7 @@ def test_comparison_figure_overlays_both_controllers(tmp_path):
     fig = figures.comparison(runs, "nominal")
     angle, torque, deflection = fig.axes
     assert [line.get_label() for line in angle.lines] == ["Lyapunov", "DeePC", "reference"]
-    for ax, field in ((angle, "tip_angle"), (torque, "torque"),
-                      (deflection, "tip_deflection")):
+    for ax, field in ((angle, "tip_angle"), (torque, "torque"), (deflection, "tip_deflection")):
         for line, traj in zip(ax.lines, runs):
             np.testing.assert_array_equal(line.get_ydata(), getattr(traj, field))
     assert angle.lines[0].get_color() != angle.lines[1].get_color()
@@ -103,12 +110,13 @@ def test_comparison_figure_overlays_both_controllers(tmp_path):
 def test_deformation_figure_shares_one_colour_scale(tmp_path):
     runs = [synthetic("lyapunov", amplitude=0.004), synthetic("deepc", amplitude=0.001)]
     fig = figures.deformation(runs, ["Lyapunov", "DeePC"], "nominal")
-    assert len(fig.axes) == 3                                # two maps + colour bar
+    assert len(fig.axes) == 3  # two maps + colour bar
     meshes = [ax.collections[0] for ax in fig.axes[:2]]
     for mesh, traj in zip(meshes, runs):
-        np.testing.assert_allclose(mesh.get_array().reshape(11, -1),
-                                   figures.body_deflection(traj)[1].T)
-    limit = np.max(np.abs(runs[0].tip_deflection))           # the larger one, at the tip
+        np.testing.assert_allclose(
+            mesh.get_array().reshape(11, -1), figures.body_deflection(traj)[1].T
+        )
+    limit = np.max(np.abs(runs[0].tip_deflection))  # the larger one, at the tip
     for mesh in meshes:
         assert mesh.get_clim() == pytest.approx((-limit, limit), rel=1e-12)
     with pytest.raises(ParameterError, match="at least one"):
@@ -120,7 +128,7 @@ def test_overview_has_four_panels_with_or_without_controllers():
     without = figures.overview(free)
     with_runs = figures.overview(free, [synthetic("lyapunov"), synthetic("deepc")])
     for fig in (without, with_runs):
-        assert len(fig.axes) == 5                            # 4 panels + colour bar
+        assert len(fig.axes) == 5  # 4 panels + colour bar
     labels = [line.get_label() for line in with_runs.axes[3].lines]
     assert labels == ["Lyapunov", "DeePC", "reference"]
 
@@ -145,11 +153,17 @@ def stub_controllers(monkeypatch):
 def test_make_figures_writes_the_paper_figures(tmp_path, stub_controllers):
     paths = figures.make_figures(tmp_path, duration=10.0)
     names = [os.path.basename(p) for p in paths]
-    assert names == ["fig2_free_response.png", "fig3_free_deformation.png",
-                     "fig4_nominal_comparison.png", "fig5_nominal_deformation.png",
-                     "fig6_uncertainty_comparison.png", "fig7_uncertainty_deformation.png",
-                     "fig8_noise_comparison.png", "fig9_noise_deformation.png",
-                     "overview.png"]
+    assert names == [
+        "fig2_free_response.png",
+        "fig3_free_deformation.png",
+        "fig4_nominal_comparison.png",
+        "fig5_nominal_deformation.png",
+        "fig6_uncertainty_comparison.png",
+        "fig7_uncertainty_deformation.png",
+        "fig8_noise_comparison.png",
+        "fig9_noise_deformation.png",
+        "overview.png",
+    ]
     for path in paths:
         width, height = png_size(path)
         assert width >= 600 and height >= 500
@@ -157,7 +171,8 @@ def test_make_figures_writes_the_paper_figures(tmp_path, stub_controllers):
     free = stub_controllers[0]
     assert free["controller"] == "none" and free["impulse"] == figures.IMPULSE == 5.0
     assert {(c["controller"], c["scenario"]) for c in stub_controllers[1:]} == {
-        (c, s) for c in ("lyapunov", "deepc") for s in ("nominal", "uncertainty", "noise")}
+        (c, s) for c in ("lyapunov", "deepc") for s in ("nominal", "uncertainty", "noise")
+    }
 
 
 def test_make_figures_bad_input(tmp_path):
@@ -195,11 +210,15 @@ def test_cli_without_matplotlib_prints_one_line(tmp_path, no_matplotlib, capsys)
 
 def test_cli_without_matplotlib_in_a_fresh_interpreter(tmp_path):
     """No module-level matplotlib import anywhere on the way."""
-    code = ("import sys; sys.modules['matplotlib'] = None\n"
-            "from mjsat import cli; sys.exit(cli.main(['figures', sys.argv[1]]))")
-    done = subprocess.run([sys.executable, "-c", code, str(tmp_path)],
-                          capture_output=True, text=True, timeout=60)
+    code = (
+        "import sys; sys.modules['matplotlib'] = None\n"
+        "from mjsat import cli; sys.exit(cli.main(['figures', sys.argv[1]]))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=60
+    )
     assert done.returncode == 2, done.stderr
     assert done.stdout == ""
     assert done.stderr.strip().splitlines() == [
-        f"mjsat figures: error: matplotlib is not installed; {figures.INSTALL_HINT}"]
+        f"mjsat figures: error: matplotlib is not installed; {figures.INSTALL_HINT}"
+    ]

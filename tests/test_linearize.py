@@ -52,11 +52,14 @@ def generalized_alpha_frequency(omega, h, rho_inf):
 def test_fe_free_and_forced_response_are_the_plants():
     p = Params()
     model = linearize("fe", p)
-    assert (model.A.shape, model.B.shape, model.C.shape, model.D.shape) == \
-        ((123, 123), (123, 1), (6, 123), (6, 1))
+    assert (model.A.shape, model.B.shape, model.C.shape, model.D.shape) == (
+        (123, 123),
+        (123, 1),
+        (6, 123),
+        (6, 1),
+    )
     torques = 2.0 * np.random.default_rng(0).standard_normal(400)
-    for start, u in (({"tip_deflection": 0.05, "hub_rate": 0.01}, np.zeros(400)),
-                     ({}, torques)):
+    for start, u in (({"tip_deflection": 0.05, "hub_rate": 0.01}, np.zeros(400)), ({}, torques)):
         plant = FEPlant(p)
         plant.reset(**start)
         x0 = state_of(plant)
@@ -90,8 +93,10 @@ def test_fe_discrete_frequencies_are_generalized_alpha_of_the_fe_modes():
     # each discrete mode is the FE mode through generalized-α's dispersion.
     p = Params()
     omega = linearize("fe", p).frequencies(6)
-    expected = [generalized_alpha_frequency(w, p.control_dt, p.rho_inf)
-                for w in FEModel.build(p).frequencies(6)]
+    expected = [
+        generalized_alpha_frequency(w, p.control_dt, p.rho_inf)
+        for w in FEModel.build(p).frequencies(6)
+    ]
     np.testing.assert_allclose(omega, expected, rtol=1e-9)
     assert omega[2] / modal.frequencies(p, 3)[2] - 1 == pytest.approx(-0.0076, abs=5e-4)
 
@@ -147,8 +152,9 @@ def test_mujoco_frequencies(kind):
     omega = mujoco_plant.frequencies(p, 5)
     expected = np.arccos(1.0 - (omega * h) ** 2 / 2.0) / h
     np.testing.assert_allclose(model.frequencies(5), expected, rtol=1e-7)
-    assert np.allclose(model.substep_A @ np.linalg.matrix_power(model.substep_A, 9), model.A,
-                       rtol=0, atol=1e-12)
+    assert np.allclose(
+        model.substep_A @ np.linalg.matrix_power(model.substep_A, 9), model.A, rtol=0, atol=1e-12
+    )
     if kind == "links":
         np.testing.assert_allclose(model.frequencies(3), modal.frequencies(p, 3), rtol=0.005)
 
@@ -159,8 +165,9 @@ def test_mujoco_rigid_rotation_and_momentum():
     nx, nv = model.size, model.size // 2
     hub, hub_rate = model.states.index("hub"), model.states.index("hub_t")
     np.testing.assert_allclose(model.A[:, hub], np.eye(nx)[hub], atol=1e-9)
-    np.testing.assert_allclose(model.A[:, hub_rate],
-                               np.eye(nx)[hub_rate] + p.control_dt * np.eye(nx)[hub], atol=1e-9)
+    np.testing.assert_allclose(
+        model.A[:, hub_rate], np.eye(nx)[hub_rate] + p.control_dt * np.eye(nx)[hub], atol=1e-9
+    )
     # The springs are internal: a unit torque held over dt adds dt to the angular
     # momentum about the hub axis, (M q_t)_hub with M the mass matrix at rest.
     plant = MujocoPlant(p)

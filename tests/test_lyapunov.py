@@ -1,9 +1,15 @@
-
 import numpy as np
 import pytest
 
-from mjsat.control.lyapunov import (Lyapunov, LyapunovGains, admissible_gains, conditions,
-                                    control_law, k2_bound, paper_construction)
+from mjsat.control.lyapunov import (
+    Lyapunov,
+    LyapunovGains,
+    admissible_gains,
+    conditions,
+    control_law,
+    k2_bound,
+    paper_construction,
+)
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.experiment import run as run_spec
 from mjsat.params import Params
@@ -14,8 +20,10 @@ from mjsat.spec import make_spec
 
 def run(plant, controller, scenario, **fields):
     """The trajectory of experiment.run for the spec of these fields."""
-    return run_spec(make_spec(plant=plant, controller=controller, scenario=scenario,
-                              **fields)).trajectory
+    return run_spec(
+        make_spec(plant=plant, controller=controller, scenario=scenario, **fields)
+    ).trajectory
+
 
 PAPER = LyapunovGains()
 
@@ -26,8 +34,14 @@ def test_law_as_printed():
     e, tht, yxx, yxxt = 0.02, -0.003, 0.004, -0.001
     EI, J, a1, a2, k1, k2 = 120.0, 400.0, 0.0428, 3000.0, 0.1, 2.1e-10
     delta = J * tht + a2 * (-yxx + a1 * e)
-    expected = (-EI * yxx + a2 * yxxt - a1 * a2 * tht - EI / a2 * tht - k1 * delta
-                + k2 * (J * tht + a2 * yxx - a1 * a2 * e))
+    expected = (
+        -EI * yxx
+        + a2 * yxxt
+        - a1 * a2 * tht
+        - EI / a2 * tht
+        - k1 * delta
+        + k2 * (J * tht + a2 * yxx - a1 * a2 * e)
+    )
     assert control_law(PAPER, EI, J, e, tht, yxx, yxxt) == pytest.approx(expected, rel=1e-14)
     m = Measurement(1.0, 0.1 + e, tht, 0.0, 0.0, yxx, yxxt)
     assert Lyapunov(Params())(m, 0.1) == pytest.approx(expected, rel=1e-14)
@@ -97,8 +111,9 @@ def test_continuous_law_matches_its_rigid_limit():
     p, g = Params(), PAPER
     beam = p.rho * p.L**3 / 3 / p.EI
     D = g.a1 * g.a2 + p.EI / g.a2 + g.k1 * p.J - g.k2 * p.J
-    cubic = np.roots([g.a2 * beam, p.J + (g.k1 + g.k2) * g.a2 * beam, D,
-                      (g.k1 + g.k2) * g.a1 * g.a2])
+    cubic = np.roots(
+        [g.a2 * beam, p.J + (g.k1 + g.k2) * g.a2 * beam, D, (g.k1 + g.k2) * g.a1 * g.a2]
+    )
     poles = np.linalg.eigvals(_closed_loop(p))
     assert poles.real.max() < 1e-8  # stable (the highest FE mode is undamped)
     slow = sorted(poles, key=abs)[:3]
@@ -123,9 +138,15 @@ def test_curvature_estimates_track_the_sensor(curvature):
     ctrl = Lyapunov(Params(), curvature=curvature)
     est = []
     for k in range(len(traj)):
-        m = Measurement(traj.time[k], traj.hub_angle[k], traj.hub_rate[k],
-                        traj.tip_deflection[k], traj.tip_angle[k],
-                        traj.root_curvature[k], traj.root_curvature_rate[k])
+        m = Measurement(
+            traj.time[k],
+            traj.hub_angle[k],
+            traj.hub_rate[k],
+            traj.tip_deflection[k],
+            traj.tip_angle[k],
+            traj.root_curvature[k],
+            traj.root_curvature_rate[k],
+        )
         ctrl._previous_torque = traj.torque[k - 1] if k else 0.0
         est.append(ctrl._root(m))
         ctrl._previous = m

@@ -10,10 +10,19 @@ def make(y, torque=None, ref=0.1, dt=0.05):
     y = np.asarray(y, dtype=float)
     k = y.size
     zeros = np.zeros(k)
-    return Trajectory(time=np.arange(k) * dt, hub_angle=y, hub_rate=zeros, tip_deflection=zeros,
-                      tip_angle=y, root_curvature=zeros, root_curvature_rate=zeros,
-                      torque=zeros if torque is None else np.asarray(torque, float),
-                      reference=np.full(k, ref), beam_points=np.zeros((k, 2, 3)), params=Params())
+    return Trajectory(
+        time=np.arange(k) * dt,
+        hub_angle=y,
+        hub_rate=zeros,
+        tip_deflection=zeros,
+        tip_angle=y,
+        root_curvature=zeros,
+        root_curvature_rate=zeros,
+        torque=zeros if torque is None else np.asarray(torque, float),
+        reference=np.full(k, ref),
+        beam_points=np.zeros((k, 2, 3)),
+        params=Params(),
+    )
 
 
 def test_cost_is_the_papers_sum():
@@ -55,7 +64,7 @@ def test_tail_rms_is_the_residual_vibration_of_the_last_30_s():
     # the last 30 s (a whole number of periods there: RMS A / sqrt 2).
     dt, A = 0.05, 3e-4
     t = np.arange(3000) * dt
-    w = 2 * np.pi / (30.0 / 11)                      # 11 periods in 30 s
+    w = 2 * np.pi / (30.0 / 11)  # 11 periods in 30 s
     ring = np.where(t >= 120.0, A * np.sin(w * (t - 120.0)), 0.5 * np.exp(-t))
     traj = make(np.zeros(3000), torque=2 * ring)
     traj.tip_deflection = ring

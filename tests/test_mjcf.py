@@ -39,9 +39,11 @@ def test_naming_contract(model, kind):
     assert act.gear[0] == 1.0 and act.ctrllimited[0] == 0
     assert act.gaintype[0] == mujoco.mjtGain.mjGAIN_FIXED and act.gainprm[0] == 1.0
     assert act.biastype[0] == mujoco.mjtBias.mjBIAS_NONE
-    kinds = {"hub_angle": mujoco.mjtSensor.mjSENS_JOINTPOS,
-             "hub_rate": mujoco.mjtSensor.mjSENS_JOINTVEL,
-             "tip_pos": mujoco.mjtSensor.mjSENS_FRAMEPOS}
+    kinds = {
+        "hub_angle": mujoco.mjtSensor.mjSENS_JOINTPOS,
+        "hub_rate": mujoco.mjtSensor.mjSENS_JOINTVEL,
+        "tip_pos": mujoco.mjtSensor.mjSENS_FRAMEPOS,
+    }
     for name, sensor_type in kinds.items():
         assert model.sensor(name).type[0] == sensor_type
     data = mujoco.MjData(model)
@@ -58,7 +60,9 @@ def test_naming_contract(model, kind):
             joint = model.joint(f"hinge_{j}")
             assert model.body(joint.bodyid[0]).name == f"link_{j}"
             # rigid finite elements: hinges at the segment midpoints, EI/ℓ
-            assert data.joint(f"hinge_{j}").xanchor[0] == pytest.approx((j - 0.5) * p.element_length)
+            assert data.joint(f"hinge_{j}").xanchor[0] == pytest.approx(
+                (j - 0.5) * p.element_length
+            )
             assert joint.stiffness[0] == pytest.approx(p.EI / p.element_length)
 
 
@@ -98,7 +102,9 @@ def test_flexcomp_is_a_clamped_rod():
     assert edge == pytest.approx(mjcf.FLEX_ROOT_EDGE * p.element_length)
     # the root vertex's bending stiffness is that of a clamp, 2EI/ℓ as a hinge
     records = m.flex_bending[1:].reshape(-1, 10)
-    assert 2 * records[0, 4] == pytest.approx(2 * p.EI / (p.element_length * (1 + mjcf.FLEX_ROOT_EDGE)))
+    assert 2 * records[0, 4] == pytest.approx(
+        2 * p.EI / (p.element_length * (1 + mjcf.FLEX_ROOT_EDGE))
+    )
     assert 2 * records[1, 4] == pytest.approx(p.EI / p.element_length)
 
 

@@ -38,12 +38,15 @@ def test_scaling_with_stiffness_and_length():
     # omega ~ sqrt(EI / rho) at fixed mu = J / (rho L^3)
     assert modal.frequencies(p.replace(EI=4 * p.EI), 3) == pytest.approx(2 * base, rel=1e-9)
     # doubling L with J scaled by 8 keeps mu: omega scales as 1/L^2
-    assert modal.frequencies(p.replace(L=2 * p.L, J=8 * p.J), 3) == pytest.approx(base / 4, rel=1e-9)
+    assert modal.frequencies(p.replace(L=2 * p.L, J=8 * p.J), 3) == pytest.approx(
+        base / 4, rel=1e-9
+    )
 
 
 def test_twenty_modes_match_a_fine_fe_model():
     """High modes too: against a 400-element FE model (an independent discretization)."""
     from mjsat.plants.fe import FEModel
+
     p = Params()
     exact = modal.frequencies(p, 20)
     fe = FEModel.build(p.replace(segments=400)).frequencies(20)

@@ -70,12 +70,17 @@ def free_runs():
     """60 s after a 5 N·m impulse over one control period, FE and MuJoCo."""
     params = Params()
     runs = {}
-    for name, plant in (("fe", FEPlant(params)), ("links", MujocoPlant(params)),
-                        ("flexcomp", MujocoPlant(params.replace(mujoco_model="flexcomp")))):
+    for name, plant in (
+        ("fe", FEPlant(params)),
+        ("links", MujocoPlant(params)),
+        ("flexcomp", MujocoPlant(params.replace(mujoco_model="flexcomp"))),
+    ):
         plant.reset()
         rows = [plant.step(5.0 if k == 0 else 0.0) for k in range(1200)]
-        runs[name] = {f: np.array([getattr(r, f) for r in rows]) for f in (
-            "time", "hub_angle", "hub_rate", "tip_deflection", "root_curvature")}
+        runs[name] = {
+            f: np.array([getattr(r, f) for r in rows])
+            for f in ("time", "hub_angle", "hub_rate", "tip_deflection", "root_curvature")
+        }
     return runs
 
 
@@ -172,7 +177,8 @@ def test_curvature_rate_is_the_derivative_of_the_curvature(kind):
     after = plant.measure()
     dt = plant.model.opt.timestep
     assert (after.root_curvature - before) / dt == pytest.approx(
-        after.root_curvature_rate, rel=1e-9 if kind == "links" else 1e-3)
+        after.root_curvature_rate, rel=1e-9 if kind == "links" else 1e-3
+    )
 
 
 def test_hub_torque_disturbance_equals_control_torque():
@@ -221,6 +227,7 @@ def test_helpers_work_on_a_dm_control_physics():
     """measurement() and beam_points() on a dm_control Physics loaded from the
     written MJCF agree with the plant in the same state."""
     from dm_control import mujoco as dm_mujoco
+
     params = Params()
     plant = MujocoPlant(params)
     plant.reset(hub_angle=0.1, tip_deflection=0.03, tip_rate=0.01)
@@ -230,13 +237,21 @@ def test_helpers_work_on_a_dm_control_physics():
         physics.data.qvel[:] = plant.data.qvel
     a = measurement(physics.model, physics.data, params)
     b = plant.measure()
-    for field in ("hub_angle", "hub_rate", "tip_deflection", "tip_angle",
-                  "root_curvature", "root_curvature_rate"):
+    for field in (
+        "hub_angle",
+        "hub_rate",
+        "tip_deflection",
+        "tip_angle",
+        "root_curvature",
+        "root_curvature_rate",
+    ):
         assert getattr(a, field) == pytest.approx(getattr(b, field), rel=1e-5, abs=1e-9)
-    assert np.allclose(beam_points(physics.model, physics.data, params, 7),
-                       plant.beam_points(7), atol=1e-6)
-    assert np.allclose(physics.named.data.sensordata["tip_pos"],
-                       plant.data.site("tip").xpos, atol=1e-6)
+    assert np.allclose(
+        beam_points(physics.model, physics.data, params, 7), plant.beam_points(7), atol=1e-6
+    )
+    assert np.allclose(
+        physics.named.data.sensordata["tip_pos"], plant.data.site("tip").xpos, atol=1e-6
+    )
 
 
 @pytest.mark.parametrize("kind", ["links", "flexcomp"])
@@ -246,7 +261,9 @@ def test_a_too_large_timestep_diverges_with_an_error(kind):
     plant = MujocoPlant(Params(mujoco_model=kind))
     plant.model.opt.timestep = 0.025  # 2·dt·ω_max ≫ 2
     plant.reset(tip_deflection=0.01)
-    with pytest.raises(SimulationError, match=r"diverged by t=\d+\.\d+ s.*time step 0\.025 s.*segments=20"):
+    with pytest.raises(
+        SimulationError, match=r"diverged by t=\d+\.\d+ s.*time step 0\.025 s.*segments=20"
+    ):
         for _ in range(100):
             plant.step(0.0)
 

@@ -14,11 +14,23 @@ def test_defaults_are_the_papers():
     assert p.total_inertia == pytest.approx(1233.333, rel=1e-6)
 
 
-@pytest.mark.parametrize("name,value", [
-    ("EI", -1.0), ("J", 0.0), ("rho", math.nan), ("L", math.inf), ("control_dt", -0.05),
-    ("segments", 0), ("segments", 2.5), ("segments", True), ("EI", "120"), ("rho_inf", 1.5),
-    ("mujoco_model", "cable"), ("mujoco_timestep", -0.03),
-])
+@pytest.mark.parametrize(
+    "name,value",
+    [
+        ("EI", -1.0),
+        ("J", 0.0),
+        ("rho", math.nan),
+        ("L", math.inf),
+        ("control_dt", -0.05),
+        ("segments", 0),
+        ("segments", 2.5),
+        ("segments", True),
+        ("EI", "120"),
+        ("rho_inf", 1.5),
+        ("mujoco_model", "cable"),
+        ("mujoco_timestep", -0.03),
+    ],
+)
 def test_bad_values_name_field_and_value(name, value):
     with pytest.raises(ParameterError) as info:
         Params().replace(**{name: value})
@@ -37,10 +49,17 @@ def test_from_strings_parses_types():
     assert isinstance(p.segments, int)
 
 
-@pytest.mark.parametrize("item,match", [
-    ("J", "NAME=VALUE"), ("=3", "NAME=VALUE"), ("J=", "NAME=VALUE"), ("J=abc", "J='abc'"),
-    ("segments=2.5", "segments='2.5'"), ("foo=1", "unknown parameter 'foo'"),
-])
+@pytest.mark.parametrize(
+    "item,match",
+    [
+        ("J", "NAME=VALUE"),
+        ("=3", "NAME=VALUE"),
+        ("J=", "NAME=VALUE"),
+        ("J=abc", "J='abc'"),
+        ("segments=2.5", "segments='2.5'"),
+        ("foo=1", "unknown parameter 'foo'"),
+    ],
+)
 def test_from_strings_rejects_malformed(item, match):
     with pytest.raises(ParameterError, match=match):
         Params.from_strings([item])

@@ -20,8 +20,9 @@ def test_pd_law():
     assert PD(3.0, 4.0, output="tip")(_meas(0.0, 0.0, tip=0.5), 0.1) == pytest.approx(-1.2)
 
 
-@pytest.mark.parametrize("kw", [dict(kp=0.0), dict(kd=-1.0), dict(kp=float("nan")),
-                                dict(output="elbow")])
+@pytest.mark.parametrize(
+    "kw", [dict(kp=0.0), dict(kd=-1.0), dict(kp=float("nan")), dict(output="elbow")]
+)
 def test_pd_rejects_bad_settings(kw):
     with pytest.raises(ParameterError):
         PD(**kw)

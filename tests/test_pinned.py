@@ -26,23 +26,89 @@ DATA = Path(__file__).parent / "data" / "pinned_cli.json"
 #: Command lines whose --json output is pinned (``score`` reads the file the
 #: ``run ... --save`` before it wrote).
 CASES = {
-    "run-fe-none-impulse": ["run", "--plant", "fe", "--controller", "none", "--impulse", "5",
-                            "--duration", "20"],
+    "run-fe-none-impulse": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "none",
+        "--impulse",
+        "5",
+        "--duration",
+        "20",
+    ],
     "run-fe-pd": ["run", "--plant", "fe", "--controller", "pd", "--duration", "60"],
-    "run-fe-lyapunov-uncertainty": ["run", "--plant", "fe", "--controller", "lyapunov",
-                                    "--scenario", "uncertainty"],
+    "run-fe-lyapunov-uncertainty": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "lyapunov",
+        "--scenario",
+        "uncertainty",
+    ],
     "run-mujoco-lyapunov": ["run", "--plant", "mujoco", "--controller", "lyapunov"],
-    "run-fe-lyapunov-params": ["run", "--plant", "fe", "--controller", "lyapunov",
-                               "--scenario", "noise", "--param", "J=800", "--reference", "0.2",
-                               "--seed", "3", "--duration", "80"],
-    "run-fe-deepc-noise": ["run", "--plant", "fe", "--controller", "deepc", "--scenario",
-                           "noise", "--seed", "1"],
-    "run-fe-deepc-nominal-data": ["run", "--plant", "fe", "--controller", "deepc",
-                                  "--scenario", "uncertainty", "--data-from", "nominal"],
-    "run-fe-deepc-as-written": ["run", "--plant", "fe", "--controller", "deepc",
-                                "--preset", "as_written", "--duration", "30"],
-    "run-fe-lyapunov-save": ["run", "--plant", "fe", "--controller", "lyapunov",
-                             "--duration", "40", "--save", "{tmp}/saved.npz"],
+    "run-fe-lyapunov-params": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "lyapunov",
+        "--scenario",
+        "noise",
+        "--param",
+        "J=800",
+        "--reference",
+        "0.2",
+        "--seed",
+        "3",
+        "--duration",
+        "80",
+    ],
+    "run-fe-deepc-noise": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "deepc",
+        "--scenario",
+        "noise",
+        "--seed",
+        "1",
+    ],
+    "run-fe-deepc-nominal-data": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "deepc",
+        "--scenario",
+        "uncertainty",
+        "--data-from",
+        "nominal",
+    ],
+    "run-fe-deepc-as-written": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "deepc",
+        "--preset",
+        "as_written",
+        "--duration",
+        "30",
+    ],
+    "run-fe-lyapunov-save": [
+        "run",
+        "--plant",
+        "fe",
+        "--controller",
+        "lyapunov",
+        "--duration",
+        "40",
+        "--save",
+        "{tmp}/saved.npz",
+    ],
     "score-saved": ["score", "{tmp}/saved.npz"],
     "validate": ["validate"],
     "table": ["table"],
@@ -53,8 +119,9 @@ def run_case(args: list[str], tmp: str) -> dict:
     """The parsed --json output of ``mjsat ARGS`` (a subprocess)."""
     argv = [a.replace("{tmp}", tmp) for a in args] + ["--json"]
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-m", "mjsat", *argv], capture_output=True,
-                         text=True, timeout=600, env=env)
+    out = subprocess.run(
+        [sys.executable, "-m", "mjsat", *argv], capture_output=True, text=True, timeout=600, env=env
+    )
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 
@@ -73,8 +140,9 @@ def assert_same(actual, expected, path: str = "") -> None:
             assert_same(a, e, f"{path}[{i}]")
     elif isinstance(expected, float) and not isinstance(actual, bool):
         assert isinstance(actual, (int, float)), f"{path}: {actual!r}"
-        assert math.isclose(actual, expected, rel_tol=1e-9, abs_tol=1e-12), \
+        assert math.isclose(actual, expected, rel_tol=1e-9, abs_tol=1e-12), (
             f"{path}: {actual!r} != {expected!r}"
+        )
     else:
         assert actual == expected, f"{path}: {actual!r} != {expected!r}"
 
@@ -95,6 +163,7 @@ def test_output_is_pinned(name, pinned, tmp_path_factory):
 
 def _regenerate() -> None:  # pragma: no cover
     import tempfile
+
     with tempfile.TemporaryDirectory() as tmp:
         outputs = {name: run_case(args, tmp) for name, args in CASES.items()}
     DATA.write_text(json.dumps(outputs, indent=1, sort_keys=True) + "\n")

@@ -21,7 +21,7 @@ from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
 
 SCALARS = ("hub_angle", "tip_angle", "tip_deflection", "torque", "reference")
-TABS, HORIZONTAL, VERTICAL, GRID = 1, 2, 3, 4   # ContainerBlueprint:container_kind
+TABS, HORIZONTAL, VERTICAL, GRID = 1, 2, 3, 4  # ContainerBlueprint:container_kind
 
 
 @pytest.fixture(autouse=True)
@@ -37,19 +37,36 @@ def make_traj(K=37, n=7, seed=0, **settings) -> Trajectory:
     """A hand-made trajectory with distinct random values in every field."""
     rng = np.random.default_rng(seed)
     time = 0.05 * np.arange(K)
-    fields = {name: rng.normal(size=K) for name in (
-        "hub_angle", "hub_rate", "tip_deflection", "tip_angle", "root_curvature",
-        "root_curvature_rate", "torque")}
+    fields = {
+        name: rng.normal(size=K)
+        for name in (
+            "hub_angle",
+            "hub_rate",
+            "tip_deflection",
+            "tip_angle",
+            "root_curvature",
+            "root_curvature_rate",
+            "torque",
+        )
+    }
     beam = rng.normal(size=(K, n, 3))
     base = {"plant": "fe", "controller": "deepc", "scenario": "nominal"}
-    return Trajectory(time=time, **fields, reference=np.full(K, 0.1), beam_points=beam,
-                      params=Params(), settings={**base, **settings})
+    return Trajectory(
+        time=time,
+        **fields,
+        reference=np.full(K, 0.1),
+        beam_points=beam,
+        params=Params(),
+        settings={**base, **settings},
+    )
 
 
 def read_columns(path) -> dict[str, dict[str, np.ndarray]]:
     """{entity: {column: values}} of the temporal data in ``path``, the chunks
     of an entity concatenated and sorted by sim_time [ns]."""
-    rows: dict[str, dict[str, list]] = collections.defaultdict(lambda: collections.defaultdict(list))
+    rows: dict[str, dict[str, list]] = collections.defaultdict(
+        lambda: collections.defaultdict(list)
+    )
     for chunk in RrdReader(path).stream().to_chunks():
         if chunk.is_static:
             continue
@@ -92,10 +109,12 @@ def read_blueprint(path) -> tuple[list[dict], list[dict]]:
     views = []
     for entity, columns in entities.items():
         if entity.startswith("/view/") and entity.count("/") == 2:
-            views.append({**columns, "query": entities[entity + "/ViewContents"]["query"],
-                          "entity": entity})
-    containers = [dict(c, id=e.lstrip("/")) for e, c in entities.items()
-                  if e.startswith("/container/")]
+            views.append(
+                {**columns, "query": entities[entity + "/ViewContents"]["query"], "entity": entity}
+            )
+    containers = [
+        dict(c, id=e.lstrip("/")) for e, c in entities.items() if e.startswith("/container/")
+    ]
     return views, containers
 
 
@@ -112,16 +131,18 @@ def check_run(columns: dict, root: str, traj: Trajectory) -> None:
         entity = columns[f"{root}/{name}"]
         assert len(entity["sim_time"]) == K
         np.testing.assert_array_equal(entity["sim_time"], np.round(traj.time * 1e9))
-        np.testing.assert_array_equal([one(v) for v in entity["Scalars:scalars"]],
-                                      getattr(traj, name))
+        np.testing.assert_array_equal(
+            [one(v) for v in entity["Scalars:scalars"]], getattr(traj, name)
+        )
     strips = np.array([one(v) for v in columns[f"{root}/beam"]["LineStrips3D:strips"]])
     assert strips.shape == traj.beam_points.shape
     np.testing.assert_allclose(strips, traj.beam_points, rtol=1e-6, atol=1e-6)  # float32
     quaternion = np.array([one(v) for v in columns[f"{root}/hub"]["Transform3D:quaternion"]])
     assert quaternion.shape == (K, 4)
-    np.testing.assert_allclose(quaternion[:, :2], 0.0)             # about z only
-    np.testing.assert_allclose(2 * np.arctan2(quaternion[:, 2], quaternion[:, 3]),
-                               traj.hub_angle, atol=1e-6)
+    np.testing.assert_allclose(quaternion[:, :2], 0.0)  # about z only
+    np.testing.assert_allclose(
+        2 * np.arctan2(quaternion[:, 2], quaternion[:, 3]), traj.hub_angle, atol=1e-6
+    )
 
 
 def test_record_run_paths_rows_and_values(tmp_path):
@@ -145,7 +166,7 @@ def test_record_run_info_document_and_blueprint(tmp_path):
     assert one(info["TextDocument:media_type"]) == "text/markdown"
     text = one(info["TextDocument:text"])
     assert f"| cost | {metrics.cost(traj):.6g} |" in text
-    assert "| EI | 120 |" in text and "| controller | \"deepc\" |" in text
+    assert "| EI | 120 |" in text and '| controller | "deepc" |' in text
     views, _ = read_blueprint(path)
     classes = collections.Counter(v["class_identifier"][0] for v in views)
     assert classes["TimeSeries"] == 3 and classes["3D"] == 1 and classes["TextDocument"] == 1
@@ -162,9 +183,11 @@ def test_record_run_of_a_simulated_run(tmp_path):
 
 
 def test_record_validation_one_recording_overlaid(tmp_path):
-    trajs = {"fe": make_traj(seed=1, plant="fe", controller="none"),
-             "mujoco": make_traj(seed=2, plant="mujoco", controller="none"),
-             "flexcomp": make_traj(seed=3, plant="mujoco", controller="none")}
+    trajs = {
+        "fe": make_traj(seed=1, plant="fe", controller="none"),
+        "mujoco": make_traj(seed=2, plant="mujoco", controller="none"),
+        "flexcomp": make_traj(seed=3, plant="mujoco", controller="none"),
+    }
     path = tmp_path / "validate.rrd"
     record.record_validation(trajs, path)
     assert len(RrdReader(path).recordings()) == 1
@@ -173,17 +196,22 @@ def test_record_validation_one_recording_overlaid(tmp_path):
         check_run(columns, f"/{label}/none/nominal", traj)
     views, _ = read_blueprint(path)
     queries = [set(v["query"]) for v in views]
-    for name in ("hub_angle", "tip_deflection", "torque"):   # overlaid in one plot
+    for name in ("hub_angle", "tip_deflection", "torque"):  # overlaid in one plot
         assert {f"/{label}/none/nominal/{name}" for label in trajs} in queries
     origins = sorted(v["space_origin"][0] for v in views if v["class_identifier"][0] == "3D")
     assert origins == sorted(f"/{label}/none/nominal" for label in trajs)  # side by side
 
 
 def test_record_table_grid_tabs_and_overlays(tmp_path):
-    trajs = [make_traj(K=11, seed=i, plant=p, controller=c, scenario=s)
-             for i, (p, c, s) in enumerate(
-                 (p, c, s) for s in ("nominal", "uncertainty", "noise")
-                 for p in ("fe", "mujoco") for c in ("lyapunov", "deepc"))]
+    trajs = [
+        make_traj(K=11, seed=i, plant=p, controller=c, scenario=s)
+        for i, (p, c, s) in enumerate(
+            (p, c, s)
+            for s in ("nominal", "uncertainty", "noise")
+            for p in ("fe", "mujoco")
+            for c in ("lyapunov", "deepc")
+        )
+    ]
     path = tmp_path / "table.rrd"
     record.record_table(trajs, path)
     assert len(RrdReader(path).recordings()) == 1
@@ -197,8 +225,9 @@ def test_record_table_grid_tabs_and_overlays(tmp_path):
     names = [by_id[child]["display_name"][0] for child in tabs[0]["contents"]]
     assert names == ["nominal", "uncertainty", "noise"]
     grids = [c for c in containers if c["container_kind"] == [GRID]]
-    assert len(grids) == 3 and all(g["grid_columns"] == [2] and len(g["contents"]) == 4
-                                   for g in grids)
+    assert len(grids) == 3 and all(
+        g["grid_columns"] == [2] and len(g["contents"]) == 4 for g in grids
+    )
     queries = [set(v["query"]) for v in views]
     for plant in ("fe", "mujoco"):
         for scenario in ("nominal", "uncertainty", "noise"):
@@ -218,14 +247,20 @@ def test_recordings_do_not_interfere(tmp_path):
     assert all(p.startswith("/mujoco/") for p in paths_b)
 
 
-@pytest.mark.parametrize("call, error, words", [
-    (lambda p: record.record_table([make_traj(), make_traj()], p), ParameterError,
-     "/fe/deepc/nominal"),
-    (lambda p: record.record_table([make_traj(scenario=None)], p), ParameterError, "None"),
-    (lambda p: record.record_validation({"a/b": make_traj()}, p), ParameterError, "a/b"),
-    (lambda p: record.record_validation({}, p), ParameterError, "at least one"),
-    (lambda p: record.record_run(make_traj(K=0), p), DataError, "0 control steps"),
-])
+@pytest.mark.parametrize(
+    "call, error, words",
+    [
+        (
+            lambda p: record.record_table([make_traj(), make_traj()], p),
+            ParameterError,
+            "/fe/deepc/nominal",
+        ),
+        (lambda p: record.record_table([make_traj(scenario=None)], p), ParameterError, "None"),
+        (lambda p: record.record_validation({"a/b": make_traj()}, p), ParameterError, "a/b"),
+        (lambda p: record.record_validation({}, p), ParameterError, "at least one"),
+        (lambda p: record.record_run(make_traj(K=0), p), DataError, "0 control steps"),
+    ],
+)
 def test_bad_input_names_the_value_and_writes_nothing(tmp_path, call, error, words):
     path = tmp_path / "bad.rrd"
     with pytest.raises(error, match=words):
@@ -297,11 +332,16 @@ def test_every_time_series_view_opens_on_the_whole_run(tmp_path):
     assert check_whole_run(path, 0.0, 37 * 0.05) == 3
     path = tmp_path / "validate.rrd"
     record.record_validation({"fe": a, "mujoco": b}, path)
-    assert check_whole_run(path, 0.0, 51 * 0.05) == 4     # the longer run's span
-    trajs = [make_traj(K=40, seed=i, plant=p, controller=c, scenario=s)
-             for i, (p, c, s) in enumerate(
-                 (p, c, s) for s in ("nominal", "noise")
-                 for p in ("fe", "mujoco") for c in ("lyapunov", "deepc"))]
+    assert check_whole_run(path, 0.0, 51 * 0.05) == 4  # the longer run's span
+    trajs = [
+        make_traj(K=40, seed=i, plant=p, controller=c, scenario=s)
+        for i, (p, c, s) in enumerate(
+            (p, c, s)
+            for s in ("nominal", "noise")
+            for p in ("fe", "mujoco")
+            for c in ("lyapunov", "deepc")
+        )
+    ]
     path = tmp_path / "table.rrd"
     record.record_table(trajs, path)
     # per scenario: 4 cells × (angle, torque) + 2 plants × 3 overlays
@@ -314,8 +354,11 @@ def test_whole_run_range_of_a_150_s_run(tmp_path):
     path = tmp_path / "run.rrd"
     record.record_run(traj, path)
     properties = read_view_properties(path)
-    ranges = [props["TimeAxis:view_range"] for props in properties.values()
-              if "TimeAxis:view_range" in props]
+    ranges = [
+        props["TimeAxis:view_range"]
+        for props in properties.values()
+        if "TimeAxis:view_range" in props
+    ]
     assert len(ranges) == 3
     for view_range in ranges:
         assert boundary(view_range.field("start")) == ("Absolute", 0)
@@ -340,12 +383,16 @@ def test_3d_views_open_on_the_whole_appendage(tmp_path):
     target = np.array(eyes[0]["EyeControls3D:look_target"][0].as_py())
     assert position[2] > 0 and target[2] == 0
     hx, hy, _ = record.HUB_HALF_SIZES
-    points = np.vstack([traj.beam_points.reshape(-1, 3),
-                        [(sx * hx, sy * hy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]])
+    points = np.vstack(
+        [
+            traj.beam_points.reshape(-1, 3),
+            [(sx * hx, sy * hy, 0.0) for sx in (-1, 1) for sy in (-1, 1)],
+        ]
+    )
     axis = (target - position) / np.linalg.norm(target - position)
     rays = (points - position) / np.linalg.norm(points - position, axis=1)[:, None]
     angles = np.degrees(np.arccos(np.clip(rays @ axis, -1.0, 1.0)))
     assert angles.max() < 27.0
-    assert angles.max() > 15.0          # and not a speck far away
+    assert angles.max() > 15.0  # and not a speck far away
     grids = [p for p in properties.values() if "LineGrid3D:spacing" in p]
     assert len(grids) == 1 and grids[0]["LineGrid3D:spacing"][0].as_py() == 1.0

@@ -17,11 +17,11 @@ from mjsat.spec import RunSpec, make_spec
 from mjsat.trajectory import ARRAYS, Trajectory
 
 BAD_CLI = [
-    (["run", "--param", "rho"], "'rho'"),                     # malformed --param
+    (["run", "--param", "rho"], "'rho'"),  # malformed --param
     (["run", "--param", "EI=abc"], "EI='abc'"),
-    (["run", "--param", "zeta=1"], "'zeta'"),                 # unknown name (valid listed)
-    (["run", "--param", "L=-5"], "L=-5"),                     # non-positive physical value
-    (["run", "--param", "EI=inf"], "EI=inf"),                 # non-finite
+    (["run", "--param", "zeta=1"], "'zeta'"),  # unknown name (valid listed)
+    (["run", "--param", "L=-5"], "L=-5"),  # non-positive physical value
+    (["run", "--param", "EI=inf"], "EI=inf"),  # non-finite
     (["run", "--param", "segments=0"], "segments=0"),
     (["run", "--duration", "-1"], "duration=-1"),
     (["run", "--controller", "mpc"], "'mpc'"),
@@ -57,9 +57,14 @@ def test_bad_input_exits_2_naming_the_value(run_cli, args, named):
     assert "Traceback" not in out.stderr and out.stdout == ""
 
 
-@pytest.mark.parametrize("kind,named", [("controller", "none, pd, lyapunov, deepc"),
-                                        ("scenario", "nominal, uncertainty, noise"),
-                                        ("plant", "fe, mujoco")])
+@pytest.mark.parametrize(
+    "kind,named",
+    [
+        ("controller", "none, pd, lyapunov, deepc"),
+        ("scenario", "nominal, uncertainty, noise"),
+        ("plant", "fe, mujoco"),
+    ],
+)
 def test_unknown_names_list_valid_choices(run_cli, kind, named):
     out = run_cli("run", f"--{kind}", "bogus")
     assert out.returncode == 2 and named in out.stderr
@@ -117,9 +122,14 @@ def test_diverging_closed_loop_exits_1_with_the_time(run_cli):
 def test_forced_osqp_failure_still_completes_with_finite_torque():
     from mjsat.control.deepc import DeePC
     from mjsat.datacollect import deepc_data
+
     spec = make_spec(controller="deepc", duration=20.0)
-    ctrl = DeePC.build(deepc_data(spec), 0.05, spec.config.replace(solver="osqp"),
-                       osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12})
+    ctrl = DeePC.build(
+        deepc_data(spec),
+        0.05,
+        spec.config.replace(solver="osqp"),
+        osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12},
+    )
     plant = make_plant("fe", Params())
     plant.reset()
     traj = experiment.simulate(plant, ctrl, 20.0)
@@ -134,11 +144,18 @@ def _same(a: Trajectory, b: Trajectory) -> None:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
 
-@pytest.mark.parametrize("plant,controller,scenario",
-                         list(itertools.product(PLANTS, CONTROLLERS, SCENARIOS)))
+@pytest.mark.parametrize(
+    "plant,controller,scenario", list(itertools.product(PLANTS, CONTROLLERS, SCENARIOS))
+)
 def test_same_seed_bit_identical(plant, controller, scenario):
-    spec = make_spec(plant=plant, controller=controller, scenario=scenario, duration=10.0,
-                     seed=7, **{"data.samples": 1200})
+    spec = make_spec(
+        plant=plant,
+        controller=controller,
+        scenario=scenario,
+        duration=10.0,
+        seed=7,
+        **{"data.samples": 1200},
+    )
     a = experiment.run(spec).trajectory
     b = experiment.run(RunSpec.from_json(spec.to_json())).trajectory
     _same(a, b)
@@ -151,8 +168,8 @@ def test_reused_controller_repeats_its_run_bit_for_bit():
     from mjsat.control.deepc import DeePC
     from mjsat.datacollect import deepc_data
     from mjsat.experiment import simulate
-    spec = make_spec(controller="deepc", **{"config.sample_period": 0.5,
-                                            "data.samples": 1200})
+
+    spec = make_spec(controller="deepc", **{"config.sample_period": 0.5, "data.samples": 1200})
     ctrl = DeePC.build(deepc_data(spec), 0.05, spec.config)
     runs = []
     for _ in range(2):
@@ -182,7 +199,7 @@ def test_hankel_svd_reduction_keeps_the_range(order, depth, seed):
     coeffs = np.poly(roots)  # w_k = -sum c_i w_{k-i}
     w = list(rng.standard_normal(order))
     for _ in range(200):
-        w.append(-np.dot(coeffs[1:], w[-1:-order - 1:-1]))
+        w.append(-np.dot(coeffs[1:], w[-1 : -order - 1 : -1]))
     H = hankel(np.array(w), depth)
     W, s, Vt = np.linalg.svd(H, full_matrices=False)
     r = int(np.sum(s > 1e-9 * s[0]))

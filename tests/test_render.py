@@ -24,7 +24,7 @@ from mjsat import mjcf
 from mjsat.params import Params
 from mjsat.suite import flexsat
 
-HEIGHT, WIDTH = 480, 640      # dm_control's 4:3
+HEIGHT, WIDTH = 480, 640  # dm_control's 4:3
 
 
 def slew(reference: float):
@@ -35,8 +35,7 @@ def slew(reference: float):
 
 
 #: Renders one tiny frame: exits 0 if this machine's OpenGL backend works.
-_PROBE = ("from dm_control import mujoco; "
-          "mujoco.Physics.from_xml_string('<mujoco/>').render(8, 8)")
+_PROBE = "from dm_control import mujoco; mujoco.Physics.from_xml_string('<mujoco/>').render(8, 8)"
 
 
 @pytest.fixture(scope="module")
@@ -45,16 +44,21 @@ def renders():
     process: a GL backend that fails to start (say MUJOCO_GL=osmesa without
     the library) leaves dm_control's render thread unable to exit."""
     try:
-        probe = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True,
-                               text=True, timeout=120)
+        probe = subprocess.run(
+            [sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=120
+        )
     except subprocess.TimeoutExpired:
         pytest.skip("no OpenGL rendering here (the probe did not finish in 120 s)")
     if probe.returncode != 0:
         # the error, not the noise of dm_control's render thread shutting down
-        lines = [line for line in probe.stderr.splitlines()
-                 if "Error" in line and "cannot schedule" not in line] or ["no message"]
-        pytest.skip(f"no OpenGL rendering here (MUJOCO_GL={os.environ['MUJOCO_GL']}: "
-                    f"{lines[-1][:200]})")
+        lines = [
+            line
+            for line in probe.stderr.splitlines()
+            if "Error" in line and "cannot schedule" not in line
+        ] or ["no message"]
+        pytest.skip(
+            f"no OpenGL rendering here (MUJOCO_GL={os.environ['MUJOCO_GL']}: {lines[-1][:200]})"
+        )
     frame = slew(0.1).physics.render(HEIGHT, WIDTH, camera_id=0)
     assert frame.shape == (HEIGHT, WIDTH, 3)
     return True
@@ -74,7 +78,7 @@ def test_floor_fills_the_frame_in_1_m_squares(renders):
     env = slew(0.1)
     frame = env.physics.render(HEIGHT, WIDTH, camera_id=0)
     black = np.all(frame < 15, axis=-1)
-    assert black.mean() < 0.01            # no black background any more
+    assert black.mean() < 0.01  # no black background any more
     z = -mjcf.FLOOR_DEPTH
     # Off the beam and the reference (y = 1.5 m): the centres of squares
     # k = 0..4 alternate dark/light, and both quarters of one square match.
@@ -132,8 +136,9 @@ def test_scenery_leaves_the_dynamics_bit_for_bit(kind):
     assert (plain.nq, plain.nv, plain.nu) == (scenic.nq, scenic.nv, scenic.nu)
     assert scenic.nmocap == 1 and plain.nmocap == 0
     assert np.sum(scenic.body_mass) == np.sum(plain.body_mass)
-    added = {scenic.geom(i).name for i in range(scenic.ngeom)} - \
-        {plain.geom(i).name for i in range(plain.ngeom)}
+    added = {scenic.geom(i).name for i in range(scenic.ngeom)} - {
+        plain.geom(i).name for i in range(plain.ngeom)
+    }
     assert added == {"floor", "hub_axis", "reference", "reference_tip"}
     for name in added:
         geom = scenic.geom(name)
@@ -164,7 +169,11 @@ def test_each_episode_turns_the_marker_to_its_reference():
         twin = env.physics.copy()
         np.testing.assert_array_equal(twin.data.mocap_quat, env.physics.data.mocap_quat)
     assert len(set(angles)) == 3
-    fe = suite.load("flexsat", "track", task_kwargs={"random": 3, "time_limit": 1.0},
-                    environment_kwargs={"plant": "fe"})
+    fe = suite.load(
+        "flexsat",
+        "track",
+        task_kwargs={"random": 3, "time_limit": 1.0},
+        environment_kwargs={"plant": "fe"},
+    )
     fe.reset()
     assert fe.task.reference == angles[0]

@@ -28,8 +28,9 @@ def _driven(plant, commands: np.ndarray) -> np.ndarray:
         force = float(data.actuator_force[0]) if data is not None else np.nan
         seen.append((tau, after.tip_angle, force))
 
-    drive(plant, lambda m, r: commands[next(steps)], commands.size, impulse=3.0,
-          observers=[observe])
+    drive(
+        plant, lambda m, r: commands[next(steps)], commands.size, impulse=3.0, observers=[observe]
+    )
     return np.array(seen)
 
 
@@ -54,8 +55,9 @@ def test_a_limited_plant_moves_as_if_commanded_the_limit(plant):
 @pytest.mark.parametrize("plant", ["fe", "mujoco"])
 @pytest.mark.parametrize("controller", ["lyapunov", "deepc"])
 def test_saturation_runs_never_exceed_the_limit(plant, controller):
-    result = run(make_spec(plant=plant, controller=controller, scenario="saturation",
-                           duration=60.0, **QUICK))
+    result = run(
+        make_spec(plant=plant, controller=controller, scenario="saturation", duration=60.0, **QUICK)
+    )
     torque = result.trajectory.torque
     assert np.abs(torque).max() <= 0.5
     assert np.mean(np.abs(torque) == 0.5) > 0.05  # the limit is reached
@@ -93,19 +95,24 @@ def test_keys_stay_without_a_limit_and_move_with_one():
 
 
 def test_linear_deepc_refuses_a_limit():
-    spec = make_spec(controller="deepc", scenario="saturation", duration=5.0,
-                     **{"config.solver": "linear"}, **QUICK)
+    spec = make_spec(
+        controller="deepc",
+        scenario="saturation",
+        duration=5.0,
+        **{"config.solver": "linear"},
+        **QUICK,
+    )
     with pytest.raises(ParameterError, match="torque_limit"):
         run(spec)
 
 
 def test_saturation_rows_in_the_table():
-    result = tbl.table(["fe"], make_spec(duration=10.0, **QUICK),
-                       scenarios=["nominal", "saturation"])
+    result = tbl.table(
+        ["fe"], make_spec(duration=10.0, **QUICK), scenarios=["nominal", "saturation"]
+    )
     rows = [r for r in result["rows"] if r["scenario"] == "saturation"]
     assert [r["controller"] for r in rows] == ["lyapunov", "deepc"]
     assert all(r["paper_cost"] is None and r["max_torque"] <= 0.5 for r in rows)
     lines = [line for line in tbl.format_table(result).splitlines() if "saturation" in line]
     assert len(lines) == 2 and all(" - " in line for line in lines)
-    assert [s.scenario for s in tbl.table_specs(["fe"])] == ["nominal", "uncertainty",
-                                                               "noise"] * 2
+    assert [s.scenario for s in tbl.table_specs(["fe"])] == ["nominal", "uncertainty", "noise"] * 2

@@ -21,7 +21,7 @@ def test_noise_model_is_seeded_and_of_the_documented_size():
     assert np.array_equal(a, b) and not np.array_equal(a, sensor_noise(20000, 4))
     assert a.shape == (20000, len(SENSED)) and SENSED == tuple(SENSOR_NOISE)
     np.testing.assert_allclose(a.std(axis=0), [SENSOR_NOISE[n] for n in SENSED], rtol=0.03)
-    assert np.abs(np.corrcoef(a.T) - np.eye(len(SENSED))).max() < 0.03   # independent
+    assert np.abs(np.corrcoef(a.T) - np.eye(len(SENSED))).max() < 0.03  # independent
     with pytest.raises(ParameterError, match="seed=-1"):
         sensor_noise(10, -1)
     scenario = make_scenario("sensor_noise")
@@ -36,8 +36,9 @@ def test_only_the_measurements_change():
     assert np.array_equal(quiet.tip_angle, noisy.tip_angle)
     # Under control the torques differ, and the recorded motion is the true
     # response of the nominal plant to them (replayed open loop).
-    run = experiment.run(make_spec(controller="lyapunov", scenario="sensor_noise",
-                                   duration=30.0)).trajectory
+    run = experiment.run(
+        make_spec(controller="lyapunov", scenario="sensor_noise", duration=30.0)
+    ).trajectory
     nominal = experiment.run(make_spec(controller="lyapunov", duration=30.0)).trajectory
     assert not np.array_equal(run.torque, nominal.torque)
     plant = FEPlant(Params())
@@ -49,8 +50,9 @@ def test_only_the_measurements_change():
 
 @pytest.mark.parametrize("controller", ["lyapunov", "deepc"])
 def test_sensor_noise_runs_are_deterministic_for_a_seed(controller):
-    spec = make_spec(controller=controller, scenario="sensor_noise", duration=20.0,
-                     **{"data.samples": 600})
+    spec = make_spec(
+        controller=controller, scenario="sensor_noise", duration=20.0, **{"data.samples": 600}
+    )
     a, b = experiment.run(spec), experiment.run(make_spec(spec))
     c = experiment.run(make_spec(spec, seed=1))
     assert np.array_equal(a.trajectory.torque, b.trajectory.torque)
@@ -91,11 +93,11 @@ def _sensed_collection(spec: DataSpec, hold: int, seed: int, errors: np.ndarray)
     """DeePC's data the long way: the dithered PD law behind noisy sensors in
     the driver, the outputs read through the sensors."""
     rng = np.random.default_rng(seed)
-    targets = datacollect.setpoint_schedule(spec.samples, hold * 0.05, rng, spec.angles,
-                                            spec.dwell)
+    targets = datacollect.setpoint_schedule(spec.samples, hold * 0.05, rng, spec.angles, spec.dwell)
     dither = spec.dither * rng.standard_normal(spec.samples)
-    policy = NoisySensors(datacollect.DitheredPD(PD(spec.kp, spec.kd), targets, dither, hold),
-                          errors)
+    policy = NoisySensors(
+        datacollect.DitheredPD(PD(spec.kp, spec.kd), targets, dither, hold), errors
+    )
     u, y = np.empty(spec.samples), np.empty(spec.samples)
 
     def record(k, before, torque, after):
@@ -113,8 +115,9 @@ def _sensed_collection(spec: DataSpec, hold: int, seed: int, errors: np.ndarray)
 def test_collection_through_noisy_sensors_equals_the_sensed_loop(method):
     spec, hold, seed = DataSpec(samples=300), 3, 5
     errors = sensor_noise(spec.samples * hold + 1, 9)
-    data = datacollect.collect(FEPlant(Params()), spec, hold=hold, seed=seed, sensor=errors,
-                               method=method)
+    data = datacollect.collect(
+        FEPlant(Params()), spec, hold=hold, seed=seed, sensor=errors, method=method
+    )
     u, y = _sensed_collection(spec, hold, seed, errors)
     np.testing.assert_allclose(data.u, u, rtol=1e-10, atol=1e-13)
     np.testing.assert_allclose(data.y, y, rtol=1e-10, atol=1e-13)
@@ -126,10 +129,11 @@ def test_pulse_response_through_noisy_sensors():
     # dominant_period reads the measured elastic tip angle: the true one plus
     # the tip-angle error minus the hub-angle error after each period.
     steps, dt = 400, 0.05
-    errors = 20 * sensor_noise(steps + 1, 2)     # loud enough to move the peak
+    errors = 20 * sensor_noise(steps + 1, 2)  # loud enough to move the peak
     signal = datacollect.pulse_response(FEPlant(Params()), steps)
-    measured = signal + errors[1:, SENSED.index("tip_angle")] - \
-        errors[1:, SENSED.index("hub_angle")]
+    measured = (
+        signal + errors[1:, SENSED.index("tip_angle")] - errors[1:, SENSED.index("hub_angle")]
+    )
     windowed = (measured - measured.mean()) * np.hanning(steps)
     spectrum = np.abs(np.fft.rfft(windowed, 8 * steps))
     freqs = np.fft.rfftfreq(8 * steps, dt)
@@ -140,9 +144,12 @@ def test_pulse_response_through_noisy_sensors():
 
 def test_table_rows_and_cli(run_cli):
     import json
+
     out = run_cli("table", "--plants", "fe", "--scenarios", "sensor_noise", "--json")
     assert out.returncode == 0, out.stderr
     rows = json.loads(out.stdout)["rows"]
     assert [(r["controller"], r["scenario"]) for r in rows] == [
-        ("lyapunov", "sensor_noise"), ("deepc", "sensor_noise")]
+        ("lyapunov", "sensor_noise"),
+        ("deepc", "sensor_noise"),
+    ]
     assert all(r["paper_cost"] is None and r["cost"] > 0 for r in rows)

@@ -14,8 +14,19 @@ from mjsat import datacollect, experiment, loop
 from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
-from mjsat.spec import (CONTROLLERS, PLANTS, PRESETS, SCENARIOS, DataSpec, DeePCConfig,
-                        LyapunovConfig, PDConfig, RunSpec, make_spec, preset_config)
+from mjsat.spec import (
+    CONTROLLERS,
+    PLANTS,
+    PRESETS,
+    SCENARIOS,
+    DataSpec,
+    DeePCConfig,
+    LyapunovConfig,
+    PDConfig,
+    RunSpec,
+    make_spec,
+    preset_config,
+)
 
 #: The key of the default spec: it must never change unless a field's
 #: default or meaning does (then SCHEMA or the defaults moved, on purpose).
@@ -29,16 +40,23 @@ positive = st.floats(0.01, 1e4, allow_nan=False, allow_infinity=False)
 def specs(draw) -> dict:
     """A dict of RunSpec fields, as a user or a sweep file gives them."""
     controller = draw(st.sampled_from(CONTROLLERS))
-    fields = {"plant": draw(st.sampled_from(PLANTS)), "controller": controller,
-              "scenario": draw(st.sampled_from(SCENARIOS)),
-              "preset": draw(st.sampled_from(PRESETS)),
-              "reference": draw(finite), "impulse": draw(finite),
-              "duration": draw(st.floats(0.05, 1000.0)), "seed": draw(st.integers(0, 2**40)),
-              "EI": draw(positive), "J": draw(st.integers(1, 5000))}
+    fields = {
+        "plant": draw(st.sampled_from(PLANTS)),
+        "controller": controller,
+        "scenario": draw(st.sampled_from(SCENARIOS)),
+        "preset": draw(st.sampled_from(PRESETS)),
+        "reference": draw(finite),
+        "impulse": draw(finite),
+        "duration": draw(st.floats(0.05, 1000.0)),
+        "seed": draw(st.integers(0, 2**40)),
+        "EI": draw(positive),
+        "J": draw(st.integers(1, 5000)),
+    }
     if controller == "deepc":
         fields["config.lambda_g"] = draw(st.floats(0.0, 1e4))
-        fields["config.rank"] = draw(st.one_of(st.sampled_from(("full", "turning", "none")),
-                                               st.integers(1, 80)))
+        fields["config.rank"] = draw(
+            st.one_of(st.sampled_from(("full", "turning", "none")), st.integers(1, 80))
+        )
         fields["data.samples"] = draw(st.integers(2, 10_000))
         fields["data.angles"] = sorted(draw(st.tuples(finite, finite)))
     elif controller == "lyapunov":
@@ -59,8 +77,13 @@ def test_round_trip_dict_spec_json_spec(fields):
 def test_default_key_is_stable_across_processes():
     assert RunSpec().key == DEFAULT_KEY
     code = "from mjsat.spec import RunSpec; print(RunSpec().key)"
-    other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env={"PYTHONHASHSEED": "123", "PATH": ""}, timeout=60)
+    other = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={"PYTHONHASHSEED": "123", "PATH": ""},
+        timeout=60,
+    )
     assert other.stdout.strip() == DEFAULT_KEY, other.stderr
 
 
@@ -71,9 +94,17 @@ def test_same_value_spelled_differently_has_one_key():
 
 
 CHANGES = [
-    {"plant": "mujoco"}, {"controller": "pd"}, {"scenario": "noise"},
-    {"preset": "as_written"}, {"reference": 0.2}, {"duration": 149.0}, {"impulse": 1e-9},
-    {"seed": 1}, {"EI": 121.0}, {"segments": 21}, {"mujoco_model": "flexcomp"},
+    {"plant": "mujoco"},
+    {"controller": "pd"},
+    {"scenario": "noise"},
+    {"preset": "as_written"},
+    {"reference": 0.2},
+    {"duration": 149.0},
+    {"impulse": 1e-9},
+    {"seed": 1},
+    {"EI": 121.0},
+    {"segments": 21},
+    {"mujoco_model": "flexcomp"},
 ]
 
 
@@ -191,7 +222,9 @@ def test_every_loop_goes_through_the_one_driver(monkeypatch):
     assert calls[-1] == 100
     from mjsat import suite
     from mjsat.suite import policies
-    env = suite.load("flexsat", "slew", task_kwargs={"time_limit": 1.0},
-                     environment_kwargs={"plant": "fe"})
+
+    env = suite.load(
+        "flexsat", "slew", task_kwargs={"time_limit": 1.0}, environment_kwargs={"plant": "fe"}
+    )
     assert policies.run_episode(env, policies.zero_policy)[1] == 20
     assert calls[-1] is None and len(calls) == 4

@@ -99,6 +99,7 @@ def pairs(tmp_path_factory):
 # -- spec files ------------------------------------------------------------------
 def test_episodes_are_samples_times_grid_from_a_latin_hypercube(tmp_path):
     from scipy.stats import qmc
+
     study = specfile.load(write(tmp_path, STUDY))
     assert [e.index for e in study.episodes] == list(range(9))
     assert [e.sample for e in study.episodes] == [0, 0, 0, 1, 1, 1, 2, 2, 2]
@@ -106,8 +107,14 @@ def test_episodes_are_samples_times_grid_from_a_latin_hypercube(tmp_path):
     for e in study.episodes:
         EI, J = draws[e.sample]
         assert e.point == {"EI": EI, "J": J, "controller": e.spec.controller}
-        expected = make_spec(plant="fe", duration=6.0, controller=e.spec.controller,
-                             EI=EI, J=J, **{"data.samples": 400, "data.pulse_duration": 60.0})
+        expected = make_spec(
+            plant="fe",
+            duration=6.0,
+            controller=e.spec.controller,
+            EI=EI,
+            J=J,
+            **{"data.samples": 400, "data.pulse_duration": 60.0},
+        )
         assert e.spec == expected and e.key == expected.key
     # Latin: each range's 3 values fall in 3 different thirds of it
     for column, (lo, hi) in enumerate([(80, 200), (300, 600)]):
@@ -116,8 +123,10 @@ def test_episodes_are_samples_times_grid_from_a_latin_hypercube(tmp_path):
 
 
 def test_same_run_twice_in_a_grid_is_one_episode(tmp_path):
-    text = ('[base]\nplant = "fe"\n[grid]\ncontroller = ["lyapunov", "deepc"]\n'
-            '"data.samples" = [400, 800]\n')
+    text = (
+        '[base]\nplant = "fe"\n[grid]\ncontroller = ["lyapunov", "deepc"]\n'
+        '"data.samples" = [400, 800]\n'
+    )
     study = specfile.load(write(tmp_path, text))
     # Lyapunov ignores DeePC's data: its two grid points are one run
     assert [e.spec.controller for e in study.episodes] == ["lyapunov", "deepc", "deepc"]
@@ -125,21 +134,21 @@ def test_same_run_twice_in_a_grid_is_one_episode(tmp_path):
 
 
 BAD_SPECS = [
-    ("[grd]\nseed = [0]\n", "grd"),                                     # unknown table
-    ("[base]\nplnat = 'fe'\n", "plnat"),                                # unknown field
+    ("[grd]\nseed = [0]\n", "grd"),  # unknown table
+    ("[base]\nplnat = 'fe'\n", "plnat"),  # unknown field
     ("[grid]\ndata.sampels = [400]\ncontroller = ['deepc']\n", "sampels"),  # unknown sub-field
-    ("[random]\nsamples = 2\nEI = [200.0, 80.0]\n", "EI"),              # lo >= hi
-    ("[random]\nsamples = 2\nJ = ['a', 'b']\n", "J"),                   # non-numeric range
-    ("[random]\nsamples = 2\nJ = [1.0, 2.0, 3.0]\n", "J"),              # not a pair
-    ("[random]\nsamples = 0\nJ = [1.0, 2.0]\n", "samples"),             # no samples
-    ("[random]\nJ = [1.0, 2.0]\n", "samples"),                          # samples missing
-    ("[grid]\nseed = []\n", "seed"),                                    # empty grid
-    ("[grid]\nseed = 3\n", "seed"),                                     # not a list
-    ("[grid]\ncontroller = ['pd', 'x']\n", "controller"),               # bad value
-    ("[base]\nEI = -1.0\n", "EI"),                                      # bad value
-    ("[base]\nseed = 1\n[grid]\nseed = [0]\n", "seed"),                 # set twice
-    ("[sweep]\nnmae = 'x'\n", "nmae"),                                  # unknown [sweep] key
-    ("[base\n", "TOML"),                                                # not TOML
+    ("[random]\nsamples = 2\nEI = [200.0, 80.0]\n", "EI"),  # lo >= hi
+    ("[random]\nsamples = 2\nJ = ['a', 'b']\n", "J"),  # non-numeric range
+    ("[random]\nsamples = 2\nJ = [1.0, 2.0, 3.0]\n", "J"),  # not a pair
+    ("[random]\nsamples = 0\nJ = [1.0, 2.0]\n", "samples"),  # no samples
+    ("[random]\nJ = [1.0, 2.0]\n", "samples"),  # samples missing
+    ("[grid]\nseed = []\n", "seed"),  # empty grid
+    ("[grid]\nseed = 3\n", "seed"),  # not a list
+    ("[grid]\ncontroller = ['pd', 'x']\n", "controller"),  # bad value
+    ("[base]\nEI = -1.0\n", "EI"),  # bad value
+    ("[base]\nseed = 1\n[grid]\nseed = [0]\n", "seed"),  # set twice
+    ("[sweep]\nnmae = 'x'\n", "nmae"),  # unknown [sweep] key
+    ("[base\n", "TOML"),  # not TOML
 ]
 
 
@@ -163,8 +172,7 @@ def test_rows_are_the_runs_and_local_equals_ray_bit_for_bit(pairs, ray_cluster, 
     for e in specfile.load(spec).episodes:
         metrics, _ = worker.execute(e.spec)
         assert rows[e.key] == ("ok", metrics)
-    on_ray = driver.run_sweep(spec, str(tmp_path / "ray"), engine="ray", workers=2,
-                              progress=False)
+    on_ray = driver.run_sweep(spec, str(tmp_path / "ray"), engine="ray", workers=2, progress=False)
     assert on_ray["ran"] == 9
     assert stored(tmp_path / "ray") == rows
 
@@ -188,9 +196,22 @@ def test_store_refuses_another_study_but_not_a_new_comment(pairs, tmp_path, caps
 def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     spec = write(tmp_path, MANY)
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "mjsat", "sweep", spec, "--out",
-                             str(killed), "--workers", "2", "--json"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mjsat",
+            "sweep",
+            spec,
+            "--out",
+            str(killed),
+            "--workers",
+            "2",
+            "--json",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     db = killed / "results.sqlite"
     deadline = time.monotonic() + 120
     count = 0
@@ -218,8 +239,10 @@ def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     whole = driver.run_sweep(spec, str(tmp_path / "whole"), workers=2, progress=False)
     assert stored(killed) == stored(tmp_path / "whole")
     with sqlite3.connect(db) as conn:
-        assert conn.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM episodes"
-                            ).fetchone() == (48, 48)
+        assert conn.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM episodes").fetchone() == (
+            48,
+            48,
+        )
     assert resumed["rows"] == whole["rows"]
 
 
@@ -236,13 +259,14 @@ def test_worker_killed_mid_episode_is_retried(pairs, tmp_path, monkeypatch, engi
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     out = tmp_path / engine
     result = driver.run_sweep(spec, str(out), engine=engine, workers=2, progress=False)
-    assert list(faults.iterdir()) == []        # both workers did die once
+    assert list(faults.iterdir()) == []  # both workers did die once
     assert result["ran"] == 9 and result["failed"] == 0
     assert stored(out) == stored(local)
 
 
 def test_a_worker_that_always_dies_is_an_error_row_and_spares_the_others(
-        pairs, tmp_path, monkeypatch):
+    pairs, tmp_path, monkeypatch
+):
     spec, local, _ = pairs
     keys = [e.key for e in specfile.load(spec).episodes]
     faults = tmp_path / "faults"
@@ -267,10 +291,27 @@ def test_cli_ray_engine_starts_its_own_cluster_and_keeps_stdout_json(pairs, tmp_
     (faults / keys[0]).write_text("once")
     (faults / keys[4]).write_text("always")
     out = tmp_path / "ray"
-    proc = subprocess.run([sys.executable, "-m", "mjsat", "sweep", spec, "--out", str(out),
-                           "--engine", "ray", "--workers", "2", "--json"],
-                          check=False, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, worker.FAULT_ENV: str(faults)})
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mjsat",
+            "sweep",
+            spec,
+            "--out",
+            str(out),
+            "--engine",
+            "ray",
+            "--workers",
+            "2",
+            "--json",
+        ],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, worker.FAULT_ENV: str(faults)},
+    )
     assert proc.returncode == 0, proc.stderr
     # Ray reports the killed workers, on stderr: stdout is the JSON object alone
     assert "worker died" in proc.stderr
@@ -286,10 +327,13 @@ def test_cli_ray_engine_starts_its_own_cluster_and_keeps_stdout_json(pairs, tmp_
 
 
 def test_diverged_and_failed_episodes_are_rows(tmp_path):
-    text = ('[base]\nduration = 5.0\ncontroller = "lyapunov"\n'
-            '[grid]\npreset = ["reproduce", "as_written"]\n')
-    result = driver.run_sweep(write(tmp_path, text), str(tmp_path / "out"), workers=1,
-                              progress=False)
+    text = (
+        '[base]\nduration = 5.0\ncontroller = "lyapunov"\n'
+        '[grid]\npreset = ["reproduce", "as_written"]\n'
+    )
+    result = driver.run_sweep(
+        write(tmp_path, text), str(tmp_path / "out"), workers=1, progress=False
+    )
     ok, diverged = result["rows"]
     assert ok["status"] == "ok" and ok["metrics"]["cost"] > 0
     # the printed law diverges under the 0.05 s hold (docs/REPRODUCTION.md)
@@ -301,8 +345,17 @@ def test_an_exception_in_an_episode_is_an_error_row_and_param_sets_base(tmp_path
     # a MuJoCo step that does not divide the control period fails when the model is built
     text = '[base]\nplant = "mujoco"\nduration = 1.0\n[grid]\nmujoco_timestep = [0.005, 0.003]\n'
     spec = write(tmp_path, text)
-    argv = ["sweep", spec, "--out", str(tmp_path / "out"), "--workers", "1", "--json",
-            "--param", "J=500"]
+    argv = [
+        "sweep",
+        spec,
+        "--out",
+        str(tmp_path / "out"),
+        "--workers",
+        "1",
+        "--json",
+        "--param",
+        "J=500",
+    ]
     assert cli.main(argv) == 0
     fine, failed = json.loads(capsys.readouterr().out)["rows"]
     assert fine["status"] == "ok" and fine["spec"]["params"]["J"] == 500.0
@@ -320,7 +373,11 @@ def test_json_output_of_a_sweep(pairs, capsys):
     result = json.loads(captured.out)
     assert captured.err == ""
     assert {k: result[k] for k in ("episodes", "ran", "reused", "failed")} == {
-        "episodes": 9, "ran": 0, "reused": 9, "failed": 0}
+        "episodes": 9,
+        "ran": 0,
+        "reused": 9,
+        "failed": 0,
+    }
     assert result["store"] == str(local / "results.sqlite")
     row = result["rows"][0]
     assert set(row) >= {"key", "status", "spec", "metrics"}
@@ -344,8 +401,11 @@ def test_summary_pairs_and_counts_by_hand(pairs, capsys):
         assert c["cost_median"] == float(np.median(costs))
         lo, hi = c["cost_ci"]
         assert min(costs) <= lo <= c["cost_median"] <= hi <= max(costs)
-        settled = sum(r["metrics"]["settling_time"] is not None for r in rows
-                      if r["spec"]["controller"] == name)
+        settled = sum(
+            r["metrics"]["settling_time"] is not None
+            for r in rows
+            if r["spec"]["controller"] == name
+        )
         assert c["settle_rate"] == settled / 3
 
 
@@ -356,7 +416,7 @@ def test_bootstrap_interval_of_the_median_matches_its_asymptotic_width():
     assert lo < median < hi
     expected = 2 * 1.959964 * math.sqrt(math.pi / 2) * 2.0 / math.sqrt(400)
     assert hi - lo == pytest.approx(expected, rel=0.25)
-    assert summary.median_interval(values) == (median, [lo, hi])   # seeded
+    assert summary.median_interval(values) == (median, [lo, hi])  # seeded
 
 
 def test_export_csv_and_parquet_hold_the_stored_numbers(pairs, tmp_path):
@@ -376,30 +436,37 @@ def test_export_csv_and_parquet_hold_the_stored_numbers(pairs, tmp_path):
 
 
 def test_figures_plot_the_settle_rate_per_parameter(tmp_path):
-    text = ('[base]\nplant = "fe"\nduration = 60.0\n[grid]\ncontroller = ["pd", "lyapunov"]\n'
-            'J = [200.0, 400.0, 3000.0]\n')
+    text = (
+        '[base]\nplant = "fe"\nduration = 60.0\n[grid]\ncontroller = ["pd", "lyapunov"]\n'
+        "J = [200.0, 400.0, 3000.0]\n"
+    )
     out = tmp_path / "out"
     result = driver.run_sweep(write(tmp_path, text), str(out), workers=2, progress=False)
     files = cli.main(["sweep", "figures", str(out)])
     assert files == 0
-    assert sorted(os.listdir(out)) == ["results.sqlite", "sweep_cost_cdf.png",
-                                       "sweep_settle_J.png"]
+    assert sorted(os.listdir(out)) == ["results.sqlite", "sweep_cost_cdf.png", "sweep_settle_J.png"]
     from mjsat.sweep import figures
+
     with Store(str(out)) as store:
         fig = figures.settle_rate(store.rows(), "J")
     lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
     for name in ("pd", "lyapunov"):
-        by_j = {r["spec"]["params"]["J"]: float(r["metrics"]["settling_time"] is not None)
-                for r in result["rows"] if r["spec"]["controller"] == name}
+        by_j = {
+            r["spec"]["params"]["J"]: float(r["metrics"]["settling_time"] is not None)
+            for r in result["rows"]
+            if r["spec"]["controller"] == name
+        }
         assert list(lines[name].get_xdata()) == sorted(by_j)
         assert list(lines[name].get_ydata()) == [by_j[j] for j in sorted(by_j)]
 
 
 def test_readers_need_a_store_and_their_arguments(tmp_path, capsys):
-    for argv in (["sweep", "summary", str(tmp_path)],
-                 ["sweep", "summary"],
-                 ["sweep", "export", str(tmp_path), "-o", str(tmp_path / "x.txt")],
-                 ["sweep", "summary", str(tmp_path), "--engine", "ray"],
-                 ["sweep", str(tmp_path / "s.toml")]):
+    for argv in (
+        ["sweep", "summary", str(tmp_path)],
+        ["sweep", "summary"],
+        ["sweep", "export", str(tmp_path), "-o", str(tmp_path / "x.txt")],
+        ["sweep", "summary", str(tmp_path), "--engine", "ray"],
+        ["sweep", str(tmp_path / "s.toml")],
+    ):
         assert cli.main(argv) == 2
         assert capsys.readouterr().err.count("\n") == 1

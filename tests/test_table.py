@@ -34,8 +34,7 @@ def test_same_seed_same_table_bit_for_bit():
 
 def test_progress_and_errors():
     seen = []
-    tbl.table(["fe"], make_spec(duration=1.0, **QUICK),
-              progress=lambda d, t: seen.append((d, t)))
+    tbl.table(["fe"], make_spec(duration=1.0, **QUICK), progress=lambda d, t: seen.append((d, t)))
     assert seen[-1] == (120, 120) and all(t == 120 for _, t in seen)
     assert [d for d, _ in seen] == list(range(1, 121))
     with pytest.raises(ParameterError, match="fe, mujoco"):
@@ -50,8 +49,10 @@ def test_progress_and_errors():
 
 def test_rows_carry_their_spec_key():
     specs = tbl.table_specs(["fe"], make_spec(duration=1.0, **QUICK), scenarios=["nominal"])
-    assert [(s.controller, s.scenario) for s in specs] == [("lyapunov", "nominal"),
-                                                          ("deepc", "nominal")]
+    assert [(s.controller, s.scenario) for s in specs] == [
+        ("lyapunov", "nominal"),
+        ("deepc", "nominal"),
+    ]
     result = tbl.table(["fe"], make_spec(duration=1.0, **QUICK), scenarios=["nominal"])
     assert [r["key"] for r in result["rows"]] == [s.key for s in specs]
 
@@ -59,13 +60,16 @@ def test_rows_carry_their_spec_key():
 def test_diverged_cells_are_reported_not_raised():
     result = tbl.table(["fe"], make_spec(duration=60.0, preset="as_written", **QUICK))
     rows = {(r["controller"], r["scenario"]): r for r in result["rows"]}
-    assert rows[("lyapunov", "nominal")]["diverged"] and rows[("lyapunov", "nominal")]["cost"] is None
+    assert (
+        rows[("lyapunov", "nominal")]["diverged"] and rows[("lyapunov", "nominal")]["cost"] is None
+    )
     json.dumps(result, allow_nan=False)
     assert "diverged" in tbl.format_table(result)
 
 
 def test_rerun_recording(tmp_path):
     from tests.test_record import read_columns
+
     path = tmp_path / "table.rrd"
     result = tbl.table(["fe"], make_spec(duration=2.0, **QUICK), rerun=str(path))
     columns = read_columns(path)
@@ -86,7 +90,9 @@ def test_papers_claim_on_both_plants():
             assert deepc["cost"] < lyap["cost"]
         # The Lyapunov law without its root terms gives the paper's nominal
         # settling time on the hub angle (58.6 s) to 1 %.
-        assert rows[(plant, "lyapunov", "nominal")]["hub_settling_time"] == pytest.approx(58.6, rel=0.01)
+        assert rows[(plant, "lyapunov", "nominal")]["hub_settling_time"] == pytest.approx(
+            58.6, rel=0.01
+        )
     # The published figures (README.md, docs/REPRODUCTION.md): a change in any
     # result must come with a change in the docs.
     with open(DATA / "table_reference.json") as handle:
@@ -107,8 +113,7 @@ def test_cells_on_threads_are_the_cells_alone():
     # one-at-a-time table, bit for bit, in the same order.
     base = make_spec(duration=10.0, **QUICK)
     seen = []
-    threaded = tbl.table(["fe", "mujoco"], base, workers=2,
-                         progress=lambda d, t: seen.append(d))
+    threaded = tbl.table(["fe", "mujoco"], base, workers=2, progress=lambda d, t: seen.append(d))
     alone = tbl.table(["fe", "mujoco"], base, workers=1)
     assert json.dumps(threaded, sort_keys=True) == json.dumps(alone, sort_keys=True)
     assert seen == list(range(1, 12 * 200 + 1))

@@ -65,10 +65,19 @@ def test_auto_for_a_small_plant_is_the_largest_stable_divisor(kind):
         mjcf.build_model(params.replace(mujoco_timestep=params.control_dt / (n - 1)))
 
 
-@pytest.mark.parametrize("control_dt,limit,expected", [
-    (0.05, 0.0051788, 10), (0.05, 0.00144, 35), (0.05, 0.005, 10), (0.05, 1.0, 10),
-    (0.03, 0.03 / 7, 7), (0.03, 0.004, 8), (0.002, 1.0, 1), (0.05, 0.0049999, 11),
-])
+@pytest.mark.parametrize(
+    "control_dt,limit,expected",
+    [
+        (0.05, 0.0051788, 10),
+        (0.05, 0.00144, 35),
+        (0.05, 0.005, 10),
+        (0.05, 1.0, 10),
+        (0.03, 0.03 / 7, 7),
+        (0.03, 0.004, 8),
+        (0.002, 1.0, 1),
+        (0.05, 0.0049999, 11),
+    ],
+)
 def test_auto_substeps(control_dt, limit, expected):
     """The fewest n with control_dt/n at most the limit and 0.005 s."""
     n = mjmodes.auto_substeps(control_dt, limit)
@@ -160,14 +169,27 @@ def _cli(capsys, *argv) -> tuple[int, str, str]:
 def test_cli_small_plant_runs_with_auto_and_records_the_step(capsys, tmp_path):
     small = [a for k, v in SMALL.items() for a in ("--param", f"{k}={v:g}")]
     path = tmp_path / "run.npz"
-    status, out, err = _cli(capsys, "run", "--plant", "mujoco", *small, "--duration", "5",
-                            "--impulse", "1", "--save", str(path), "--json")
+    status, out, err = _cli(
+        capsys,
+        "run",
+        "--plant",
+        "mujoco",
+        *small,
+        "--duration",
+        "5",
+        "--impulse",
+        "1",
+        "--save",
+        str(path),
+        "--json",
+    )
     assert status == 0, err
     assert json.loads(out)["plant"] == "mujoco"
     traj = Trajectory.load(path)
     assert traj.params.mujoco_timestep == pytest.approx(0.05 / 35, rel=1e-15)
-    status, out, err = _cli(capsys, "run", "--plant", "mujoco", *small,
-                            "--param", "mujoco_timestep=0.005")
+    status, out, err = _cli(
+        capsys, "run", "--plant", "mujoco", *small, "--param", "mujoco_timestep=0.005"
+    )
     assert status == 2 and "mujoco_timestep=0.005" in err and err.count("\n") == 1
 
 
@@ -181,7 +203,9 @@ def test_timestep_strings_parse():
 
 @pytest.mark.parametrize("value", ["fast", "Auto", "", "0.005s"])
 def test_bad_timestep_strings_name_the_value(value):
-    with pytest.raises(ParameterError, match=f"mujoco_timestep={value!r} must be a number > 0 or 'auto'"):
+    with pytest.raises(
+        ParameterError, match=f"mujoco_timestep={value!r} must be a number > 0 or 'auto'"
+    ):
         Params(mujoco_timestep=value)
     if value:
         with pytest.raises(ParameterError, match=f"mujoco_timestep={value!r}"):
@@ -213,8 +237,9 @@ box = st.builds(
 )
 
 
-@settings(max_examples=15, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(box)
 def test_default_plant_over_a_box_of_parameters(params):
     """EI, J, ρ, L within ×¼…×4 of the paper's, default numerics: the model
@@ -227,8 +252,9 @@ def test_default_plant_over_a_box_of_parameters(params):
     the box's corners and over these examples)."""
     analytic = modal.frequencies(params, 3)
     np.testing.assert_allclose(frequencies(params, 3), analytic, rtol=0.01)
-    traj = experiment.run(make_spec(plant="mujoco", controller="lyapunov", params=params,
-                                    duration=20.0)).trajectory
+    traj = experiment.run(
+        make_spec(plant="mujoco", controller="lyapunov", params=params, duration=20.0)
+    ).trajectory
     dt = traj.params.mujoco_timestep
     assert dt <= mjmodes.STABILITY_MARGIN * 2.0 / _omega_max(params)
     plant = MujocoPlant(traj.params)

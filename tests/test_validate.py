@@ -35,6 +35,7 @@ def recorded(tmp_path_factory):
     """One validate() run with rerun recording stubbed out (the record
     module is tested elsewhere): (result, {label: trajectory}, path)."""
     import mjsat.record
+
     calls = {}
     original = mjsat.record.record_validation
     mjsat.record.record_validation = lambda trajs, path: calls.update(trajs=trajs, path=path)
@@ -105,10 +106,13 @@ def test_large_angle_difference_is_reported(cli_result):
     assert large["final_hub_angle_fe"] == pytest.approx(1.0, rel=0.01)
     assert small["final_hub_angle_fe"] == pytest.approx(0.01, rel=0.01)
     # the linear FE scales exactly; MuJoCo does not: the nonlinearity shows
-    assert large["max_tip_deflection_fe"] == pytest.approx(100 * small["max_tip_deflection_fe"], rel=1e-9)
+    assert large["max_tip_deflection_fe"] == pytest.approx(
+        100 * small["max_tip_deflection_fe"], rel=1e-9
+    )
     assert large["nrmse_tip_deflection"] > 3 * small["nrmse_tip_deflection"]
     assert big["nonlinearity_tip_deflection"] == pytest.approx(
-        large["nrmse_tip_deflection"] - small["nrmse_tip_deflection"])
+        large["nrmse_tip_deflection"] - small["nrmse_tip_deflection"]
+    )
     ref = _reference()["large_angle"]
     for key in ("large", "small"):
         for name in ("nrmse_tip_deflection", "max_tip_deflection_mujoco"):
@@ -146,6 +150,7 @@ def test_format_report(cli_result):
 def write_reference() -> None:
     """Measure and write tests/data/mujoco_reference.json."""
     import mujoco
+
     r = validate.validate(Params())
     ref = {
         "_command": "python tests/test_validate.py  (validate.validate(Params()))",

@@ -15,15 +15,31 @@ from mjsat.control.lyapunov import Lyapunov
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError
 from mjsat.params import Params
-from mjsat.spec import (CONTROLLERS, DEFAULT_PRESET, PRESETS, DeePCConfig, LyapunovConfig,
-                        NoneConfig, PDConfig, preset_config)
+from mjsat.spec import (
+    CONTROLLERS,
+    DEFAULT_PRESET,
+    PRESETS,
+    DeePCConfig,
+    LyapunovConfig,
+    NoneConfig,
+    PDConfig,
+    preset_config,
+)
 
-__all__ = ["CONTROLLERS", "Controller", "DEFAULT_PRESET", "PRESETS", "ZeroTorque",
-           "build_controller", "preset_config"]
+__all__ = [
+    "CONTROLLERS",
+    "Controller",
+    "DEFAULT_PRESET",
+    "PRESETS",
+    "ZeroTorque",
+    "build_controller",
+    "preset_config",
+]
 
 
-def build_controller(config, assumed: Params, data: Dataset | None = None,
-                     torque_limit: float | None = None) -> Controller:
+def build_controller(
+    config, assumed: Params, data: Dataset | None = None, torque_limit: float | None = None
+) -> Controller:
     """The controller ``config`` describes.
 
     Args:
@@ -49,7 +65,8 @@ def build_controller(config, assumed: Params, data: Dataset | None = None,
             if config.solver == "linear":
                 raise ParameterError(
                     f"DeePC solver='linear' cannot respect torque_limit={torque_limit!r} "
-                    "(it solves without bounds); use 'auto' or 'osqp'")
+                    "(it solves without bounds); use 'auto' or 'osqp'"
+                )
             config = config.replace(torque_bounds=(-torque_limit, torque_limit))
         return DeePC.build(data, assumed.control_dt, config)
     raise ParameterError(f"{config!r} is not a controller config")

@@ -80,15 +80,20 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from mjsat.control.base import Controller
-from mjsat.control.hankel import (Dataset, check_persistent_excitation, hankel, hold_steps,
-                                  left_svd)
+from mjsat.control.hankel import Dataset, check_persistent_excitation, hankel, hold_steps, left_svd
 from mjsat.errors import DataError, ParameterError
 from mjsat.plants.base import Measurement
 from mjsat.spec import DeePCConfig
 
 #: OSQP settings of every DeePC solve (tight, warm started, no polishing).
-OSQP_SETTINGS = {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000, "polishing": False,
-                 "verbose": False, "warm_starting": True}
+OSQP_SETTINGS = {
+    "eps_abs": 1e-7,
+    "eps_rel": 1e-7,
+    "max_iter": 20000,
+    "polishing": False,
+    "verbose": False,
+    "warm_starting": True,
+}
 _SOLVED = osqp.SolverStatus.OSQP_SOLVED
 _INACCURATE = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
 
@@ -140,8 +145,13 @@ class DeePCProblem:
         osqp_settings: Overrides of :data:`OSQP_SETTINGS`.
     """
 
-    def __init__(self, data: Dataset, control_dt: float, config: DeePCConfig | None = None,
-                 osqp_settings: dict | None = None) -> None:
+    def __init__(
+        self,
+        data: Dataset,
+        control_dt: float,
+        config: DeePCConfig | None = None,
+        osqp_settings: dict | None = None,
+    ) -> None:
         config = config or DeePCConfig()
         self.config = config
         self.data = data
@@ -164,9 +174,11 @@ class DeePCProblem:
         # on the paper's data at r = 21), and auto solves as osqp does.
         self.exact = self.solver_name != "osqp" and self.rank_kept >= self.depth
         if self.solver_name == "linear" and not self.exact:
-            raise ParameterError(f"DeePC solver='linear' needs rank >= T_ini + N = {self.depth}; "
-                                 f"rank={config.rank!r} keeps {self.rank_kept} (use 'auto' or "
-                                 "'osqp')")
+            raise ParameterError(
+                f"DeePC solver='linear' needs rank >= T_ini + N = {self.depth}; "
+                f"rank={config.rank!r} keeps {self.rank_kept} (use 'auto' or "
+                "'osqp')"
+            )
         # OSQP only where it can be needed: every step (osqp, or auto without
         # the exact map), or the steps whose exact plan breaks the bounds.
         self._uses_osqp = not self.exact or self.torque_bounds is not None
@@ -191,13 +203,17 @@ class DeePCProblem:
             W, s = left_svd(H)
             self.singular_values = s
             self.rank_kept = _kept_rank(rank, s)
-            Hr = W[:, :self.rank_kept] * s[:self.rank_kept]  # H V1 = W1 Σ1
+            Hr = W[:, : self.rank_kept] * s[: self.rank_kept]  # H V1 = W1 Σ1
         self.rank_choice = rank
         self.Up, self.Uf = Hr[:ti], Hr[ti:L]
-        self.Yp, self.Yf = Hr[L:L + ti], Hr[L + ti:]
+        self.Yp, self.Yf = Hr[L : L + ti], Hr[L + ti :]
         n = Hr.shape[1]
-        P = 2 * (self.q * self.Yf.T @ self.Yf + self.r * self.Uf.T @ self.Uf
-                 + self.lambda_y * self.Yp.T @ self.Yp + self.lambda_g * np.eye(n))
+        P = 2 * (
+            self.q * self.Yf.T @ self.Yf
+            + self.r * self.Uf.T @ self.Uf
+            + self.lambda_y * self.Yp.T @ self.Yp
+            + self.lambda_g * np.eye(n)
+        )
         self.P = 0.5 * (P + P.T)
 
     def _hankel(self) -> np.ndarray:
@@ -207,8 +223,10 @@ class DeePCProblem:
         if u.shape != y.shape or u.ndim != 1:
             raise DataError(f"data u {u.shape} and y {y.shape} must be equal-length vectors")
         if u.size - L + 1 < 2 * L:
-            raise DataError(f"T = {u.size} samples are too few for depth L = {L}: the Hankel "
-                            f"matrix needs at least 2L = {2 * L} columns, has {u.size - L + 1}")
+            raise DataError(
+                f"T = {u.size} samples are too few for depth L = {L}: the Hankel "
+                f"matrix needs at least 2L = {2 * L} columns, has {u.size - L + 1}"
+            )
         self.rank_u = check_persistent_excitation(u, L)
         H = np.vstack([hankel(u, L), hankel(y, L)])
         self.hankel_shape = H.shape
@@ -225,8 +243,14 @@ class DeePCProblem:
         else:
             P, A = self._box_hessian, np.eye(self.horizon)
             l, u = np.full(self.horizon, self._lo), np.full(self.horizon, self._hi)
-        self.solver.setup(sp.triu(sp.csc_matrix(P), format="csc"), np.zeros(A.shape[1]),
-                          sp.csc_matrix(A), l, u, **self._settings)
+        self.solver.setup(
+            sp.triu(sp.csc_matrix(P), format="csc"),
+            np.zeros(A.shape[1]),
+            sp.csc_matrix(A),
+            l,
+            u,
+            **self._settings,
+        )
 
     def _kkt_map(self) -> tuple[np.ndarray, np.ndarray]:
         """(M, W⁻¹): U_f g* = M z for z = [u_ini; y_ini; r], the optimum of
@@ -247,8 +271,10 @@ class DeePCProblem:
         if not self.torque_bounds:
             return u_ini.copy(), u_ini.copy()
         lo, hi = self.torque_bounds
-        return (np.concatenate([u_ini, np.full(self.horizon, lo)]),
-                np.concatenate([u_ini, np.full(self.horizon, hi)]))
+        return (
+            np.concatenate([u_ini, np.full(self.horizon, lo)]),
+            np.concatenate([u_ini, np.full(self.horizon, hi)]),
+        )
 
     def reset(self) -> None:
         """Forget the previous run's solves and OSQP iterates: a reused
@@ -272,7 +298,8 @@ class DeePCProblem:
             if not np.all(np.isfinite(planned)):
                 planned = None
             elif self.torque_bounds is not None and not (
-                    planned.min() >= self._lo and planned.max() <= self._hi):
+                planned.min() >= self._lo and planned.max() <= self._hi
+            ):
                 planned = self._solve_box(planned)
             else:
                 stats.exact += 1
@@ -280,8 +307,9 @@ class DeePCProblem:
         stats.solves += 1
         return planned
 
-    def _solve_qp(self, u_ini: np.ndarray, y_ini: np.ndarray,
-                  reference: float) -> np.ndarray | None:
+    def _solve_qp(
+        self, u_ini: np.ndarray, y_ini: np.ndarray, reference: float
+    ) -> np.ndarray | None:
         """One OSQP solve of the g problem (``osqp``; ``auto`` without the
         exact map)."""
         self.stats.qp += 1
@@ -317,15 +345,30 @@ class DeePCProblem:
 
     def describe(self) -> dict:
         """What was built (JSON-serializable): shapes, rank kept, hold."""
-        return {"hankel_shape": list(self.hankel_shape), "rank_kept": int(self.rank_kept),
-                "rank_u": int(self.rank_u), "hold": self.hold, "exact_map": self.exact,
-                "sample_period": self.data.sample_period}
+        return {
+            "hankel_shape": list(self.hankel_shape),
+            "rank_kept": int(self.rank_kept),
+            "rank_u": int(self.rank_u),
+            "hold": self.hold,
+            "exact_map": self.exact,
+            "sample_period": self.data.sample_period,
+        }
 
 
 #: What :meth:`DeePCProblem._build` computes from (data, config): shared by
 #: the problems built from the same data set and config (never written to).
-_BUILT_FIELDS = ("rank_u", "hankel_shape", "singular_values", "rank_kept", "rank_choice",
-                 "Up", "Uf", "Yp", "Yf", "P")
+_BUILT_FIELDS = (
+    "rank_u",
+    "hankel_shape",
+    "singular_values",
+    "rank_kept",
+    "rank_choice",
+    "Up",
+    "Uf",
+    "Yp",
+    "Yf",
+    "P",
+)
 #: Builds kept per process: the Hankel matrix's SVD and the KKT map are most
 #: of a build (~10 ms at the paper's size), repeated otherwise for every run
 #: on the same data (sweeps, repeated runs, benchmarks).
@@ -339,8 +382,16 @@ def _built(data: Dataset, config: DeePCConfig) -> dict:
     ``data`` under ``config``'s horizon, weights and rank.  The key holds
     the data set's id and the entry the data set itself, so the id cannot
     be reused by another object while the entry lives."""
-    key = (id(data), config.t_ini, config.horizon, config.q, config.r, config.lambda_g,
-           config.lambda_y, config.rank)
+    key = (
+        id(data),
+        config.t_ini,
+        config.horizon,
+        config.q,
+        config.r,
+        config.lambda_g,
+        config.lambda_y,
+        config.rank,
+    )
     with _BUILDS_LOCK:  # problems may be built on several threads (mjsat.table)
         entry = _BUILDS.get(key)
         if entry is None or entry["data"] is not data:
@@ -365,8 +416,9 @@ def _kept_rank(rank: str | int, s: np.ndarray) -> int:
     if rank == "turning":
         return turning_point(s)
     if not 1 <= rank <= nonzero:
-        raise ParameterError(f"DeePC rank={rank!r} must lie in [1, {nonzero}] "
-                             f"(the Hankel matrix's numerical rank)")
+        raise ParameterError(
+            f"DeePC rank={rank!r} must lie in [1, {nonzero}] (the Hankel matrix's numerical rank)"
+        )
     return int(rank)
 
 
@@ -388,8 +440,13 @@ class DeePC(Controller):
         self.reset()
 
     @classmethod
-    def build(cls, data: Dataset, control_dt: float, config: DeePCConfig | None = None,
-              osqp_settings: dict | None = None) -> "DeePC":
+    def build(
+        cls,
+        data: Dataset,
+        control_dt: float,
+        config: DeePCConfig | None = None,
+        osqp_settings: dict | None = None,
+    ) -> "DeePC":
         """The controller on a fresh :class:`DeePCProblem` (see there)."""
         return cls(DeePCProblem(data, control_dt, config, osqp_settings))
 
@@ -445,13 +502,22 @@ class DeePC(Controller):
         self._filled = min(self._filled + 1, self.t_ini)
 
     def settings(self) -> dict:
-        return {"controller": self.name, **self.problem.config.to_dict(),
-                "sample_period": self.problem.data.sample_period, "hold": self.hold}
+        return {
+            "controller": self.name,
+            **self.problem.config.to_dict(),
+            "sample_period": self.problem.data.sample_period,
+            "hold": self.hold,
+        }
 
     def diagnostics(self) -> dict:
         """How the run's solves went, and what was built (results)."""
         stats = self.problem.stats
-        return {**self.problem.describe(), "solver_failures": int(self.solver_failures),
-                "solver_inaccurate": int(stats.inaccurate), "solves": int(stats.solves),
-                "solves_exact": int(stats.exact), "solves_qp": int(stats.qp),
-                "solve_time_mean": stats.solve_time / stats.solves if stats.solves else 0.0}
+        return {
+            **self.problem.describe(),
+            "solver_failures": int(self.solver_failures),
+            "solver_inaccurate": int(stats.inaccurate),
+            "solves": int(stats.solves),
+            "solves_exact": int(stats.exact),
+            "solves_qp": int(stats.qp),
+            "solve_time_mean": stats.solve_time / stats.solves if stats.solves else 0.0,
+        }

@@ -37,8 +37,10 @@ def hold_steps(sample_period: float, control_dt: float) -> int:
     ratio = sample_period / control_dt
     hold = int(round(ratio))
     if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
-        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
-                             f"multiple of control_dt={control_dt!r} s")
+        raise ParameterError(
+            f"DeePC sample_period={sample_period!r} s must be a whole "
+            f"multiple of control_dt={control_dt!r} s"
+        )
     return hold
 
 
@@ -79,11 +81,15 @@ def check_persistent_excitation(u: np.ndarray, order: int, rtol: float = RANK_RT
     ``order``)."""
     u = np.asarray(u, dtype=float).ravel()
     if u.size < 2 * order - 1:
-        raise DataError(f"{u.size} samples cannot be persistently exciting of order {order}: "
-                        f"needs at least {2 * order - 1} (the Hankel matrix must have "
-                        f"at least as many columns as rows)")
+        raise DataError(
+            f"{u.size} samples cannot be persistently exciting of order {order}: "
+            f"needs at least {2 * order - 1} (the Hankel matrix must have "
+            f"at least as many columns as rows)"
+        )
     rank = numerical_rank(hankel(u, order), rtol)
     if rank < order:
-        raise DataError(f"input is not persistently exciting of order {order}: "
-                        f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})")
+        raise DataError(
+            f"input is not persistently exciting of order {order}: "
+            f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})"
+        )
     return rank

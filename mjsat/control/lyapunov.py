@@ -66,14 +66,19 @@ class LyapunovGains:
                 raise ParameterError(f"Lyapunov gain {name}={value!r} must be finite and > 0")
 
 
-def control_law(gains: LyapunovGains, EI: float, J: float, e: float, theta_t: float,
-                yxx0: float, yxxt0: float) -> float:
+def control_law(
+    gains: LyapunovGains, EI: float, J: float, e: float, theta_t: float, yxx0: float, yxxt0: float
+) -> float:
     """The paper's τ(t) [N·m] for error e [rad], hub rate θ_t [rad/s], root
     curvature y_xx(0) [1/m] and its rate y_xxt(0) [1/(m·s)]."""
     a1, a2, k1, k2 = gains.a1, gains.a2, gains.k1, gains.k2
     delta = J * theta_t + a2 * (-yxx0 + a1 * e)
-    return ((-EI * yxx0 + a2 * yxxt0 - a1 * a2 * theta_t) - EI / a2 * theta_t
-            - k1 * delta + k2 * (J * theta_t + a2 * yxx0 - a1 * a2 * e))
+    return (
+        (-EI * yxx0 + a2 * yxxt0 - a1 * a2 * theta_t)
+        - EI / a2 * theta_t
+        - k1 * delta
+        + k2 * (J * theta_t + a2 * yxx0 - a1 * a2 * e)
+    )
 
 
 class Lyapunov(Controller):
@@ -93,9 +98,14 @@ class Lyapunov(Controller):
 
     name = "lyapunov"
 
-    def __init__(self, params: Params | None = None, gains: LyapunovGains | None = None,
-                 curvature: str = "sensor", error: str = "hub",
-                 torque_limit: float | None = None) -> None:
+    def __init__(
+        self,
+        params: Params | None = None,
+        gains: LyapunovGains | None = None,
+        curvature: str = "sensor",
+        error: str = "hub",
+        torque_limit: float | None = None,
+    ) -> None:
         check_choice("curvature source", curvature, CURVATURE_SOURCES)
         check_choice("error definition", error, ERROR_DEFINITIONS)
         self.params = params or Params()
@@ -106,8 +116,9 @@ class Lyapunov(Controller):
         self.reset()
 
     @classmethod
-    def from_config(cls, config: LyapunovConfig, assumed: Params,
-                    torque_limit: float | None = None) -> "Lyapunov":
+    def from_config(
+        cls, config: LyapunovConfig, assumed: Params, torque_limit: float | None = None
+    ) -> "Lyapunov":
         """The law with ``config``'s gains and options on the parameters
         the controller assumes, ``assumed`` (clipped to ±``torque_limit``
         [N·m] if given)."""
@@ -145,11 +156,20 @@ class Lyapunov(Controller):
     def __call__(self, measurement: Measurement, reference: float) -> float:
         yxx0, yxxt0 = self._root(measurement)
         angle = measurement.hub_angle if self.error == "hub" else measurement.tip_angle
-        tau = control_law(self.gains, self.params.EI, self.params.J, angle - reference,
-                          measurement.hub_rate, yxx0, yxxt0)
+        tau = control_law(
+            self.gains,
+            self.params.EI,
+            self.params.J,
+            angle - reference,
+            measurement.hub_rate,
+            yxx0,
+            yxxt0,
+        )
         if not math.isfinite(tau):
-            raise SimulationError(f"Lyapunov torque is not finite at t={measurement.time:.3f} s: "
-                                  f"the closed loop diverged")
+            raise SimulationError(
+                f"Lyapunov torque is not finite at t={measurement.time:.3f} s: "
+                f"the closed loop diverged"
+            )
         limit = self.torque_limit
         if limit is not None:
             tau = min(max(tau, -limit), limit)
@@ -158,17 +178,28 @@ class Lyapunov(Controller):
         return float(tau)
 
     def settings(self) -> dict:
-        out = {"controller": self.name, **dataclasses.asdict(self.gains),
-               "curvature": self.curvature, "error": self.error,
-               "assumed_EI": self.params.EI, "assumed_J": self.params.J}
+        out = {
+            "controller": self.name,
+            **dataclasses.asdict(self.gains),
+            "curvature": self.curvature,
+            "error": self.error,
+            "assumed_EI": self.params.EI,
+            "assumed_J": self.params.J,
+        }
         if self.torque_limit is not None:
             out["torque_limit"] = self.torque_limit
         return out
 
 
 # -- the paper's admissibility conditions --------------------------------
-def conditions(gains: LyapunovGains, a3: float, a4: float, delta: float, eta: float,
-               params: Params | None = None) -> dict[str, float]:
+def conditions(
+    gains: LyapunovGains,
+    a3: float,
+    a4: float,
+    delta: float,
+    eta: float,
+    params: Params | None = None,
+) -> dict[str, float]:
     """The left-hand sides of the paper's conditions (Appendix B, the full
     list before the simplification a4 = 2 k2 a1 a2²/EI); each must be > 0
     (``c6_curvature`` ≥ 0).  All a_i, k_i, δ, η must also be > 0."""
@@ -180,17 +211,24 @@ def conditions(gains: LyapunovGains, a3: float, a4: float, delta: float, eta: fl
         "c1_kinetic": 1.0 - L * a3 - a4,
         "c2_strain": EI / 2 - 2 * rho * L**3 * a3 / pi2 - 8 * rho * L**4 * a4 / pi2**2,
         "c3_error": EI * a1 / 2 - 2 * rho * L**3 * a4 / pi2,
-        "c4_rate": J * EI / a2 - k2 * J**2 - rho * L**2 * a3 / (2 * delta)
-                   - 2 * rho * L**3 * a4 / 3,
+        "c4_rate": J * EI / a2
+        - k2 * J**2
+        - rho * L**2 * a3 / (2 * delta)
+        - 2 * rho * L**3 * a4 / 3,
         "c5_velocity": (1 - L * delta) * a3 - 4 * a4,
-        "c6_curvature": k2 * a2**2 - eta * k2 * a1 * a2**2 + EI * eta * a4 / 2
-                        - L * EI * a3 / 2,
+        "c6_curvature": k2 * a2**2 - eta * k2 * a1 * a2**2 + EI * eta * a4 / 2 - L * EI * a3 / 2,
         "c7_cross": k2 * a1**2 * a2**2 - k2 * a1 * a2**2 / eta + EI * a4 / (2 * eta),
     }
 
 
-def admissible_gains(gains: LyapunovGains, a3: float, a4: float, delta: float, eta: float,
-                     params: Params | None = None) -> bool:
+def admissible_gains(
+    gains: LyapunovGains,
+    a3: float,
+    a4: float,
+    delta: float,
+    eta: float,
+    params: Params | None = None,
+) -> bool:
     """True if (gains, a3, a4, δ, η) satisfy every condition of Appendix B."""
     if min(a3, a4, delta, eta) <= 0:
         return False
@@ -200,8 +238,9 @@ def admissible_gains(gains: LyapunovGains, a3: float, a4: float, delta: float, e
     return all(v > 0 for k, v in c.items() if k != "c6_curvature") and c["c6_curvature"] >= -tol
 
 
-def paper_construction(gains: LyapunovGains | None = None, params: Params | None = None,
-                       eta: float = 1.0) -> dict[str, float] | None:
+def paper_construction(
+    gains: LyapunovGains | None = None, params: Params | None = None, eta: float = 1.0
+) -> dict[str, float] | None:
     """a3, a4 by the paper's own route (Appendix B, after Rad 2018):
     a4 = 2 k2 a1 a2² / EI (cancels the e·y_xx(0) cross term, so any η > 0
     works) and a3 = 2 k2 a2² / (L EI) (the y_xx²(0) term vanishes); then δ
@@ -227,8 +266,14 @@ def paper_construction(gains: LyapunovGains | None = None, params: Params | None
     delta = math.sqrt(delta_min * delta_max)
     if not admissible_gains(gains, a3, a4, delta, eta, p):
         return None
-    return {"a3": a3, "a4": a4, "eta": eta, "delta_min": delta_min,
-            "delta_max": delta_max, "delta": delta}
+    return {
+        "a3": a3,
+        "a4": a4,
+        "eta": eta,
+        "delta_min": delta_min,
+        "delta_max": delta_max,
+        "delta": delta,
+    }
 
 
 def k2_bound(a1: float, a2: float, delta: float, params: Params | None = None) -> float:
@@ -237,8 +282,15 @@ def k2_bound(a1: float, a2: float, delta: float, params: Params | None = None) -
     p = params or Params()
     EI, J, rho, L = p.EI, p.J, p.rho, p.L
     pi2 = math.pi**2
-    return min(EI / (2 * a2**2 * (a1 + 1)),
-               pi2**2 * EI**2 / (8 * rho * L**2 * a2**2 * (4 * L**2 * a1 + pi2)),
-               pi2 * EI**2 / (8 * rho * L**3 * a2**2),
-               3 * J * EI**2 * delta / (a2 * (4 * rho * L**3 * delta * a1 * a2**2
-                                              + 3 * EI * J**2 * delta + 3 * rho * L * a2**2)))
+    return min(
+        EI / (2 * a2**2 * (a1 + 1)),
+        pi2**2 * EI**2 / (8 * rho * L**2 * a2**2 * (4 * L**2 * a1 + pi2)),
+        pi2 * EI**2 / (8 * rho * L**3 * a2**2),
+        3
+        * J
+        * EI**2
+        * delta
+        / (
+            a2 * (4 * rho * L**3 * delta * a1 * a2**2 + 3 * EI * J**2 * delta + 3 * rho * L * a2**2)
+        ),
+    )

@@ -34,8 +34,9 @@ class PD(Controller):
 
     name = "pd"
 
-    def __init__(self, kp: float = KP, kd: float = KD, output: str = "hub",
-                 torque_limit: float | None = None) -> None:
+    def __init__(
+        self, kp: float = KP, kd: float = KD, output: str = "hub", torque_limit: float | None = None
+    ) -> None:
         for label, value in (("kp", kp), ("kd", kd)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"PD gain {label}={value!r} must be finite and > 0")

@@ -11,16 +11,17 @@ from mjsat.plants.base import Disturbance, Measurement, Plant
 __all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "make_plant"]
 
 
-def make_plant(name: str, params: Params | None = None,
-               torque_limit: float | None = None) -> Plant:
+def make_plant(name: str, params: Params | None = None, torque_limit: float | None = None) -> Plant:
     """A fresh plant by name (``fe`` or ``mujoco``), its actuator limited
     to ±``torque_limit`` [N·m] if given; MuJoCo is imported only when asked
     for."""
     params = params or Params()
     if name == "fe":
         from mjsat.plants.fe import FEPlant
+
         return FEPlant(params, torque_limit)
     if name == "mujoco":
         from mjsat.plants.mujoco import MujocoPlant
+
         return MujocoPlant(params, torque_limit)
     raise choice_error("plant", name, PLANTS)

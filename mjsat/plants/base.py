@@ -96,8 +96,13 @@ class Plant(abc.ABC):
         return max(-limit, min(torque, limit))
 
     @abc.abstractmethod
-    def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
-              tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
+    def reset(
+        self,
+        hub_angle: float = 0.0,
+        hub_rate: float = 0.0,
+        tip_deflection: float = 0.0,
+        tip_rate: float = 0.0,
+    ) -> Measurement:
         """Restart at time 0 from the given state and return the measurement.
 
         The beam starts in the static shape of a tip-loaded cantilever,
@@ -134,10 +139,15 @@ def check_torque_limit(value: float | None) -> float | None:
     ``torque_limit`` unless it is a finite number > 0 [N·m]."""
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not math.isfinite(value) or not value > 0:
-        raise ParameterError(f"torque_limit={value!r} must be a finite number > 0 (N·m) "
-                             "or None (unlimited)")
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating))
+        or not math.isfinite(value)
+        or not value > 0
+    ):
+        raise ParameterError(
+            f"torque_limit={value!r} must be a finite number > 0 (N·m) or None (unlimited)"
+        )
     return float(value)
 
 

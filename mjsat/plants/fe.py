@@ -26,8 +26,14 @@ from mjsat.errors import SimulationError
 from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import (
-    Disturbance, Measurement, Plant, cantilever_shape, cantilever_slope, check_points,
-    check_torque)
+    Disturbance,
+    Measurement,
+    Plant,
+    cantilever_shape,
+    cantilever_slope,
+    check_points,
+    check_torque,
+)
 
 # 5-point Gauss-Legendre on [0, 1]: exact for the degree-7 products used here.
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
@@ -48,14 +54,18 @@ def hermite(xi: np.ndarray, l: float) -> tuple[np.ndarray, np.ndarray]:
         (w_left, w'_left, w_right, w'_right); N_xx in [1/m²] per unit DOF.
     """
     xi = np.asarray(xi, dtype=float)
-    N = np.stack([1 - 3 * xi**2 + 2 * xi**3,
-                  l * (xi - 2 * xi**2 + xi**3),
-                  3 * xi**2 - 2 * xi**3,
-                  l * (-xi**2 + xi**3)], axis=-1)
-    Nxx = np.stack([(-6 + 12 * xi) / l**2,
-                    (-4 + 6 * xi) / l,
-                    (6 - 12 * xi) / l**2,
-                    (-2 + 6 * xi) / l], axis=-1)
+    N = np.stack(
+        [
+            1 - 3 * xi**2 + 2 * xi**3,
+            l * (xi - 2 * xi**2 + xi**3),
+            3 * xi**2 - 2 * xi**3,
+            l * (-(xi**2) + xi**3),
+        ],
+        axis=-1,
+    )
+    Nxx = np.stack(
+        [(-6 + 12 * xi) / l**2, (-4 + 6 * xi) / l, (6 - 12 * xi) / l**2, (-2 + 6 * xi) / l], axis=-1
+    )
     return N, Nxx
 
 
@@ -154,7 +164,7 @@ class FEModel:
         N, _ = hermite(x / l - e, l)
         P = np.zeros((x.size, self.size + 2))
         for j in range(x.size):
-            P[j, 2 * e[j]:2 * e[j] + 4] = N[j]
+            P[j, 2 * e[j] : 2 * e[j] + 4] = N[j]
         return P[:, 2:]  # the root DOFs are zero; the hub column stays 0
 
 
@@ -183,17 +193,17 @@ def step_map(model: FEModel, h: float, rho_inf: float) -> tuple[np.ndarray, np.n
     a_d, a_v, a_a, a_f = solve(rhs_d), solve(rhs_v), solve(rhs_a), solve(I)
     A = np.zeros((3 * n, 3 * n))
     B = np.zeros((3 * n, n))
-    A[2 * n:, :n], A[2 * n:, n:2 * n], A[2 * n:, 2 * n:] = a_d, a_v, a_a
-    B[2 * n:] = a_f
+    A[2 * n :, :n], A[2 * n :, n : 2 * n], A[2 * n :, 2 * n :] = a_d, a_v, a_a
+    B[2 * n :] = a_f
     # d1 = d0 + h v0 + h²((½−β) a0 + β a1);  v1 = v0 + h((1−γ) a0 + γ a1)
     A[:n, :n] = I + beta * h**2 * a_d
-    A[:n, n:2 * n] = h * I + beta * h**2 * a_v
-    A[:n, 2 * n:] = h**2 * ((0.5 - beta) * I + beta * a_a)
+    A[:n, n : 2 * n] = h * I + beta * h**2 * a_v
+    A[:n, 2 * n :] = h**2 * ((0.5 - beta) * I + beta * a_a)
     B[:n] = beta * h**2 * a_f
-    A[n:2 * n, :n] = gamma * h * a_d
-    A[n:2 * n, n:2 * n] = I + gamma * h * a_v
-    A[n:2 * n, 2 * n:] = h * ((1.0 - gamma) * I + gamma * a_a)
-    B[n:2 * n] = gamma * h * a_f
+    A[n : 2 * n, :n] = gamma * h * a_d
+    A[n : 2 * n, n : 2 * n] = I + gamma * h * a_v
+    A[n : 2 * n, 2 * n :] = h * ((1.0 - gamma) * I + gamma * a_a)
+    B[n : 2 * n] = gamma * h * a_f
     return A, B
 
 
@@ -208,8 +218,7 @@ class FEPlant(Plant):
 
     name = "fe"
 
-    def __init__(self, params: Params | None = None,
-                 torque_limit: float | None = None) -> None:
+    def __init__(self, params: Params | None = None, torque_limit: float | None = None) -> None:
         super().__init__(params or Params(), torque_limit)
         p = self.params
         self.model = FEModel.build(p)
@@ -229,13 +238,18 @@ class FEPlant(Plant):
         self.reset()
 
     # -- state ---------------------------------------------------------
-    def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
-              tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
+    def reset(
+        self,
+        hub_angle: float = 0.0,
+        hub_rate: float = 0.0,
+        tip_deflection: float = 0.0,
+        tip_rate: float = 0.0,
+    ) -> Measurement:
         n, p = self._n, self.params
         x_nodes = np.arange(1, p.segments + 1) * p.element_length
         shape = np.zeros(n)
-        shape[0:n - 1:2] = cantilever_shape(x_nodes, p.L)
-        shape[1:n - 1:2] = cantilever_slope(x_nodes, p.L)
+        shape[0 : n - 1 : 2] = cantilever_shape(x_nodes, p.L)
+        shape[1 : n - 1 : 2] = cantilever_slope(x_nodes, p.L)
         d = tip_deflection * shape
         v = tip_rate * shape
         d[-1], v[-1] = hub_angle, hub_rate
@@ -269,7 +283,8 @@ class FEPlant(Plant):
         x += tau * self._torque_column
         if not math.isfinite(x[self._n - 1]):
             raise SimulationError(
-                f"FE plant state is not finite at t={self.time + self.params.control_dt:.3f} s")
+                f"FE plant state is not finite at t={self.time + self.params.control_dt:.3f} s"
+            )
         self._x = x
         self._k += 1
         return self.measure()
@@ -301,7 +316,7 @@ class FEPlant(Plant):
             frame[0] = xs
             self._points[n] = (frame, self.model.interpolation(xs))
         frame, P = self._points[n]
-        np.dot(P, self._x[:self._n], out=frame[1])
+        np.dot(P, self._x[: self._n], out=frame[1])
         theta = self._x[self._n - 1]
         c, s = math.cos(theta), math.sin(theta)
         out = np.zeros((n, 3))
@@ -310,5 +325,5 @@ class FEPlant(Plant):
 
     def energy(self) -> float:
         n = self._n
-        d, v = self._x[:n], self._x[n:2 * n]
+        d, v = self._x[:n], self._x[n : 2 * n]
         return float(0.5 * v @ self.model.mass @ v + 0.5 * d @ self.model.stiffness @ d)

@@ -49,15 +49,25 @@ from mjsat.errors import SimulationError
 from mjsat.mjmodes import linear_modes, max_stable_timestep
 from mjsat.params import Params
 from mjsat.plants.base import (
-    Disturbance, Measurement, Plant, cantilever_shape, cantilever_slope, check_points,
-    check_torque)
+    Disturbance,
+    Measurement,
+    Plant,
+    cantilever_shape,
+    cantilever_slope,
+    check_points,
+    check_torque,
+)
 
 #: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
 #: this system are below 10).
 VELOCITY_LIMIT = 1e4
 #: MuJoCo warnings that mean the integration went bad.
-_BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-                 mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_INERTIA)
+_BAD_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_INERTIA,
+)
 
 #: The text of MuJoCo's latest warning, kept for the SimulationError instead
 #: of being printed (MuJoCo's default handler prints it and writes
@@ -85,6 +95,7 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
     model for ``params``, from its mass matrix and stiffness (no time-step
     check: the modes do not depend on it)."""
     from mjsat.modal import check_count
+
     check_count(count)
     omega = linear_modes(mjcf.build_spec(params).compile())
     check_count(count, omega.size)
@@ -111,8 +122,11 @@ class Layout:
             self.inner = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
         else:
             body = model.body(f"{mjcf.FLEX_NAME}_2").id
-            self.root = (int(model.jnt_qposadr[model.body_jntadr[body]]),
-                         int(model.jnt_dofadr[model.body_jntadr[body]]), body)
+            self.root = (
+                int(model.jnt_qposadr[model.body_jntadr[body]]),
+                int(model.jnt_dofadr[model.body_jntadr[body]]),
+                body,
+            )
             self.arc = np.concatenate([[0.0], l * np.arange(1, n + 1)])
             self.inner = [model.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, n + 1)]
         self.length = params.L
@@ -123,8 +137,9 @@ class Layout:
         length on the polyline P of :func:`chain` (linear interpolation)."""
         if n not in self._weights:
             q = np.linspace(0.0, self.length, n)
-            self._weights[n] = np.stack([np.interp(q, self.arc, e)
-                                         for e in np.eye(self.arc.size)], axis=1)
+            self._weights[n] = np.stack(
+                [np.interp(q, self.arc, e) for e in np.eye(self.arc.size)], axis=1
+            )
         return self._weights[n]
 
 
@@ -153,8 +168,9 @@ def _root_curvature(model, data, params: Params, layout: Layout) -> tuple[float,
     return float(phi * scale), float(rate * scale)
 
 
-def measurement(model, data, params: Params, time: float | None = None,
-                layout: Layout | None = None) -> Measurement:
+def measurement(
+    model, data, params: Params, time: float | None = None, layout: Layout | None = None
+) -> Measurement:
     """The :class:`Measurement` of a generated model's state.
 
     Runs ``mj_kinematics`` first (idempotent), so stale positions after
@@ -178,8 +194,9 @@ def measurement(model, data, params: Params, time: float | None = None,
     )
 
 
-def chain(model, data, params: Params,
-          layout: Layout | None = None) -> tuple[np.ndarray, np.ndarray]:
+def chain(
+    model, data, params: Params, layout: Layout | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The appendage as a polyline: (s, P) with arc lengths s [m] of its
     nodes (root, elastic joints, tip) and their positions P (k, 3) [m] in
     the inertial frame.  Assumes current kinematics."""
@@ -190,8 +207,9 @@ def chain(model, data, params: Params,
     return layout.arc, np.vstack([root, inner, tip])
 
 
-def beam_points(model, data, params: Params, n: int = 21,
-                layout: Layout | None = None) -> np.ndarray:
+def beam_points(
+    model, data, params: Params, n: int = 21, layout: Layout | None = None
+) -> np.ndarray:
     """(n, 3) inertial positions [m] of points equally spaced in arc length
     along the appendage, root first (linear along the model's polyline)."""
     n = check_points(n)
@@ -216,13 +234,13 @@ class MujocoPlant(Plant):
 
     name = "mujoco"
 
-    def __init__(self, params: Params | None = None,
-                 torque_limit: float | None = None) -> None:
+    def __init__(self, params: Params | None = None, torque_limit: float | None = None) -> None:
         params = params or Params()
         self.model = mjcf.build_model(params)
         # the parameters as simulated: "auto" replaced by the step it gave
-        super().__init__(params.replace(mujoco_timestep=float(self.model.opt.timestep)),
-                         torque_limit)
+        super().__init__(
+            params.replace(mujoco_timestep=float(self.model.opt.timestep)), torque_limit
+        )
         p = self.params
         if self.torque_limit is not None:
             self.model.actuator_ctrllimited[0] = 1
@@ -300,8 +318,13 @@ class MujocoPlant(Plant):
         return theta, float(d.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
 
     # -- state -----------------------------------------------------------
-    def reset(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
-              tip_deflection: float = 0.0, tip_rate: float = 0.0) -> Measurement:
+    def reset(
+        self,
+        hub_angle: float = 0.0,
+        hub_rate: float = 0.0,
+        tip_deflection: float = 0.0,
+        tip_rate: float = 0.0,
+    ) -> Measurement:
         m, d, p = self.model, self.data, self.params
         mujoco.mj_resetData(m, d)
         _last_warning.clear()
@@ -373,8 +396,11 @@ class MujocoPlant(Plant):
         d = self.data
         # The common case in one pass: NaN fails the comparison, an infinite
         # or NaN qpos makes its sum non-finite.
-        if np.abs(d.qvel).max() <= VELOCITY_LIMIT and math.isfinite(d.qpos.sum()) \
-                and not d.warning.number[self._bad_warnings].any():
+        if (
+            np.abs(d.qvel).max() <= VELOCITY_LIMIT
+            and math.isfinite(d.qpos.sum())
+            and not d.warning.number[self._bad_warnings].any()
+        ):
             return
         problem = None
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
@@ -396,7 +422,8 @@ class MujocoPlant(Plant):
             f"closed loop is unstable (check the controller's torque) or the physics "
             f"time step {self.model.opt.timestep:g} s is too large for "
             f"segments={p.segments} (explicit Euler needs < "
-            f"{max_stable_timestep(self.model):.3g} s; reduce mujoco_timestep)")
+            f"{max_stable_timestep(self.model):.3g} s; reduce mujoco_timestep)"
+        )
 
     # -- outputs ---------------------------------------------------------
     @property
@@ -436,7 +463,7 @@ def flex_bending_energy(model, data) -> float:
             continue
         adr = model.flex_bendingadr[f]
         count = int(model.flex_bending[adr])
-        records = model.flex_bending[adr + 1:adr + 1 + 10 * count].reshape(count, 10)
+        records = model.flex_bending[adr + 1 : adr + 1 + 10 * count].reshape(count, 10)
         base = model.flex_vertadr[f]
         P = data.flexvert_xpos
         a, b, c = (base + records[:, i].astype(int) for i in range(3))

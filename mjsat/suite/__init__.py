@@ -60,8 +60,12 @@ BENCHMARKING = _get_tasks("benchmarking")
 TASKS_BY_DOMAIN = {name: tuple(module.SUITE.keys()) for name, module in _DOMAINS.items()}
 
 
-def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
-         environment_kwargs: dict | None = None):
+def load(
+    domain_name: str,
+    task_name: str,
+    task_kwargs: dict | None = None,
+    environment_kwargs: dict | None = None,
+):
     """A ``dm_env`` environment by domain and task name.
 
     Args:
@@ -84,12 +88,13 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
         raise choice_error(f"task of domain {domain_name!r}", task_name, domain.SUITE.keys())
     factory = domain.SUITE[task_name]
     kwargs = dict(task_kwargs or {})
-    valid = [name for name in inspect.signature(factory).parameters
-             if name != "environment_kwargs"]
+    valid = [name for name in inspect.signature(factory).parameters if name != "environment_kwargs"]
     unknown = sorted(set(kwargs) - set(valid))
     if unknown:
-        raise ParameterError(f"unknown task_kwargs {', '.join(map(repr, unknown))} for "
-                             f"{domain_name}/{task_name}; valid keywords: {', '.join(valid)}")
+        raise ParameterError(
+            f"unknown task_kwargs {', '.join(map(repr, unknown))} for "
+            f"{domain_name}/{task_name}; valid keywords: {', '.join(valid)}"
+        )
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs
     return factory(**kwargs)

@@ -48,9 +48,14 @@ def check_size(width: int, height: int) -> tuple[int, int]:
     return int(width), int(height)
 
 
-def top_view(points: np.ndarray, length: float, width: int = 320,
-             height: int = 240, reference: float | None = None,
-             hub_angle: float | None = None) -> np.ndarray:
+def top_view(
+    points: np.ndarray,
+    length: float,
+    width: int = 320,
+    height: int = 240,
+    reference: float | None = None,
+    hub_angle: float | None = None,
+) -> np.ndarray:
     """An RGB frame of the appendage seen from the ``top`` camera.
 
     Args:
@@ -65,7 +70,7 @@ def top_view(points: np.ndarray, length: float, width: int = 320,
         (height, width, 3) uint8 array.
     """
     width, height = check_size(width, height)
-    py, px = np.mgrid[0:height, 0:width] + 0.5   # pixel centres [px]
+    py, px = np.mgrid[0:height, 0:width] + 0.5  # pixel centres [px]
     frame = _floor(px, py, length, width, height)
 
     def draw(xy: np.ndarray, z: float, radius: float, rgb: tuple[int, int, int]) -> float:
@@ -86,38 +91,39 @@ def top_view(points: np.ndarray, length: float, width: int = 320,
     return frame
 
 
-def _project(xy: np.ndarray, z: float, length: float, width: int,
-             height: int) -> tuple[float, np.ndarray, np.ndarray]:
+def _project(
+    xy: np.ndarray, z: float, length: float, width: int, height: int
+) -> tuple[float, np.ndarray, np.ndarray]:
     """(scale [px/m], u, v [px]) of the points ``xy`` [m] of the plane at
     height ``z`` [m] in the ``top`` camera's frame."""
     depth = CAMERA_HEIGHT * length - z
     scale = (height / 2.0) / (depth * math.tan(math.radians(FOVY) / 2.0))
-    u = width / 2.0 + scale * (xy[:, 0] - length / 2.0)   # rightwards
-    v = height / 2.0 - scale * xy[:, 1]                   # downwards
+    u = width / 2.0 + scale * (xy[:, 0] - length / 2.0)  # rightwards
+    v = height / 2.0 - scale * xy[:, 1]  # downwards
     return scale, u, v
 
 
-def _floor(px: np.ndarray, py: np.ndarray, length: float, width: int,
-           height: int) -> np.ndarray:
+def _floor(px: np.ndarray, py: np.ndarray, length: float, width: int, height: int) -> np.ndarray:
     """The floor's squares (edges at multiples of FLOOR_SQUARE) behind every
     pixel, as a (height, width, 3) uint8 frame."""
     scale, _, _ = _project(np.zeros((0, 2)), -FLOOR_DEPTH, length, width, height)
     x = length / 2.0 + (px - width / 2.0) / scale
     y = (height / 2.0 - py) / scale
     odd = (np.floor(x / FLOOR_SQUARE) + np.floor(y / FLOOR_SQUARE)) % 2 == 1
-    return np.where(odd[..., None], np.array(FLOOR_RGB[0], dtype=np.uint8),
-                    np.array(FLOOR_RGB[1], dtype=np.uint8))
+    return np.where(
+        odd[..., None],
+        np.array(FLOOR_RGB[0], dtype=np.uint8),
+        np.array(FLOOR_RGB[1], dtype=np.uint8),
+    )
 
 
-def _segment_distance(px: np.ndarray, py: np.ndarray, u: np.ndarray,
-                      v: np.ndarray) -> np.ndarray:
+def _segment_distance(px: np.ndarray, py: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Distance [px] from every pixel centre to the polyline (u, v) (to the
     point, for one point)."""
     best = np.hypot(px - u[0], py - v[0])
     for k in range(len(u) - 1):
         du, dv = u[k + 1] - u[k], v[k + 1] - v[k]
         span = du * du + dv * dv
-        t = 0.0 if span == 0.0 else np.clip(((px - u[k]) * du + (py - v[k]) * dv) / span,
-                                             0.0, 1.0)
+        t = 0.0 if span == 0.0 else np.clip(((px - u[k]) * du + (py - v[k]) * dv) / span, 0.0, 1.0)
         np.minimum(best, np.hypot(px - (u[k] + t * du), py - (v[k] + t * dv)), out=best)
     return best

@@ -28,22 +28,34 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     if args.target in READERS:
         return _read(args)
     if args.directory is not None:
-        raise ParameterError(f"unexpected argument {args.directory!r}: run a sweep with "
-                             "'mjsat sweep SPEC.toml --out DIR'")
+        raise ParameterError(
+            f"unexpected argument {args.directory!r}: run a sweep with "
+            "'mjsat sweep SPEC.toml --out DIR'"
+        )
     if args.output is not None:
-        raise ParameterError("-o is for 'sweep export' and 'sweep figures'; "
-                             "a sweep writes to --out DIR")
+        raise ParameterError(
+            "-o is for 'sweep export' and 'sweep figures'; a sweep writes to --out DIR"
+        )
     if args.out is None:
         raise ParameterError("--out DIR (the folder of the results store) is required")
     names = [text.partition("=")[0].strip() for text in args.param]
     overrides = {name: getattr(params, name) for name in names}
     try:
-        return driver.run_sweep(args.target, args.out, engine=args.engine,
-                                workers=args.workers, address=args.address,
-                                overrides=overrides, progress=not args.json)
+        return driver.run_sweep(
+            args.target,
+            args.out,
+            engine=args.engine,
+            workers=args.workers,
+            address=args.address,
+            overrides=overrides,
+            progress=not args.json,
+        )
     except KeyboardInterrupt:
-        print("mjsat sweep: interrupted; every row stored so far is kept: run the same "
-              "command again to resume", file=sys.stderr)
+        print(
+            "mjsat sweep: interrupted; every row stored so far is kept: run the same "
+            "command again to resume",
+            file=sys.stderr,
+        )
         raise SystemExit(130) from None
 
 
@@ -76,6 +88,8 @@ def show(result: dict[str, Any]) -> None:
     elif "format" in result:
         print(f"wrote {result['rows']} rows to {result['path']}")
     else:
-        print(f"sweep {result['sweep']}: {result['episodes']} episodes, ran "
-              f"{result['ran']}, reused {result['reused']}, failed {result['failed']}; "
-              f"store {result['store']}")
+        print(
+            f"sweep {result['sweep']}: {result['episodes']} episodes, ran "
+            f"{result['ran']}, reused {result['reused']}, failed {result['failed']}; "
+            f"store {result['store']}"
+        )

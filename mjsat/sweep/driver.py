@@ -25,8 +25,7 @@ from mjsat.sweep.store import Store
 FAILED = ("diverged", "error")
 
 
-def make_engine(name: str, workers: int | None = None,
-                address: str | None = None) -> Engine:
+def make_engine(name: str, workers: int | None = None, address: str | None = None) -> Engine:
     """The engine ``name`` (``local`` or ``ray``) with ``workers`` worker
     processes (default: the machine's CPUs; for Ray on an existing cluster,
     its CPUs); ``address`` is a Ray cluster to join.  Ray is imported here,
@@ -39,10 +38,15 @@ def make_engine(name: str, workers: int | None = None,
     return LocalEngine(workers)
 
 
-def run_sweep(spec_path: str, out: str, engine: str | Engine = "local",
-              workers: int | None = None, address: str | None = None,
-              overrides: Mapping[str, Any] | None = None,
-              progress: bool = True) -> dict[str, Any]:
+def run_sweep(
+    spec_path: str,
+    out: str,
+    engine: str | Engine = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Run the study in ``spec_path`` into the store in folder ``out``.
 
     Args:
@@ -65,19 +69,31 @@ def run_sweep(spec_path: str, out: str, engine: str | Engine = "local",
         todo = [e for e in study.episodes if e.key not in done]
         ran = _run(store, runner, todo, len(study.episodes), progress)
         rows = store.rows()
-    return {"sweep": study.name, "episodes": len(study.episodes), "ran": ran,
-            "reused": len(study.episodes) - len(todo),
-            "failed": sum(r["status"] in FAILED for r in rows), "store": store.path,
-            "rows": [_public(r) for r in rows]}
+    return {
+        "sweep": study.name,
+        "episodes": len(study.episodes),
+        "ran": ran,
+        "reused": len(study.episodes) - len(todo),
+        "failed": sum(r["status"] in FAILED for r in rows),
+        "store": store.path,
+        "rows": [_public(r) for r in rows],
+    }
 
 
-def _run(store: Store, engine: Engine, todo: list[specfile.Episode], total: int,
-         progress: bool) -> int:
+def _run(
+    store: Store, engine: Engine, todo: list[specfile.Episode], total: int, progress: bool
+) -> int:
     """Send ``todo`` to ``engine`` and store each row; returns rows written."""
     by_key = {e.key: e for e in todo}
-    bar = tqdm(total=total, initial=total - len(todo), unit="episode", file=sys.stderr,
-               disable=not (progress and sys.stderr.isatty()), dynamic_ncols=True,
-               desc=f"sweep ({engine.name})")
+    bar = tqdm(
+        total=total,
+        initial=total - len(todo),
+        unit="episode",
+        file=sys.stderr,
+        disable=not (progress and sys.stderr.isatty()),
+        dynamic_ncols=True,
+        desc=f"sweep ({engine.name})",
+    )
     written = failed = 0
     try:
         for row in engine.run((e.key, e.spec.to_json()) for e in todo):
@@ -92,6 +108,12 @@ def _run(store: Store, engine: Engine, todo: list[specfile.Episode], total: int,
 
 def _public(row: dict[str, Any]) -> dict[str, Any]:
     """A stored row as ``--json`` shows it."""
-    return {"key": row["key"], "status": row["status"], "message": row["message"],
-            "sample": row["sample"], "point": row["point"], "spec": row["spec"],
-            "metrics": row["metrics"]}
+    return {
+        "key": row["key"],
+        "status": row["status"],
+        "message": row["message"],
+        "sample": row["sample"],
+        "point": row["point"],
+        "spec": row["spec"],
+        "metrics": row["metrics"],
+    }

@@ -36,6 +36,12 @@ class Engine(Protocol):
 
 def lost_row(key: str, message: str) -> dict[str, Any]:
     """The ``error`` row of an episode whose worker never returned."""
-    return {"key": key, "status": "error", "message": message, "metrics": {},
-            "diagnostics": {}, "wall_time": 0.0,
-            "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    return {
+        "key": key,
+        "status": "error",
+        "message": message,
+        "metrics": {},
+        "diagnostics": {},
+        "wall_time": 0.0,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }

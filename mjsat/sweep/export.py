@@ -22,8 +22,16 @@ from mjsat.spec import canonical_json
 from mjsat.sweep.store import Store
 
 FORMATS = {".csv": "csv", ".parquet": "parquet"}
-RUN_FIELDS = ("plant", "controller", "scenario", "preset", "seed", "reference",
-              "duration", "impulse")
+RUN_FIELDS = (
+    "plant",
+    "controller",
+    "scenario",
+    "preset",
+    "seed",
+    "reference",
+    "duration",
+    "impulse",
+)
 INSTALL_HINT = "install the parquet extra: pip install 'mjsat[parquet]'"
 
 
@@ -55,8 +63,7 @@ def records_of(rows: list[dict[str, Any]], swept: list[str]) -> list[dict[str, A
     records = []
     for row in rows:
         spec = row["spec"]
-        record: dict[str, Any] = {k: row[k] for k in ("key", "idx", "sample", "status",
-                                                         "message")}
+        record: dict[str, Any] = {k: row[k] for k in ("key", "idx", "sample", "status", "message")}
         record.update({k: spec[k] for k in RUN_FIELDS})
         record.update(spec["params"])
         for name in swept:

@@ -43,8 +43,7 @@ def make_figures(directory: str, out: str | None = None) -> dict[str, Any]:
     files = [save(cost_cdf(rows), os.path.join(out, "sweep_cost_cdf.png"))]
     for name in swept:
         slug = re.sub(r"[^A-Za-z0-9_]+", "_", name)
-        files.append(save(settle_rate(rows, name),
-                          os.path.join(out, f"sweep_settle_{slug}.png")))
+        files.append(save(settle_rate(rows, name), os.path.join(out, f"sweep_settle_{slug}.png")))
     return {"files": files}
 
 
@@ -57,11 +56,20 @@ def cost_cdf(rows: list[dict[str, Any]]):
     fig = _figure(6.0, 4.0)
     ax = fig.add_subplot()
     for name in _controllers(rows):
-        costs = np.sort([r["cost"] for r in rows if r["controller"] == name
-                         and r["status"] == "ok" and r["cost"] is not None])
+        costs = np.sort(
+            [
+                r["cost"]
+                for r in rows
+                if r["controller"] == name and r["status"] == "ok" and r["cost"] is not None
+            ]
+        )
         if costs.size:
-            ax.step(costs, np.arange(1, costs.size + 1) / costs.size, where="post",
-                    label=f"{name} ({costs.size} runs)")
+            ax.step(
+                costs,
+                np.arange(1, costs.size + 1) / costs.size,
+                where="post",
+                label=f"{name} ({costs.size} runs)",
+            )
     ax.set_xlabel("cost [-]")
     ax.set_ylabel("fraction of runs with a lower cost")
     ax.set_ylim(0.0, 1.02)
@@ -79,8 +87,11 @@ def settle_rate(rows: list[dict[str, Any]], name: str):
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     levels = sorted(set(values), key=str) if not numeric else sorted(set(values))
     for controller, style in zip(_controllers(ran), itertools.cycle(STYLES)):
-        mine = [(v, r["status"] == "ok" and r["settling_time"] is not None)
-                for v, r in zip(values, ran) if r["controller"] == controller]
+        mine = [
+            (v, r["status"] == "ok" and r["settling_time"] is not None)
+            for v, r in zip(values, ran)
+            if r["controller"] == controller
+        ]
         if not numeric or len(levels) <= MAX_LEVELS:
             x, rate = _by_level(mine, levels)
         else:

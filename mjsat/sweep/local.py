@@ -74,13 +74,20 @@ class LocalEngine:
                 pool.shutdown(wait=False, cancel_futures=True)
 
     def _pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.workers,
-                                      mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=_init_worker,
-                                      initargs=(os.getpid(), worker_env()))
+        return cf.ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(os.getpid(), worker_env()),
+        )
 
-    def _submit(self, pool: cf.ProcessPoolExecutor, inflight: dict[cf.Future, Task],
-                queue: collections.deque[Task], alone: collections.deque[Task]) -> None:
+    def _submit(
+        self,
+        pool: cf.ProcessPoolExecutor,
+        inflight: dict[cf.Future, Task],
+        queue: collections.deque[Task],
+        alone: collections.deque[Task],
+    ) -> None:
         """Fill the pool: up to IN_FLIGHT_PER_WORKER tasks per worker, or one
         suspect task alone once every other task has returned."""
         if alone:
@@ -92,17 +99,22 @@ class LocalEngine:
             task = queue.popleft()
             inflight[pool.submit(run_episode, *task)] = task
 
-    def _requeue(self, lost: list[Task], deaths: collections.Counter[str],
-                 queue: collections.deque[Task], alone: collections.deque[Task]
-                 ) -> Iterator[dict[str, Any]]:
+    def _requeue(
+        self,
+        lost: list[Task],
+        deaths: collections.Counter[str],
+        queue: collections.deque[Task],
+        alone: collections.deque[Task],
+    ) -> Iterator[dict[str, Any]]:
         """Resubmit the tasks of a broken pool; error rows for those that
         have now killed their worker more than ``max_retries`` times."""
         for task in lost:
             key = task[0]
             deaths[key] += 1
             if deaths[key] > self.max_retries:
-                yield lost_row(key, f"the worker process died {deaths[key]} times "
-                                    "running this episode")
+                yield lost_row(
+                    key, f"the worker process died {deaths[key]} times running this episode"
+                )
             elif deaths[key] >= 2:
                 alone.append(task)
             else:

@@ -46,8 +46,9 @@ class RayEngine:
 
     name = "ray"
 
-    def __init__(self, workers: int | None = None, address: str | None = None,
-                 max_retries: int = MAX_RETRIES) -> None:
+    def __init__(
+        self, workers: int | None = None, address: str | None = None, max_retries: int = MAX_RETRIES
+    ) -> None:
         self.ray = _ray()
         self.address = address
         self.workers = workers or 0
@@ -72,7 +73,8 @@ class RayEngine:
         ray = self.ray
         workers = self.workers or int(ray.cluster_resources().get("CPU", 1))
         remote = ray.remote(max_retries=self.max_retries)(run_episode).options(
-            runtime_env={"env_vars": worker_env()})
+            runtime_env={"env_vars": worker_env()}
+        )
         queue = collections.deque(tasks)
         pending: dict[Any, Task] = {}
         while queue or pending:
@@ -88,12 +90,19 @@ class RayEngine:
         ray = self.ray
         if ray.is_initialized():
             return False
-        quiet = {"include_dashboard": False, "log_to_driver": False,
-                 "logging_level": logging.WARNING, "configure_logging": True}
+        quiet = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "logging_level": logging.WARNING,
+            "configure_logging": True,
+        }
         clock = time.perf_counter()
         if self.address:
-            ray.init(address=self.address, runtime_env={
-                "py_modules": [os.path.dirname(mjsat.__file__)]}, **quiet)
+            ray.init(
+                address=self.address,
+                runtime_env={"py_modules": [os.path.dirname(mjsat.__file__)]},
+                **quiet,
+            )
         else:
             ray.init(address="local", num_cpus=self.workers or os.cpu_count() or 1, **quiet)
         self.startup = time.perf_counter() - clock

@@ -116,8 +116,12 @@ def load(path: str, overrides: Mapping[str, Any] | None = None) -> Study:
         raise ParameterError(f"sweep spec {path!r}: {exc}") from None
 
 
-def parse(data: Mapping[str, Any], text: str = "", default_name: str = "sweep",
-          overrides: Mapping[str, Any] | None = None) -> Study:
+def parse(
+    data: Mapping[str, Any],
+    text: str = "",
+    default_name: str = "sweep",
+    overrides: Mapping[str, Any] | None = None,
+) -> Study:
     """The study of a decoded spec file ``data`` (see :func:`load`)."""
     for name, value in data.items():
         if name not in TABLES:
@@ -132,8 +136,9 @@ def parse(data: Mapping[str, Any], text: str = "", default_name: str = "sweep",
     ranges, samples, seed = _random(data.get("random", {}))
     _check_disjoint(base, grid, ranges)
     points = _points(grid, ranges, samples, seed)
-    return Study(name=name, text=text, base=base, grid=grid, ranges=ranges,
-                 episodes=_episodes(base, points))
+    return Study(
+        name=name, text=text, base=base, grid=grid, ranges=ranges, episodes=_episodes(base, points)
+    )
 
 
 def _sweep_name(table: Mapping[str, Any], default: str) -> str:
@@ -177,8 +182,7 @@ def _grid(table: dict[str, Any]) -> dict[str, list]:
         if not isinstance(values, list):
             raise ParameterError(f"[grid] {name}={values!r} must be a list of values")
         if not values:
-            raise ParameterError(f"[grid] {name} is an empty list: the grid would have "
-                                 "no episodes")
+            raise ParameterError(f"[grid] {name} is an empty list: the grid would have no episodes")
     return table
 
 
@@ -212,8 +216,9 @@ def _range(name: str, value: Any) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_disjoint(base: Mapping[str, Any], grid: Mapping[str, Any],
-                    ranges: Mapping[str, Any]) -> None:
+def _check_disjoint(
+    base: Mapping[str, Any], grid: Mapping[str, Any], ranges: Mapping[str, Any]
+) -> None:
     """Each field is set in one table only (else which value wins is a guess)."""
     tables = (("base", base), ("grid", grid), ("random", ranges))
     for (a, first), (b, second) in itertools.combinations(tables, 2):
@@ -222,32 +227,38 @@ def _check_disjoint(base: Mapping[str, Any], grid: Mapping[str, Any],
             raise ParameterError(f"{both[0]} is set in both [{a}] and [{b}]")
 
 
-def _points(grid: dict[str, list], ranges: dict[str, tuple[float, float]],
-            samples: int, seed: int) -> list[tuple[int, dict[str, Any]]]:
+def _points(
+    grid: dict[str, list], ranges: dict[str, tuple[float, float]], samples: int, seed: int
+) -> list[tuple[int, dict[str, Any]]]:
     """(sample index, point) of every episode, samples outermost."""
     size = samples * math.prod(len(v) for v in grid.values())
     if size > MAX_EPISODES:
-        raise ParameterError(f"the study has {size} episodes; at most {MAX_EPISODES} "
-                             "are allowed (check [random] samples and the [grid] lists)")
+        raise ParameterError(
+            f"the study has {size} episodes; at most {MAX_EPISODES} "
+            "are allowed (check [random] samples and the [grid] lists)"
+        )
     draws = latin_hypercube(ranges, samples, seed) if ranges else [{}]
     combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     return [(i, {**draw, **combo}) for i, draw in enumerate(draws) for combo in combos]
 
 
-def latin_hypercube(ranges: Mapping[str, tuple[float, float]], samples: int,
-                    seed: int) -> list[dict[str, float]]:
+def latin_hypercube(
+    ranges: Mapping[str, tuple[float, float]], samples: int, seed: int
+) -> list[dict[str, float]]:
     """``samples`` points of a Latin hypercube over ``ranges`` (one column
     per range, in their order), seeded: the same arguments give the same
     points on every machine."""
     from scipy.stats import qmc
+
     unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(samples)
     lo, hi = zip(*ranges.values())
     scaled = qmc.scale(unit, lo, hi)
     return [{name: float(v) for name, v in zip(ranges, row)} for row in scaled]
 
 
-def _episodes(base: Mapping[str, Any], points: list[tuple[int, dict[str, Any]]]
-              ) -> tuple[Episode, ...]:
+def _episodes(
+    base: Mapping[str, Any], points: list[tuple[int, dict[str, Any]]]
+) -> tuple[Episode, ...]:
     """The distinct runs of ``points`` on top of ``base``: every RunSpec is
     built here, so a bad value fails before anything runs."""
     episodes: dict[str, Episode] = {}
@@ -256,8 +267,9 @@ def _episodes(base: Mapping[str, Any], points: list[tuple[int, dict[str, Any]]]
             spec = make_spec(**{**base, **point})
         except ParameterError as exc:
             where = ", ".join(f"{k}={v!r}" for k, v in point.items())
-            raise ParameterError(f"episode ({where}): {exc}" if where else f"[base] {exc}"
-                                 ) from None
+            raise ParameterError(
+                f"episode ({where}): {exc}" if where else f"[base] {exc}"
+            ) from None
         if spec.key not in episodes:
             episodes[spec.key] = Episode(len(episodes), sample, point, spec)
     return tuple(episodes.values())

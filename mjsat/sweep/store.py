@@ -50,11 +50,27 @@ CREATE TABLE IF NOT EXISTS episodes (
     finished TEXT NOT NULL
 );
 """
-COLUMNS = ("key", "idx", "sample", "point", "spec", "controller", "status", "message",
-           "cost", "settling_time", "metrics", "diagnostics", "wall_time", "worker",
-           "finished")
-_INSERT = (f"INSERT INTO episodes ({', '.join(COLUMNS)}) VALUES "
-           f"({', '.join('?' * len(COLUMNS))}) ON CONFLICT(key) DO NOTHING")
+COLUMNS = (
+    "key",
+    "idx",
+    "sample",
+    "point",
+    "spec",
+    "controller",
+    "status",
+    "message",
+    "cost",
+    "settling_time",
+    "metrics",
+    "diagnostics",
+    "wall_time",
+    "worker",
+    "finished",
+)
+_INSERT = (
+    f"INSERT INTO episodes ({', '.join(COLUMNS)}) VALUES "
+    f"({', '.join('?' * len(COLUMNS))}) ON CONFLICT(key) DO NOTHING"
+)
 #: Columns stored as JSON text.
 _JSON = ("point", "spec", "metrics", "diagnostics")
 
@@ -72,8 +88,9 @@ class Store:
             try:
                 os.makedirs(directory, exist_ok=True)
             except OSError as exc:
-                raise ParameterError(f"--out {directory!r} cannot be created: "
-                                     f"{exc.strerror}") from None
+                raise ParameterError(
+                    f"--out {directory!r} cannot be created: {exc.strerror}"
+                ) from None
         elif not os.path.isfile(self.path):
             raise ParameterError(f"{directory!r} holds no sweep results ({FILENAME})")
         try:
@@ -109,10 +126,16 @@ class Store:
             if not meta:
                 if self.db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]:
                     raise ParameterError(f"{self.path!r} has rows but no study")
-                values = {"schema": str(SCHEMA), "name": study.name, "hash": study.hash,
-                          "episodes": str(len(study.episodes)), "source": source,
-                          "spec_text": study.text, "swept": json.dumps(study.swept),
-                          "created": _now()}
+                values = {
+                    "schema": str(SCHEMA),
+                    "name": study.name,
+                    "hash": study.hash,
+                    "episodes": str(len(study.episodes)),
+                    "source": source,
+                    "spec_text": study.text,
+                    "swept": json.dumps(study.swept),
+                    "created": _now(),
+                }
                 self.db.executemany("INSERT INTO meta VALUES (?, ?)", values.items())
                 return
         if meta.get("hash") != study.hash:
@@ -120,7 +143,8 @@ class Store:
                 f"{self.directory!r} holds the sweep {meta.get('name')!r} "
                 f"({meta.get('episodes')} episodes, hash {meta.get('hash')}, from "
                 f"{meta.get('source')!r}); {source!r} is another study (hash "
-                f"{study.hash}): write it to another --out folder")
+                f"{study.hash}): write it to another --out folder"
+            )
 
     # -- rows --------------------------------------------------------------
     def keys(self) -> set[str]:
@@ -131,11 +155,23 @@ class Store:
         """Store ``row`` (a worker's result) of ``episode`` in its own
         transaction; False if its key was already there."""
         metrics = row["metrics"]
-        values = (episode.key, episode.index, episode.sample, _json(episode.point),
-                  episode.spec.to_json(), episode.spec.controller, row["status"],
-                  row["message"], metrics.get("cost"), metrics.get("settling_time"),
-                  _json(metrics), _json(row["diagnostics"]), row["wall_time"],
-                  row["worker"], _now())
+        values = (
+            episode.key,
+            episode.index,
+            episode.sample,
+            _json(episode.point),
+            episode.spec.to_json(),
+            episode.spec.controller,
+            row["status"],
+            row["message"],
+            metrics.get("cost"),
+            metrics.get("settling_time"),
+            _json(metrics),
+            _json(row["diagnostics"]),
+            row["wall_time"],
+            row["worker"],
+            _now(),
+        )
         with self.db:
             return self.db.execute(_INSERT, values).rowcount == 1
 

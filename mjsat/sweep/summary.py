@@ -44,8 +44,12 @@ def summary(directory: str) -> dict[str, Any]:
     (``pairs``, ``wins``, ``win_rate``, ``win_rate_ci``)."""
     with Store(directory) as store:
         rows, meta = store.rows(), store.meta()
-    return {"sweep": meta.get("name"), "store": store.path, "episodes": len(rows),
-            **summarize(rows)}
+    return {
+        "sweep": meta.get("name"),
+        "store": store.path,
+        "episodes": len(rows),
+        **summarize(rows),
+    }
 
 
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -53,9 +57,12 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     by_controller: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
     for row in rows:
         by_controller[row["controller"]].append(row)
-    return {"controllers": {name: controller_stats(group)
-                            for name, group in sorted(by_controller.items())},
-            "deepc_vs_lyapunov": win_rate(rows, CHALLENGER, BASELINE)}
+    return {
+        "controllers": {
+            name: controller_stats(group) for name, group in sorted(by_controller.items())
+        },
+        "deepc_vs_lyapunov": win_rate(rows, CHALLENGER, BASELINE),
+    }
 
 
 def controller_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -65,10 +72,17 @@ def controller_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     settled = sum(r["status"] == "ok" and r["settling_time"] is not None for r in ran)
     costs = np.array([r["cost"] for r in rows if r["status"] == "ok" and r["cost"] is not None])
     median, interval = median_interval(costs)
-    return {"episodes": len(rows), "ok": count["ok"], "diverged": count["diverged"],
-            "error": count["error"], "settled": settled,
-            "settle_rate": settled / len(ran) if ran else None,
-            "cost_median": median, "cost_ci": interval, "cost_n": int(costs.size)}
+    return {
+        "episodes": len(rows),
+        "ok": count["ok"],
+        "diverged": count["diverged"],
+        "error": count["error"],
+        "settled": settled,
+        "settle_rate": settled / len(ran) if ran else None,
+        "cost_median": median,
+        "cost_ci": interval,
+        "cost_n": int(costs.size),
+    }
 
 
 def median_interval(values: np.ndarray) -> tuple[float | None, list[float] | None]:
@@ -81,10 +95,15 @@ def median_interval(values: np.ndarray) -> tuple[float | None, list[float] | Non
         return median, None
     if np.ptp(values) == 0.0:
         return median, [median, median]
-    result = stats.bootstrap((values,), np.median, n_resamples=RESAMPLES,
-                             confidence_level=CONFIDENCE, method="percentile",
-                             batch=max(1, 10_000_000 // values.size),
-                             random_state=np.random.default_rng(BOOTSTRAP_SEED))
+    result = stats.bootstrap(
+        (values,),
+        np.median,
+        n_resamples=RESAMPLES,
+        confidence_level=CONFIDENCE,
+        method="percentile",
+        batch=max(1, 10_000_000 // values.size),
+        random_state=np.random.default_rng(BOOTSTRAP_SEED),
+    )
     ci = result.confidence_interval
     return median, [float(ci.low), float(ci.high)]
 
@@ -96,11 +115,11 @@ def pair_key(row: dict[str, Any]) -> str:
     return canonical_json([row["sample"], episode])
 
 
-def win_rate(rows: Iterable[dict[str, Any]], challenger: str, baseline: str
-             ) -> dict[str, Any]:
+def win_rate(rows: Iterable[dict[str, Any]], challenger: str, baseline: str) -> dict[str, Any]:
     """How often ``challenger`` costs less than ``baseline`` on paired runs."""
     groups: dict[str, dict[str, list[float]]] = collections.defaultdict(
-        lambda: collections.defaultdict(list))
+        lambda: collections.defaultdict(list)
+    )
     for row in rows:
         if row["status"] == "error" or row["controller"] not in (challenger, baseline):
             continue
@@ -112,8 +131,14 @@ def win_rate(rows: Iterable[dict[str, Any]], challenger: str, baseline: str
             for b in group[baseline]:
                 pairs += 1
                 wins += a < b
-    out: dict[str, Any] = {"challenger": challenger, "baseline": baseline, "pairs": pairs,
-                           "wins": wins, "win_rate": None, "win_rate_ci": None}
+    out: dict[str, Any] = {
+        "challenger": challenger,
+        "baseline": baseline,
+        "pairs": pairs,
+        "wins": wins,
+        "win_rate": None,
+        "win_rate_ci": None,
+    }
     if pairs:
         ci = stats.binomtest(wins, pairs).proportion_ci(CONFIDENCE, method="exact")
         out.update(win_rate=wins / pairs, win_rate_ci=[float(ci.low), float(ci.high)])
@@ -122,21 +147,29 @@ def win_rate(rows: Iterable[dict[str, Any]], challenger: str, baseline: str
 
 def format_summary(result: dict[str, Any]) -> str:
     """The summary as a few lines of text."""
-    lines = [f"sweep {result['sweep']}: {result['episodes']} episodes ({result['store']})",
-             (f"{'controller':<10} {'runs':>5} {'ok':>5} {'div':>4} {'err':>4} "
-              f"{'settle':>7} {'cost median':>12}  95% interval")]
+    lines = [
+        f"sweep {result['sweep']}: {result['episodes']} episodes ({result['store']})",
+        (
+            f"{'controller':<10} {'runs':>5} {'ok':>5} {'div':>4} {'err':>4} "
+            f"{'settle':>7} {'cost median':>12}  95% interval"
+        ),
+    ]
     for name, c in result["controllers"].items():
         rate = "-" if c["settle_rate"] is None else f"{100 * c['settle_rate']:.1f}%"
         med = "-" if c["cost_median"] is None else f"{c['cost_median']:.6g}"
         ci = "-" if c["cost_ci"] is None else f"[{c['cost_ci'][0]:.6g}, {c['cost_ci'][1]:.6g}]"
-        lines.append(f"{name:<10} {c['episodes']:>5} {c['ok']:>5} {c['diverged']:>4} "
-                     f"{c['error']:>4} {rate:>7} {med:>12}  {ci}")
+        lines.append(
+            f"{name:<10} {c['episodes']:>5} {c['ok']:>5} {c['diverged']:>4} "
+            f"{c['error']:>4} {rate:>7} {med:>12}  {ci}"
+        )
     w = result["deepc_vs_lyapunov"]
     if w["pairs"]:
         lo, hi = w["win_rate_ci"]
-        lines.append(f"{w['challenger']} vs {w['baseline']}: {w['wins']}/{w['pairs']} paired "
-                     f"wins ({100 * w['win_rate']:.1f}%, 95% interval "
-                     f"{100 * lo:.1f}-{100 * hi:.1f}%)")
+        lines.append(
+            f"{w['challenger']} vs {w['baseline']}: {w['wins']}/{w['pairs']} paired "
+            f"wins ({100 * w['win_rate']:.1f}%, 95% interval "
+            f"{100 * lo:.1f}-{100 * hi:.1f}%)"
+        )
     else:
         lines.append(f"{w['challenger']} vs {w['baseline']}: no paired runs")
     return "\n".join(lines)

@@ -54,17 +54,23 @@ def run_episode(key: str, spec_json: str) -> dict[str, Any]:
     try:
         spec = RunSpec.from_json(spec_json)
         if spec.key != key:
-            raise RuntimeError(f"spec key {spec.key} != {key}: driver and worker run "
-                               "different versions of mjsat")
+            raise RuntimeError(
+                f"spec key {spec.key} != {key}: driver and worker run different versions of mjsat"
+            )
         metrics, diagnostics = execute(spec)
     except SimulationError as exc:
         status, message = "diverged", str(exc)
     except Exception as exc:  # noqa: BLE001 - any failure is the episode's row
         status, message = "error", f"{type(exc).__name__}: {exc}"
-    return {"key": key, "status": status, "message": message,
-            "metrics": metrics, "diagnostics": diagnostics,
-            "wall_time": time.perf_counter() - start,
-            "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    return {
+        "key": key,
+        "status": status,
+        "message": message,
+        "metrics": metrics,
+        "diagnostics": diagnostics,
+        "wall_time": time.perf_counter() - start,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
 
 
 def execute(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
