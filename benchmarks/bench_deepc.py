@@ -82,7 +82,9 @@ def solve_all(problem: DeePCProblem, problems: list, limit: int | None = None) -
 def first_input_diff(a: list, b: list) -> float | None:
     """Largest |a_i[0] − b_i[0]| [N·m] over the solves both completed."""
     diffs = [
-        abs(float(x[0]) - float(y[0])) for x, y in zip(a, b) if x is not None and y is not None
+        abs(float(x[0]) - float(y[0]))
+        for x, y in zip(a, b, strict=False)
+        if x is not None and y is not None
     ]
     return max(diffs) if diffs else None
 
@@ -112,7 +114,7 @@ def nominal(quick: bool, full_solves: int) -> dict:
         runs[name] = solve_all(problem, problems, full_solves if name == "full" else None)
     hold = result.diagnostics["hold"]
     applied = result.trajectory.torque[::hold]
-    replay = max(abs(float(p[0]) - a) for p, a in zip(runs["auto"]["plans"], applied))
+    replay = max(abs(float(p[0]) - a) for p, a in zip(runs["auto"]["plans"], applied, strict=True))
     if not replay < REPLAY_AGREEMENT:
         raise RuntimeError(f"the read-back pasts do not replay the run ({replay:g} N·m)")
     auto_problem = build(data, spec)[0]
@@ -160,12 +162,12 @@ def saturation() -> dict:
     problems = pasts(result)
     bounds = (-0.5, 0.5)
     auto = solve_all(build(data, spec, torque_bounds=bounds)[0], problems)
-    active = [p for p, q in zip(problems, auto["qp"]) if q]
-    auto_active = [t for t, q in zip(auto["times"], auto["qp"]) if q]
-    auto_plans = [p for p, q in zip(auto["plans"], auto["qp"]) if q]
+    active = [p for p, q in zip(problems, auto["qp"], strict=True) if q]
+    auto_active = [t for t, q in zip(auto["times"], auto["qp"], strict=True) if q]
+    auto_plans = [p for p, q in zip(auto["plans"], auto["qp"], strict=True) if q]
     osqp = solve_all(build(data, spec, solver="osqp", torque_bounds=bounds)[0], problems)
-    osqp_active = [t for t, q in zip(osqp["times"], auto["qp"]) if q]
-    osqp_plans = [p for p, q in zip(osqp["plans"], auto["qp"]) if q]
+    osqp_active = [t for t, q in zip(osqp["times"], auto["qp"], strict=True) if q]
+    osqp_plans = [p for p, q in zip(osqp["plans"], auto["qp"], strict=True) if q]
     reference = DeePCProblem(
         data,
         spec.params.control_dt,
@@ -176,7 +178,9 @@ def saturation() -> dict:
 
     def worst(plans):
         errors = [
-            np.abs(a - b).max() for a, b in zip(plans, exact) if a is not None and b is not None
+            np.abs(a - b).max()
+            for a, b in zip(plans, exact, strict=True)
+            if a is not None and b is not None
         ]
         return float(max(errors)) if errors else None
 

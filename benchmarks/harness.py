@@ -17,18 +17,19 @@ SUBPROCESS_ENV = dict(os.environ)
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
-import dataclasses  # noqa: E402
-import datetime  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import platform  # noqa: E402
-import statistics  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from typing import Any, Callable  # noqa: E402
+import dataclasses
+import datetime
+import json
+import math
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 #: The checkout the benchmarks belong to: its mjsat is the one measured, in
 #: process (first on sys.path) and in the subprocesses (run from it).
@@ -84,8 +85,7 @@ def wall(cmd: list[str], repeats: int, env: dict | None = None) -> dict:
         t0 = time.perf_counter()
         proc = subprocess.run(
             cmd,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            capture_output=True,
             text=True,
             env=env or SUBPROCESS_ENV,
             cwd=ROOT,

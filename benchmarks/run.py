@@ -21,15 +21,14 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-import harness  # noqa: E402  (first: it sets the BLAS threads before numpy loads)
+import argparse
+import time
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-
-import bench_batch  # noqa: E402
-import bench_deepc  # noqa: E402
-import bench_episodes  # noqa: E402
-import bench_plants  # noqa: E402
+import bench_batch
+import bench_deepc
+import bench_episodes
+import bench_plants
+import harness  # (each bench module imports it first: it sets the BLAS threads)
 
 MODULES = {
     "plants": bench_plants,

@@ -32,7 +32,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -74,9 +75,8 @@ def _per_episode(value, count: int, name: str) -> np.ndarray:
     if arr.shape != (count,):
         raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
     if not np.all(np.isfinite(arr)):
-        raise ParameterError(
-            f"{name} must be finite; episodes {np.flatnonzero(~np.isfinite(arr))[:5].tolist()} are not"
-        )
+        bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
+        raise ParameterError(f"{name} must be finite; episodes {bad} are not")
     return arr
 
 
@@ -150,7 +150,9 @@ class FEBatch:
         """(m, 3n) FEPlant.reset states of the episodes ``rows``."""
         args = [
             _per_episode(v, rows.size, name)
-            for v, name in zip(state, ("hub_angle", "hub_rate", "tip_deflection", "tip_rate"))
+            for v, name in zip(
+                state, ("hub_angle", "hub_rate", "tip_deflection", "tip_rate"), strict=True
+            )
         ]
         X = np.empty((rows.size, 3 * self._n))
         for j, i in enumerate(rows):
@@ -220,15 +222,17 @@ class FEBatch:
         X, n = self._X, self._n
         theta, tip = X[:, n - 1], X[:, n - 3]
         r0, r1 = self._root[0], self._root[1]
-        return Measurement(
-            time=self.time,
-            hub_angle=theta.copy(),
-            hub_rate=X[:, 2 * n - 1].copy(),
-            tip_deflection=tip.copy(),
-            tip_angle=theta + np.arctan2(tip, self._length),
-            root_curvature=r0 * X[:, 0] + r1 * X[:, 1],
-            root_curvature_rate=r0 * X[:, n] + r1 * X[:, n + 1],
-        )
+        # Measurement's fields are annotated as one plant's floats; a batch's
+        # hold (B,) arrays.
+        signals: dict[str, Any] = {
+            "hub_angle": theta.copy(),
+            "hub_rate": X[:, 2 * n - 1].copy(),
+            "tip_deflection": tip.copy(),
+            "tip_angle": theta + np.arctan2(tip, self._length),
+            "root_curvature": r0 * X[:, 0] + r1 * X[:, 1],
+            "root_curvature_rate": r0 * X[:, n] + r1 * X[:, n + 1],
+        }
+        return Measurement(time=self.time, **signals)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -378,9 +382,10 @@ def rollout_mujoco(
     if len(steps_used) > 1:
         # one substeps count for all episodes: different steps would give
         # different control periods
+        listed = ", ".join(f"{t:g}" for t in sorted(steps_used))
         raise ParameterError(
-            f"the models' physics time steps differ ({', '.join(f'{t:g}' for t in sorted(steps_used))} s); "
-            f"give the episodes one explicit mujoco_timestep"
+            f"the models' physics time steps differ ({listed} s); "
+            "give the episodes one explicit mujoco_timestep"
         )
     ndata = max(1, int(threads))
     datas = [mujoco.MjData(first) for _ in range(ndata)]

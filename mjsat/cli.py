@@ -13,7 +13,8 @@ import json
 import math
 import os
 import sys
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from mjsat import __version__
 from mjsat.errors import MjsatError, ParameterError, SimulationError
@@ -27,7 +28,6 @@ from mjsat.spec import (
     RunSpec,
     make_spec,
 )
-
 
 # Each command imports what it needs inside its function: rerun (1.1 s to
 # import here), dm_control (1.3 s) and mujoco (0.3 s) load only for the
@@ -446,7 +446,7 @@ def _print_linearize(result: dict[str, Any]) -> None:
     print(f"  rigid rotation: {result['unit_eigenvalues']} eigenvalues at 1")
     print("  flexible modes from the eigenvalues of one integrator step h, |log(lambda)|/h:")
     print("  mode  omega [rad/s]  analytic [rad/s]  difference")
-    for i, (w, a) in enumerate(zip(result["omega"], result["omega_analytic"]), 1):
+    for i, (w, a) in enumerate(zip(result["omega"], result["omega_analytic"], strict=True), 1):
         print(f"  {i:4d}  {w:13.6f}  {a:16.6f}  {100 * (w / a - 1):+9.3f} %")
 
 

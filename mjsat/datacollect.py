@@ -37,7 +37,7 @@ from __future__ import annotations
 import collections
 import functools
 import threading
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -217,12 +217,12 @@ def markov_parameters(
     rows[0] = C
     for i in range(1, block):
         rows[i] = rows[i - 1] @ A
-    rows = rows.reshape(block * p, -1)
+    stacked = rows.reshape(block * p, -1)
     jump = np.linalg.matrix_power(A, block)
     out = np.empty((count, p, B.shape[1]))
     for start in range(0, count, block):
         stop = min(count, start + block)
-        out[start:stop] = (rows[: (stop - start) * p] @ B).reshape(stop - start, p, -1)
+        out[start:stop] = (stacked[: (stop - start) * p] @ B).reshape(stop - start, p, -1)
         B = jump @ B
     return out
 
@@ -439,7 +439,7 @@ def _fe_collect(
     phi_hold = np.linalg.matrix_power(phi, hold)
     forcing = None
     if disturbances is not None:
-        basis = np.stack([c for pair in zip(tau_cols, load_cols) for c in pair])
+        basis = np.stack([c for pair in zip(tau_cols, load_cols, strict=True) for c in pair])
         forcing = np.reshape(disturbances, (samples, 2 * hold)) @ basis
     if disturbances is None and plant.torque_limit is None and progress is None:
         return _fe_collect_linear(plant, design, phi_hold, c_hold)

@@ -10,7 +10,8 @@ working) and 1 for a run that fails at run time (:class:`SimulationError`).
 from __future__ import annotations
 
 import difflib
-from typing import Hashable, Iterable, TypeVar
+from collections.abc import Hashable, Iterable
+from typing import TypeVar
 
 T = TypeVar("T")
 

@@ -12,13 +12,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from mjsat import metrics
 from mjsat.control import build_controller
 from mjsat.control.base import Controller
+from mjsat.control.deepc import DeePC
 from mjsat.datacollect import deepc_data, excitation_report
 from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
@@ -141,7 +143,7 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         settings=_record(spec, scenario),
     )
     diagnostics: dict[str, Any] = {}
-    if data is not None:
+    if data is not None and isinstance(controller, DeePC):
         problem = controller.problem
         diagnostics.update(
             controller.diagnostics(),

@@ -20,7 +20,8 @@ display is ever needed.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -59,14 +60,14 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-def _figure(width: float, height: float) -> "Figure":
+def _figure(width: float, height: float) -> Figure:
     Figure, FigureCanvasAgg = _matplotlib()
     fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)  # attach the Agg canvas: savefig renders with Agg
     return fig
 
 
-def save(fig: "Figure", path: str | os.PathLike) -> str:
+def save(fig: Figure, path: str | os.PathLike) -> str:
     """Write ``fig`` as a PNG to ``path`` and return the path."""
     fig.savefig(os.fspath(path), format="png", dpi=DPI)
     return os.fspath(path)
@@ -107,7 +108,7 @@ def _free_axes(ax_angle, ax_deflection, traj: Trajectory) -> None:
         ax.grid(alpha=0.3)
 
 
-def free_response(traj: Trajectory) -> "Figure":
+def free_response(traj: Trajectory) -> Figure:
     """Fig. 2: angles and tip deflection of an uncontrolled run."""
     fig = _figure(8, 5.5)
     ax_angle, ax_deflection = fig.subplots(2, 1, sharex=True)
@@ -129,14 +130,14 @@ def _heat_map(ax, traj: Trajectory, limit: float):
     return image
 
 
-def deformation(trajs: Sequence[Trajectory], titles: Sequence[str], suptitle: str) -> "Figure":
+def deformation(trajs: Sequence[Trajectory], titles: Sequence[str], suptitle: str) -> Figure:
     """Figs. 3, 5, 7, 9: y(x, t) heat maps side by side, one colour scale."""
     if not trajs:
         raise ParameterError("deformation figure needs at least one trajectory")
     limit = max(float(np.max(np.abs(body_deflection(t)[1]))) for t in trajs) or 1.0
     fig = _figure(max(8.0, 4.5 * len(trajs) + 1.5), 4.5)
     axes = np.atleast_1d(fig.subplots(1, len(trajs), sharey=True))
-    for ax, traj, title in zip(axes, trajs, titles):
+    for ax, traj, title in zip(axes, trajs, titles, strict=True):
         image = _heat_map(ax, traj, limit)
         ax.set_title(title)
     axes[0].set_ylabel("position along the appendage x [m]")
@@ -145,7 +146,7 @@ def deformation(trajs: Sequence[Trajectory], titles: Sequence[str], suptitle: st
     return fig
 
 
-def comparison(trajs: Sequence[Trajectory], suptitle: str) -> "Figure":
+def comparison(trajs: Sequence[Trajectory], suptitle: str) -> Figure:
     """Figs. 4, 6, 8: tip angle (and reference), torque, tip deflection of
     the controllers overlaid."""
     if not trajs:
@@ -185,7 +186,7 @@ def _shapes_axes(ax, traj: Trajectory, count: int = 8) -> None:
     ax.grid(alpha=0.3)
 
 
-def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> "Figure":
+def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> Figure:
     """The README picture: free response (angles, tip deflection, y(x, t))
     and, when controlled runs are given, their tip angles (else appendage
     shapes over one period of the first flexible mode)."""

@@ -14,7 +14,8 @@ gives m_{k+1}; observers see (k, m_k, τ_k, m_{k+1}) after every step.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Protocol, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -34,9 +35,10 @@ Policy = Callable[[Measurement, float], float]
 
 
 class Observer(Protocol):
-    """Called after every control step."""
+    """Called after every control step, with positional arguments (the
+    observers name them differently)."""
 
-    def __call__(self, k: int, before: Any, action: Any, after: Any) -> None: ...
+    def __call__(self, k: int, before: Any, action: Any, after: Any, /) -> None: ...
 
 
 def drive_steps(

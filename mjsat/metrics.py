@@ -8,9 +8,14 @@ outside that band.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, overload
+
 import numpy as np
 
 from mjsat.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from mjsat.batch import BatchTrajectory
 
 COST_Q = 1000.0
 COST_R = 0.25e-3
@@ -19,8 +24,18 @@ SETTLING_BAND = 0.02
 TAIL_WINDOW = 30.0
 
 
+@overload
+def cost(traj: Trajectory, q: float = ..., r: float = ..., output: str = ...) -> float: ...
+@overload
 def cost(
-    traj, q: float = COST_Q, r: float = COST_R, output: str = "tip_angle"
+    traj: BatchTrajectory, q: float = ..., r: float = ..., output: str = ...
+) -> np.ndarray: ...
+@overload
+def cost(traj: Any, q: float = ..., r: float = ..., output: str = ...) -> float | np.ndarray: ...
+
+
+def cost(
+    traj: Any, q: float = COST_Q, r: float = COST_R, output: str = "tip_angle"
 ) -> float | np.ndarray:
     """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m].
 

@@ -49,7 +49,7 @@ def wavenumbers(params: Params, count: int = 4) -> np.ndarray:
     # The n-th root lies below (n + 1) π; scan finely enough to separate roots.
     grid = np.linspace(1e-3, (count + 2) * np.pi, 200 * (count + 2))
     values = np.array([characteristic(b, mu) for b in grid])
-    for lo, hi, flo, fhi in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+    for lo, hi, flo, fhi in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
         if flo == 0.0:
             roots.append(float(lo))
         elif flo * fhi < 0.0:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from typing import Any, Iterable
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 from mjsat.errors import ParameterError
 
@@ -99,7 +100,7 @@ class Params:
         """Length of one finite element or link, L / segments, in [m]."""
         return self.L / self.segments
 
-    def replace(self, **changes: Any) -> "Params":
+    def replace(self, **changes: Any) -> Params:
         """A copy with ``changes`` applied (validated); unknown names raise."""
         unknown = set(changes) - set(field_names())
         if unknown:
@@ -107,7 +108,7 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     @classmethod
-    def from_strings(cls, items: Iterable[str], base: "Params | None" = None) -> "Params":
+    def from_strings(cls, items: Iterable[str], base: Params | None = None) -> Params:
         """Parameters from ``NAME=VALUE`` strings (the CLI's ``--param``)."""
         changes: dict[str, Any] = {}
         for item in items:
@@ -127,7 +128,7 @@ class Params:
         return json.dumps(self.to_dict(), sort_keys=True)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Params":
+    def from_dict(cls, data: Mapping[str, Any]) -> Params:
         """Parameters from :meth:`to_dict` output; unknown names raise."""
         return cls().replace(**data)
 

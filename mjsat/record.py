@@ -30,7 +30,7 @@ import json
 import os
 import re
 import uuid
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import rerun as rr
@@ -143,7 +143,8 @@ def _markdown(run: _Run) -> str:
 
 def _lighter(color: tuple[int, int, int], amount: float = 0.45) -> tuple[int, int, int]:
     """``color`` mixed with white (the hub angle next to the tip angle)."""
-    return tuple(int(round(c + (255 - c) * amount)) for c in color)
+    r, g, b = (int(round(c + (255 - c) * amount)) for c in color)
+    return r, g, b
 
 
 def _log_run(rec: rr.RecordingStream, run: _Run) -> None:
@@ -250,11 +251,12 @@ def view_frame(trajectories: Sequence[Trajectory]) -> ViewFrame:
         points = np.asarray(traj.beam_points, dtype=np.float64).reshape(-1, 3)
         lows.append(points.min(axis=0))
         highs.append(points.max(axis=0))
+    (x0, y0, z0), (x1, y1, z1) = np.min(lows, axis=0), np.max(highs, axis=0)
     return ViewFrame(
         float(min(starts)),
         float(max(ends)),
-        tuple(float(v) for v in np.min(lows, axis=0)),
-        tuple(float(v) for v in np.max(highs, axis=0)),
+        (float(x0), float(y0), float(z0)),
+        (float(x1), float(y1), float(z1)),
     )
 
 
@@ -393,7 +395,7 @@ def table_blueprint(runs: Sequence[tuple[str, str, str]], frame: ViewFrame) -> r
     scenarios = list(dict.fromkeys(s for _, _, s in runs))
     tabs = []
     for scenario in scenarios:
-        cells = []
+        cells: list[rrb.Container | rrb.View] = []
         for plant in plants:
             for controller in controllers:
                 root = f"/{plant}/{controller}/{scenario}"
@@ -480,6 +482,6 @@ def record_table(trajectories: list[Trajectory], path: str | os.PathLike) -> Non
             f"{plant}/{controller}",
             PALETTE[controllers.index(controller) % len(PALETTE)],
         )
-        for traj, (plant, controller, _) in zip(trajectories, keys)
+        for traj, (plant, controller, _) in zip(trajectories, keys, strict=True)
     ]
     _save(path, table_blueprint(keys, view_frame(trajectories)), runs)

@@ -22,7 +22,10 @@ def sensed(measurement: Measurement, errors: np.ndarray) -> Measurement:
     :data:`mjsat.scenarios.SENSED`, in its units) added."""
     return dataclasses.replace(
         measurement,
-        **{name: getattr(measurement, name) + float(error) for name, error in zip(SENSED, errors)},
+        **{
+            name: getattr(measurement, name) + float(error)
+            for name, error in zip(SENSED, errors, strict=True)
+        },
     )
 
 

@@ -20,7 +20,8 @@ import dataclasses
 import hashlib
 import json
 import math
-from typing import Any, ClassVar, Mapping
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 from mjsat.errors import ParameterError, check_choice, choice_error
 from mjsat.params import Params, field_names
@@ -93,6 +94,9 @@ class _Config:
     plain-JSON to_dict."""
 
     KIND: ClassVar[str] = ""
+    # Every subclass is a dataclass: declared so that the dataclasses
+    # functions accept ``self`` and ``cls`` here.
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types only (tuples become lists)."""
@@ -404,7 +408,7 @@ class RunSpec(_Config):
         return json.loads(json.dumps(out))
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "RunSpec":
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
         """The spec from :meth:`to_dict` output; unknown fields raise."""
         if not isinstance(data, Mapping):
             raise ParameterError(f"a run spec must be a table of fields, not {data!r}")
@@ -416,7 +420,7 @@ class RunSpec(_Config):
         return canonical_json(self.to_dict())
 
     @classmethod
-    def from_json(cls, text: str) -> "RunSpec":
+    def from_json(cls, text: str) -> RunSpec:
         """The spec from :meth:`to_json` (or any JSON object of its fields)."""
         try:
             data = json.loads(text)
@@ -483,15 +487,16 @@ def content_key(payload: Mapping[str, Any]) -> str:
 PARAM_FIELDS = field_names()
 
 
-def make_spec(base: RunSpec | None = None, **fields: Any) -> RunSpec:
+def make_spec(base: RunSpec | None = None, /, **fields: Any) -> RunSpec:
     """A RunSpec from flat fields, as the CLI and sweep files give them.
 
     ``fields`` are RunSpec fields, parameter names (``EI=80`` sets
     ``params.EI``), ``config`` / ``data`` as tables of overrides (or whole
     objects), and dotted names ``config.NAME`` / ``data.NAME`` /
     ``params.NAME`` for single overrides.  A new ``controller`` or
-    ``preset`` starts from that preset's config.  ``base`` (default: the
-    default spec) supplies every field not given.
+    ``preset`` starts from that preset's config.  ``base`` (positional, so
+    that no field fills it; default: the default spec) supplies every
+    field not given.
     """
     base = base or RunSpec()
     own = tuple(f.name for f in dataclasses.fields(RunSpec))

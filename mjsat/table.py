@@ -12,7 +12,7 @@ from __future__ import annotations
 import concurrent.futures
 import os
 import threading
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from mjsat import experiment, mjcf
 from mjsat.errors import ParameterError, SimulationError, check_choice
@@ -104,7 +104,7 @@ def table(
     base = specs[0]
     counter = None if progress is None else _Progress(progress, sum(s.steps for s in specs))
     rows, trajectories = [], []
-    for spec, outcome in zip(specs, _run_cells(specs, counter, workers)):
+    for spec, outcome in zip(specs, _run_cells(specs, counter, workers), strict=True):
         if isinstance(outcome, SimulationError):
             rows.append(_diverged_row(spec, str(outcome)))
             continue

@@ -53,6 +53,7 @@ class Trajectory:
         arrays = {name: np.asarray(getattr(self, name)) for name in ARRAYS}
         np.savez_compressed(
             path,
+            allow_pickle=True,  # numpy's default, given so that ``arrays`` cannot fill it
             **arrays,
             format=np.array(FORMAT),
             params=np.array(self.params.to_json()),
@@ -60,7 +61,7 @@ class Trajectory:
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "Trajectory":
+    def load(cls, path: str | os.PathLike) -> Trajectory:
         """Read a trajectory written by :meth:`save`; a foreign or corrupted
         file raises :class:`DataError` naming the path."""
         try:

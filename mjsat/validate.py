@@ -229,7 +229,7 @@ def format_report(result: dict[str, Any]) -> str:
     lines.append("")
     lines.append("convergence: mode 1 / 2 / 3 error vs analytic")
     for kind in ("links", "flexcomp"):
-        for n, e in zip(conv["segments"], conv[kind]):
+        for n, e in zip(conv["segments"], conv[kind], strict=True):
             lines.append(f"  {kind:<9} N={n:<3} " + " / ".join(_pct(x) for x in e))
     free = result["free_response"]
     lines.append("")

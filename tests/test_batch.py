@@ -87,7 +87,7 @@ def _sequential_states(params_list, torques, **reset):
     episode's MujocoPlant one period at a time."""
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     out = []
-    for p, tq in zip(params_list, torques):
+    for p, tq in zip(params_list, torques, strict=True):
         plant = MujocoPlant(p)
         plant.reset(**reset)
         rows = []
@@ -135,7 +135,7 @@ def test_fe_batch_restarts_single_episodes_and_draws_their_beams():
     fb.reset(tip_deflection=0.2)
     for plant in plants:
         plant.reset(tip_deflection=0.2)
-    for k in range(5):
+    for _ in range(5):
         fb.step(np.arange(4.0))
         for i, plant in enumerate(plants):
             plant.step(float(i))

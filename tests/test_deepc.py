@@ -126,7 +126,7 @@ def test_problem_solve_is_the_kkt_optimum_without_a_controller():
         (rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1)) for _ in range(4)
     ]
     plans = [problem.solve(*past) for past in pasts]
-    for past, plan in zip(pasts, plans):
+    for past, plan in zip(pasts, plans, strict=True):
         np.testing.assert_allclose(plan, _kkt_plan(problem, *past), atol=1e-6)
     assert problem.stats.solves == 4 and problem.stats.solve_time > 0
     problem.reset()
@@ -326,7 +326,7 @@ def test_auto_failure_on_an_active_bound_step_is_handled():
     failing = DeePCProblem(
         data, DT, DeePCConfig(t_ini=10, horizon=10, torque_bounds=(-bound, bound)), {"max_iter": 1}
     )
-    for past, plan in zip(pasts, plans):
+    for past, plan in zip(pasts, plans, strict=True):
         got = failing.solve(*past)
         if np.abs(plan).max() <= bound:
             np.testing.assert_array_equal(got, plan)

@@ -25,7 +25,7 @@ def test_frequencies_converge_with_elements():
     errors = [
         np.abs(FEModel.build(Params(segments=n)).frequencies(3) / exact - 1) for n in (4, 8, 16, 32)
     ]
-    for coarse, fine in zip(errors[:-1], errors[1:]):
+    for coarse, fine in zip(errors[:-1], errors[1:], strict=True):
         assert np.all(fine < coarse / 8)  # Hermite cubics: O(h^4) in frequency
 
 

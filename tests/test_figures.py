@@ -100,7 +100,7 @@ def test_comparison_figure_overlays_both_controllers(tmp_path):
     angle, torque, deflection = fig.axes
     assert [line.get_label() for line in angle.lines] == ["Lyapunov", "DeePC", "reference"]
     for ax, field in ((angle, "tip_angle"), (torque, "torque"), (deflection, "tip_deflection")):
-        for line, traj in zip(ax.lines, runs):
+        for line, traj in zip(ax.lines, runs, strict=False):
             np.testing.assert_array_equal(line.get_ydata(), getattr(traj, field))
     assert angle.lines[0].get_color() != angle.lines[1].get_color()
     path = figures.save(fig, tmp_path / "cmp.png")
@@ -112,7 +112,7 @@ def test_deformation_figure_shares_one_colour_scale(tmp_path):
     fig = figures.deformation(runs, ["Lyapunov", "DeePC"], "nominal")
     assert len(fig.axes) == 3  # two maps + colour bar
     meshes = [ax.collections[0] for ax in fig.axes[:2]]
-    for mesh, traj in zip(meshes, runs):
+    for mesh, traj in zip(meshes, runs, strict=True):
         np.testing.assert_allclose(
             mesh.get_array().reshape(11, -1), figures.body_deflection(traj)[1].T
         )

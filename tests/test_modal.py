@@ -27,7 +27,7 @@ def test_limit_zero_hub_inertia_is_pinned_free():
 
 def test_hub_beam_lies_between_limits_and_is_monotone_in_J():
     b = [modal.wavenumbers(Params(J=J), 3) for J in (1e-3, 100.0, 400.0, 4000.0, 1e6)]
-    for lower, upper in zip(b[1:], b[:-1]):
+    for lower, upper in zip(b[1:], b[:-1], strict=True):
         assert np.all(lower < upper)  # more hub inertia, lower frequencies
     assert np.all(np.asarray(CLAMPED_FREE[:3]) < b[-1] + 1e-6)
 

@@ -3,10 +3,10 @@ import pytest
 
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError
+from mjsat.experiment import simulate
 from mjsat.params import Params
 from mjsat.plants.base import Measurement
 from mjsat.plants.fe import FEModel, FEPlant
-from mjsat.experiment import simulate
 from tests.support import OTHER_PARAMS
 
 

@@ -136,7 +136,7 @@ def assert_same(actual, expected, path: str = "") -> None:
             assert_same(actual[key], value, f"{path}.{key}")
     elif isinstance(expected, list):
         assert isinstance(actual, list) and len(actual) == len(expected), path
-        for i, (a, e) in enumerate(zip(actual, expected)):
+        for i, (a, e) in enumerate(zip(actual, expected, strict=True)):
             assert_same(a, e, f"{path}[{i}]")
     elif isinstance(expected, float) and not isinstance(actual, bool):
         assert isinstance(actual, (int, float)), f"{path}: {actual!r}"

@@ -226,7 +226,7 @@ def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     with sqlite3.connect(db) as conn:
-        partial, workers = zip(*conn.execute("SELECT key, worker FROM episodes"))
+        partial, workers = zip(*conn.execute("SELECT key, worker FROM episodes"), strict=True)
     assert 5 <= len(partial) < 48
     # the orphaned pool workers notice their driver's death and exit
     pids = {int(w.rsplit(":", 1)[1]) for w in workers}
@@ -428,7 +428,7 @@ def test_export_csv_and_parquet_hold_the_stored_numbers(pairs, tmp_path):
         records = list(csv.DictReader(handle))
     table = pq.read_table(export.export(str(local), str(tmp_path / "rows.parquet"))["path"])
     parquet = table.to_pylist()
-    for row, rec, par in zip(result["rows"], records, parquet):
+    for row, rec, par in zip(result["rows"], records, parquet, strict=True):
         assert rec["key"] == par["key"] == row["key"]
         assert float(rec["cost"]) == par["cost"] == row["metrics"]["cost"]
         assert float(rec["EI"]) == par["EI"] == row["point"]["EI"]

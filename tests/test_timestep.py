@@ -18,10 +18,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mjsat import batch, cli, experiment, mjcf, mjmodes, modal, suite
-from mjsat.spec import make_spec
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.plants.mujoco import MujocoPlant, frequencies
+from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
 
 #: A light, short plant whose stiffest mode (1246 rad/s) needs a step below

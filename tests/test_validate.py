@@ -123,7 +123,7 @@ def test_rerun_gets_the_free_response_trajectories(recorded):
     result, trajs, path, expected_path = recorded
     assert path == expected_path
     assert set(trajs) == {"fe", "mujoco", "flexcomp"}
-    for label, traj in trajs.items():
+    for traj in trajs.values():
         assert isinstance(traj, Trajectory) and len(traj) == 1200
         assert traj.torque[0] == validate.IMPULSE and np.all(traj.torque[1:] == 0)
         assert traj.beam_points.shape == (1200, 21, 3)

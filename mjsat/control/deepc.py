@@ -415,7 +415,7 @@ def _kept_rank(rank: str | int, s: np.ndarray) -> int:
         return nonzero
     if rank == "turning":
         return turning_point(s)
-    if not 1 <= rank <= nonzero:
+    if isinstance(rank, str) or not 1 <= rank <= nonzero:
         raise ParameterError(
             f"DeePC rank={rank!r} must lie in [1, {nonzero}] (the Hankel matrix's numerical rank)"
         )
@@ -446,7 +446,7 @@ class DeePC(Controller):
         control_dt: float,
         config: DeePCConfig | None = None,
         osqp_settings: dict | None = None,
-    ) -> "DeePC":
+    ) -> DeePC:
         """The controller on a fresh :class:`DeePCProblem` (see there)."""
         return cls(DeePCProblem(data, control_dt, config, osqp_settings))
 

@@ -5,6 +5,7 @@ and the DeePC sample period in control periods."""
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal, overload
 
 import numpy as np
 
@@ -53,6 +54,14 @@ def hankel(w: np.ndarray, depth: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(w, w.size - depth + 1)[:depth].copy()
 
 
+@overload
+def left_svd(M: np.ndarray, vectors: Literal[True] = ...) -> tuple[np.ndarray, np.ndarray]: ...
+@overload
+def left_svd(M: np.ndarray, vectors: Literal[False]) -> tuple[None, np.ndarray]: ...
+@overload
+def left_svd(M: np.ndarray, vectors: bool) -> tuple[np.ndarray | None, np.ndarray]: ...
+
+
 def left_svd(M: np.ndarray, vectors: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
     """(W, σ): the left singular vectors (if ``vectors``) and the singular
     values, descending, of M (r × c).  A wide matrix (c > 2r, as Hankel
@@ -62,7 +71,8 @@ def left_svd(M: np.ndarray, vectors: bool = True) -> tuple[np.ndarray | None, np
     80 × 3961, since the right vectors are never formed."""
     M = np.asarray(M, dtype=float)
     if M.shape[1] > 2 * M.shape[0]:
-        M = np.linalg.qr(M.T, mode="r").T
+        # numpy's stub types every mode's result as QRResult; mode="r" returns R itself
+        M = np.linalg.qr(M.T, mode="r").T  # type: ignore[attr-defined]
     if not vectors:
         return None, np.linalg.svd(M, compute_uv=False)
     W, s, _ = np.linalg.svd(M, full_matrices=False)

@@ -118,7 +118,7 @@ class Lyapunov(Controller):
     @classmethod
     def from_config(
         cls, config: LyapunovConfig, assumed: Params, torque_limit: float | None = None
-    ) -> "Lyapunov":
+    ) -> Lyapunov:
         """The law with ``config``'s gains and options on the parameters
         the controller assumes, ``assumed`` (clipped to ±``torque_limit``
         [N·m] if given)."""
@@ -140,10 +140,10 @@ class Lyapunov(Controller):
         dt = None if prev is None else m.time - prev.time
         if self.curvature == "difference":
             yxx = m.root_curvature
-            rate = 0.0 if not dt else (yxx - prev.root_curvature) / dt
+            rate = 0.0 if prev is None or not dt else (yxx - prev.root_curvature) / dt
             return yxx, rate
         # hub_balance: the hub equation averaged over the last control period.
-        if not dt:
+        if prev is None or not dt:
             yxx = 0.0  # at rest before the first step: no bending moment known
         else:
             theta_tt = (m.hub_rate - prev.hub_rate) / dt

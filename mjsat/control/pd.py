@@ -45,7 +45,7 @@ class PD(Controller):
         self.torque_limit = check_torque_limit(torque_limit)
 
     @classmethod
-    def from_config(cls, config: PDConfig, torque_limit: float | None = None) -> "PD":
+    def from_config(cls, config: PDConfig, torque_limit: float | None = None) -> PD:
         """The law with ``config``'s gains and output (clipped to
         ±``torque_limit`` [N·m] if given)."""
         return cls(config.kp, config.kd, config.output, torque_limit)

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from mjsat.errors import choice_error
 from mjsat.params import Params
-from mjsat.spec import PLANTS
 from mjsat.plants.base import Disturbance, Measurement, Plant
-
+from mjsat.spec import PLANTS
 
 __all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "make_plant"]
 

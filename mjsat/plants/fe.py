@@ -93,7 +93,7 @@ class FEModel:
     root_curvature_row: np.ndarray
 
     @classmethod
-    def build(cls, params: Params) -> "FEModel":
+    def build(cls, params: Params) -> FEModel:
         """Assemble the FE matrices for ``params``."""
         ne, l = params.segments, params.element_length
         nfull = 2 * (ne + 1)

@@ -117,7 +117,9 @@ class Layout:
         self.links = params.mujoco_model == "links"
         if self.links:
             j = model.joint("hinge_1").id
-            self.root = (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
+            # the first elastic joint's (qpos address, dof address), and for
+            # flexcomp its body id
+            self.root: tuple[int, ...] = (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
             self.arc = np.concatenate([[0.0], (np.arange(1, n + 1) - 0.5) * l, [params.L]])
             self.inner = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
         else:

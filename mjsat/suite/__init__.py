@@ -45,7 +45,7 @@ PLANTS = flexsat.PLANTS
 
 
 def _get_tasks(tag: str | None) -> tuple[tuple[str, str], ...]:
-    result = []
+    result: list[tuple[str, str]] = []
     for name in sorted(_DOMAINS):
         tasks = _DOMAINS[name].SUITE if tag is None else _DOMAINS[name].SUITE.tagged(tag)
         result.extend((name, task) for task in tasks.keys())

@@ -89,7 +89,7 @@ def settle_rate(rows: list[dict[str, Any]], name: str):
     for controller, style in zip(_controllers(ran), itertools.cycle(STYLES)):
         mine = [
             (v, r["status"] == "ok" and r["settling_time"] is not None)
-            for v, r in zip(values, ran)
+            for v, r in zip(values, ran, strict=True)
             if r["controller"] == controller
         ]
         if not numeric or len(levels) <= MAX_LEVELS:

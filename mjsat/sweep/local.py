@@ -22,8 +22,9 @@ import multiprocessing
 import os
 import threading
 import time
+from collections.abc import Iterable, Iterator, Mapping
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any
 
 from mjsat.sweep.engine import IN_FLIGHT_PER_WORKER, MAX_RETRIES, Task, lost_row
 from mjsat.sweep.worker import run_episode, worker_env

@@ -21,7 +21,8 @@ import logging
 import os
 import sys
 import time
-from typing import Any, Iterable, Iterator
+from collections.abc import Iterable, Iterator
+from typing import Any
 
 import mjsat
 from mjsat.figures import MissingExtraError

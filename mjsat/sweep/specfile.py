@@ -26,7 +26,8 @@ import hashlib
 import itertools
 import math
 import tomllib
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from mjsat.errors import ParameterError, choice_error
 from mjsat.spec import PARAM_FIELDS, RunSpec, canonical_json, make_spec
@@ -238,7 +239,7 @@ def _points(
             "are allowed (check [random] samples and the [grid] lists)"
         )
     draws = latin_hypercube(ranges, samples, seed) if ranges else [{}]
-    combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
+    combos = [dict(zip(grid, values, strict=True)) for values in itertools.product(*grid.values())]
     return [(i, {**draw, **combo}) for i, draw in enumerate(draws) for combo in combos]
 
 
@@ -251,9 +252,9 @@ def latin_hypercube(
     from scipy.stats import qmc
 
     unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(samples)
-    lo, hi = zip(*ranges.values())
+    lo, hi = zip(*ranges.values(), strict=True)
     scaled = qmc.scale(unit, lo, hi)
-    return [{name: float(v) for name, v in zip(ranges, row)} for row in scaled]
+    return [{name: float(v) for name, v in zip(ranges, row, strict=True)} for row in scaled]
 
 
 def _episodes(

@@ -107,7 +107,7 @@ class Store:
     def close(self) -> None:
         self.db.close()
 
-    def __enter__(self) -> "Store":
+    def __enter__(self) -> Store:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -180,7 +180,7 @@ class Store:
         cursor = self.db.execute(f"SELECT {', '.join(COLUMNS)} FROM episodes ORDER BY idx")
         out = []
         for values in cursor:
-            row = dict(zip(COLUMNS, values))
+            row = dict(zip(COLUMNS, values, strict=True))
             for name in _JSON:
                 row[name] = json.loads(row[name])
             out.append(row)
@@ -192,4 +192,4 @@ def _json(value: Any) -> str:
 
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")

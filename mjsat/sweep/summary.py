@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import collections
 import math
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from scipy import stats
