@@ -20,7 +20,8 @@ display is ever needed.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -59,20 +60,21 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-def _figure(width: float, height: float) -> "Figure":
+def _figure(width: float, height: float) -> Figure:
     Figure, FigureCanvasAgg = _matplotlib()
     fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)   # attach the Agg canvas: savefig renders with Agg
+    FigureCanvasAgg(fig)  # attach the Agg canvas: savefig renders with Agg
     return fig
 
 
-def save(fig: "Figure", path: str | os.PathLike) -> str:
+def save(fig: Figure, path: str | os.PathLike) -> str:
     """Write ``fig`` as a PNG to ``path`` and return the path."""
     fig.savefig(os.fspath(path), format="png", dpi=DPI)
     return os.fspath(path)
 
 
 # --- data -------------------------------------------------------------------
+
 
 def body_deflection(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """(x, y): stations x [m] (n,) along the appendage and the deflection
@@ -93,6 +95,7 @@ def _label(traj: Trajectory) -> tuple[str, str]:
 
 # --- single figures ---------------------------------------------------------
 
+
 def _free_axes(ax_angle, ax_deflection, traj: Trajectory) -> None:
     ax_angle.plot(traj.time, traj.hub_angle, label="hub angle θ")
     ax_angle.plot(traj.time, traj.tip_angle, label="tip angle", lw=0.8)
@@ -105,34 +108,36 @@ def _free_axes(ax_angle, ax_deflection, traj: Trajectory) -> None:
         ax.grid(alpha=0.3)
 
 
-def free_response(traj: Trajectory) -> "Figure":
+def free_response(traj: Trajectory) -> Figure:
     """Fig. 2: angles and tip deflection of an uncontrolled run."""
     fig = _figure(8, 5.5)
     ax_angle, ax_deflection = fig.subplots(2, 1, sharex=True)
     _free_axes(ax_angle, ax_deflection, traj)
-    fig.suptitle(f"Free response to a {traj.settings.get('impulse', IMPULSE):g} N·m "
-                 f"impulse, no control ({traj.settings.get('plant', '?')} plant)")
+    fig.suptitle(
+        f"Free response to a {traj.settings.get('impulse', IMPULSE):g} N·m "
+        f"impulse, no control ({traj.settings.get('plant', '?')} plant)"
+    )
     return fig
 
 
 def _heat_map(ax, traj: Trajectory, limit: float):
     x, y = body_deflection(traj)
     # Gouraud shading puts each value exactly at its station and time.
-    image = ax.pcolormesh(traj.time, x, y.T, shading="gouraud", cmap="RdBu_r",
-                          vmin=-limit, vmax=limit)
+    image = ax.pcolormesh(
+        traj.time, x, y.T, shading="gouraud", cmap="RdBu_r", vmin=-limit, vmax=limit
+    )
     ax.set_xlabel("time [s]")
     return image
 
 
-def deformation(trajs: Sequence[Trajectory], titles: Sequence[str],
-                suptitle: str) -> "Figure":
+def deformation(trajs: Sequence[Trajectory], titles: Sequence[str], suptitle: str) -> Figure:
     """Figs. 3, 5, 7, 9: y(x, t) heat maps side by side, one colour scale."""
     if not trajs:
         raise ParameterError("deformation figure needs at least one trajectory")
     limit = max(float(np.max(np.abs(body_deflection(t)[1]))) for t in trajs) or 1.0
     fig = _figure(max(8.0, 4.5 * len(trajs) + 1.5), 4.5)
     axes = np.atleast_1d(fig.subplots(1, len(trajs), sharey=True))
-    for ax, traj, title in zip(axes, trajs, titles):
+    for ax, traj, title in zip(axes, trajs, titles, strict=True):
         image = _heat_map(ax, traj, limit)
         ax.set_title(title)
     axes[0].set_ylabel("position along the appendage x [m]")
@@ -141,7 +146,7 @@ def deformation(trajs: Sequence[Trajectory], titles: Sequence[str],
     return fig
 
 
-def comparison(trajs: Sequence[Trajectory], suptitle: str) -> "Figure":
+def comparison(trajs: Sequence[Trajectory], suptitle: str) -> Figure:
     """Figs. 4, 6, 8: tip angle (and reference), torque, tip deflection of
     the controllers overlaid."""
     if not trajs:
@@ -168,6 +173,7 @@ def comparison(trajs: Sequence[Trajectory], suptitle: str) -> "Figure":
 def _shapes_axes(ax, traj: Trajectory, count: int = 8) -> None:
     """Snapshots of y(x) over the first period of the first flexible mode."""
     from mjsat.modal import frequencies
+
     period = 2 * np.pi / frequencies(traj.params, 1)[0]
     x, y = body_deflection(traj)
     end = int(np.searchsorted(traj.time, traj.time[0] + period))
@@ -180,7 +186,7 @@ def _shapes_axes(ax, traj: Trajectory, count: int = 8) -> None:
     ax.grid(alpha=0.3)
 
 
-def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> "Figure":
+def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> Figure:
     """The README picture: free response (angles, tip deflection, y(x, t))
     and, when controlled runs are given, their tip angles (else appendage
     shapes over one period of the first flexible mode)."""
@@ -212,8 +218,15 @@ def overview(free: Trajectory, nominal: Sequence[Trajectory] = ()) -> "Figure":
 
 # --- all figures ------------------------------------------------------------
 
-def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe",
-                 duration: float = 150.0, seed: int = 0) -> list[str]:
+
+def make_figures(
+    directory: str | os.PathLike,
+    params=None,
+    *,
+    plant: str = "fe",
+    duration: float = 150.0,
+    seed: int = 0,
+) -> list[str]:
     """Simulate and write the figures into ``directory``; returns the paths.
 
     Args:
@@ -222,7 +235,7 @@ def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe"
         duration: Length of every run [s].
         seed: Seed of the runs' randomness (process noise).
     """
-    _matplotlib()   # fail before minutes of simulation, not after
+    _matplotlib()  # fail before minutes of simulation, not after
     directory = os.fspath(directory)
     if not os.path.isdir(directory):
         raise ParameterError(f"figures folder {directory!r} does not exist")
@@ -230,19 +243,32 @@ def make_figures(directory: str | os.PathLike, params=None, *, plant: str = "fe"
     base = make_spec(plant=plant, params=params or Params(), duration=duration, seed=seed)
     free = experiment.run(make_spec(base, impulse=IMPULSE)).trajectory
     paths.append(save(free_response(free), os.path.join(directory, "fig2_free_response.png")))
-    paths.append(save(deformation([free], ["no control"],
-                                  f"Deformation under no control ({plant} plant)"),
-                      os.path.join(directory, "fig3_free_deformation.png")))
+    paths.append(
+        save(
+            deformation([free], ["no control"], f"Deformation under no control ({plant} plant)"),
+            os.path.join(directory, "fig3_free_deformation.png"),
+        )
+    )
     nominal: list[Trajectory] = []
     for scenario, (n_cmp, n_def) in SCENARIO_FIGURES.items():
-        runs = [experiment.run(make_spec(base, controller=controller, scenario=scenario))
-                .trajectory for controller in CONTROLLERS]
+        runs = [
+            experiment.run(make_spec(base, controller=controller, scenario=scenario)).trajectory
+            for controller in CONTROLLERS
+        ]
         if scenario == "nominal":
             nominal = runs
         names = [_label(t)[0] for t in runs]
-        paths.append(save(comparison(runs, f"{' vs '.join(names)}, {scenario} ({plant} plant)"),
-                          os.path.join(directory, f"fig{n_cmp}_{scenario}_comparison.png")))
-        paths.append(save(deformation(runs, names, f"Deformation, {scenario} ({plant} plant)"),
-                          os.path.join(directory, f"fig{n_def}_{scenario}_deformation.png")))
+        paths.append(
+            save(
+                comparison(runs, f"{' vs '.join(names)}, {scenario} ({plant} plant)"),
+                os.path.join(directory, f"fig{n_cmp}_{scenario}_comparison.png"),
+            )
+        )
+        paths.append(
+            save(
+                deformation(runs, names, f"Deformation, {scenario} ({plant} plant)"),
+                os.path.join(directory, f"fig{n_def}_{scenario}_deformation.png"),
+            )
+        )
     paths.append(save(overview(free, nominal), os.path.join(directory, "overview.png")))
     return paths

@@ -8,9 +8,14 @@ outside that band.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, overload
+
 import numpy as np
 
 from mjsat.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from mjsat.batch import BatchTrajectory
 
 COST_Q = 1000.0
 COST_R = 0.25e-3
@@ -19,8 +24,19 @@ SETTLING_BAND = 0.02
 TAIL_WINDOW = 30.0
 
 
-def cost(traj, q: float = COST_Q, r: float = COST_R,
-         output: str = "tip_angle") -> float | np.ndarray:
+@overload
+def cost(traj: Trajectory, q: float = ..., r: float = ..., output: str = ...) -> float: ...
+@overload
+def cost(
+    traj: BatchTrajectory, q: float = ..., r: float = ..., output: str = ...
+) -> np.ndarray: ...
+@overload
+def cost(traj: Any, q: float = ..., r: float = ..., output: str = ...) -> float | np.ndarray: ...
+
+
+def cost(
+    traj: Any, q: float = COST_Q, r: float = COST_R, output: str = "tip_angle"
+) -> float | np.ndarray:
     """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m].
 
     ``traj`` is a :class:`Trajectory`, or anything with the same fields whose
@@ -32,8 +48,9 @@ def cost(traj, q: float = COST_Q, r: float = COST_R,
     return float(total) if np.ndim(total) == 0 else total
 
 
-def settling_time(traj: Trajectory, output: str = "tip_angle",
-                  band: float = SETTLING_BAND) -> float | None:
+def settling_time(
+    traj: Trajectory, output: str = "tip_angle", band: float = SETTLING_BAND
+) -> float | None:
     """When y entered the band for good [s]: the first grid time after the
     last sample with |y − r| > ``band`` · |r − y_0| (so it lags the last
     exit by at most one control period); 0 if y never leaves the band and

@@ -36,8 +36,9 @@ def characteristic(b: float, mu: float) -> float:
         mu: Inertia ratio J / (ρ L³) [-].
     """
     g = mu * b**3
-    return float((g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b))
-                 / (1.0 + g))
+    return float(
+        (g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b)) / (1.0 + g)
+    )
 
 
 def wavenumbers(params: Params, count: int = 4) -> np.ndarray:
@@ -48,7 +49,7 @@ def wavenumbers(params: Params, count: int = 4) -> np.ndarray:
     # The n-th root lies below (n + 1) π; scan finely enough to separate roots.
     grid = np.linspace(1e-3, (count + 2) * np.pi, 200 * (count + 2))
     values = np.array([characteristic(b, mu) for b in grid])
-    for lo, hi, flo, fhi in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+    for lo, hi, flo, fhi in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
         if flo == 0.0:
             roots.append(float(lo))
         elif flo * fhi < 0.0:
@@ -71,5 +72,6 @@ def check_count(count: int, available: int | None = None) -> None:
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ParameterError(f"count={count!r} must be a positive integer")
     if available is not None and count > available:
-        raise ParameterError(f"count={count!r} exceeds the {available} flexible modes of "
-                             f"this model (raise segments)")
+        raise ParameterError(
+            f"count={count!r} exceeds the {available} flexible modes of this model (raise segments)"
+        )

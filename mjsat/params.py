@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from typing import Any, Iterable
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 from mjsat.errors import ParameterError
 
@@ -84,8 +85,8 @@ class Params:
             raise ParameterError(f"rho_inf={value!r} must lie in [0, 1]")
         if self.mujoco_model not in MUJOCO_MODELS:
             raise ParameterError(
-                f"mujoco_model={self.mujoco_model!r} is not one of "
-                f"{', '.join(MUJOCO_MODELS)}")
+                f"mujoco_model={self.mujoco_model!r} is not one of {', '.join(MUJOCO_MODELS)}"
+            )
 
     # ------------------------------------------------------------------
     @property
@@ -99,7 +100,7 @@ class Params:
         """Length of one finite element or link, L / segments, in [m]."""
         return self.L / self.segments
 
-    def replace(self, **changes: Any) -> "Params":
+    def replace(self, **changes: Any) -> Params:
         """A copy with ``changes`` applied (validated); unknown names raise."""
         unknown = set(changes) - set(field_names())
         if unknown:
@@ -107,15 +108,14 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     @classmethod
-    def from_strings(cls, items: Iterable[str], base: "Params | None" = None) -> "Params":
+    def from_strings(cls, items: Iterable[str], base: Params | None = None) -> Params:
         """Parameters from ``NAME=VALUE`` strings (the CLI's ``--param``)."""
         changes: dict[str, Any] = {}
         for item in items:
             name, sep, text = item.partition("=")
             name, text = name.strip(), text.strip()
             if not sep or not name or not text:
-                raise ParameterError(
-                    f"--param {item!r} is not of the form NAME=VALUE")
+                raise ParameterError(f"--param {item!r} is not of the form NAME=VALUE")
             changes[name] = _parse_value(name, text)
         return (base or cls()).replace(**changes)
 
@@ -128,7 +128,7 @@ class Params:
         return json.dumps(self.to_dict(), sort_keys=True)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Params":
+    def from_dict(cls, data: Mapping[str, Any]) -> Params:
         """Parameters from :meth:`to_dict` output; unknown names raise."""
         return cls().replace(**data)
 
@@ -139,8 +139,7 @@ def field_names() -> tuple[str, ...]:
 
 
 def _unknown_message(name: str) -> str:
-    return (f"unknown parameter {name!r}; valid names: "
-            f"{', '.join(field_names())}")
+    return f"unknown parameter {name!r}; valid names: {', '.join(field_names())}"
 
 
 def _parse_value(name: str, text: str) -> Any:
@@ -171,8 +170,7 @@ def _check_float(name: str, value: Any) -> None:
 
 def _check_timestep(value: Any) -> None:
     if isinstance(value, str):
-        raise ParameterError(
-            f"mujoco_timestep={value!r} must be a number > 0 or {AUTO!r}")
+        raise ParameterError(f"mujoco_timestep={value!r} must be a number > 0 or {AUTO!r}")
     _check_positive_float("mujoco_timestep", value)
 
 

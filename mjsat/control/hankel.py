@@ -5,6 +5,7 @@ and the DeePC sample period in control periods."""
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal, overload
 
 import numpy as np
 
@@ -37,8 +38,10 @@ def hold_steps(sample_period: float, control_dt: float) -> int:
     ratio = sample_period / control_dt
     hold = int(round(ratio))
     if hold < 1 or abs(ratio - hold) > 1e-9 * max(ratio, 1.0):
-        raise ParameterError(f"DeePC sample_period={sample_period!r} s must be a whole "
-                             f"multiple of control_dt={control_dt!r} s")
+        raise ParameterError(
+            f"DeePC sample_period={sample_period!r} s must be a whole "
+            f"multiple of control_dt={control_dt!r} s"
+        )
     return hold
 
 
@@ -51,6 +54,14 @@ def hankel(w: np.ndarray, depth: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(w, w.size - depth + 1)[:depth].copy()
 
 
+@overload
+def left_svd(M: np.ndarray, vectors: Literal[True] = ...) -> tuple[np.ndarray, np.ndarray]: ...
+@overload
+def left_svd(M: np.ndarray, vectors: Literal[False]) -> tuple[None, np.ndarray]: ...
+@overload
+def left_svd(M: np.ndarray, vectors: bool) -> tuple[np.ndarray | None, np.ndarray]: ...
+
+
 def left_svd(M: np.ndarray, vectors: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
     """(W, σ): the left singular vectors (if ``vectors``) and the singular
     values, descending, of M (r × c).  A wide matrix (c > 2r, as Hankel
@@ -60,7 +71,8 @@ def left_svd(M: np.ndarray, vectors: bool = True) -> tuple[np.ndarray | None, np
     80 × 3961, since the right vectors are never formed."""
     M = np.asarray(M, dtype=float)
     if M.shape[1] > 2 * M.shape[0]:
-        M = np.linalg.qr(M.T, mode="r").T
+        # numpy's stub types every mode's result as QRResult; mode="r" returns R itself
+        M = np.linalg.qr(M.T, mode="r").T  # type: ignore[attr-defined]
     if not vectors:
         return None, np.linalg.svd(M, compute_uv=False)
     W, s, _ = np.linalg.svd(M, full_matrices=False)
@@ -79,11 +91,15 @@ def check_persistent_excitation(u: np.ndarray, order: int, rtol: float = RANK_RT
     ``order``)."""
     u = np.asarray(u, dtype=float).ravel()
     if u.size < 2 * order - 1:
-        raise DataError(f"{u.size} samples cannot be persistently exciting of order {order}: "
-                        f"needs at least {2 * order - 1} (the Hankel matrix must have "
-                        f"at least as many columns as rows)")
+        raise DataError(
+            f"{u.size} samples cannot be persistently exciting of order {order}: "
+            f"needs at least {2 * order - 1} (the Hankel matrix must have "
+            f"at least as many columns as rows)"
+        )
     rank = numerical_rank(hankel(u, order), rtol)
     if rank < order:
-        raise DataError(f"input is not persistently exciting of order {order}: "
-                        f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})")
+        raise DataError(
+            f"input is not persistently exciting of order {order}: "
+            f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})"
+        )
     return rank

@@ -34,8 +34,9 @@ class PD(Controller):
 
     name = "pd"
 
-    def __init__(self, kp: float = KP, kd: float = KD, output: str = "hub",
-                 torque_limit: float | None = None) -> None:
+    def __init__(
+        self, kp: float = KP, kd: float = KD, output: str = "hub", torque_limit: float | None = None
+    ) -> None:
         for label, value in (("kp", kp), ("kd", kd)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"PD gain {label}={value!r} must be finite and > 0")
@@ -44,7 +45,7 @@ class PD(Controller):
         self.torque_limit = check_torque_limit(torque_limit)
 
     @classmethod
-    def from_config(cls, config: PDConfig, torque_limit: float | None = None) -> "PD":
+    def from_config(cls, config: PDConfig, torque_limit: float | None = None) -> PD:
         """The law with ``config``'s gains and output (clipped to
         ±``torque_limit`` [N·m] if given)."""
         return cls(config.kp, config.kd, config.output, torque_limit)

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import os
 import socket
-from typing import Any, Iterable, Iterator, Protocol
+from collections.abc import Iterable, Iterator
+from typing import Any, Protocol
 
 ENGINES = ("local", "ray")
 #: Times an episode is rerun after its worker process died.
@@ -36,6 +37,12 @@ class Engine(Protocol):
 
 def lost_row(key: str, message: str) -> dict[str, Any]:
     """The ``error`` row of an episode whose worker never returned."""
-    return {"key": key, "status": "error", "message": message, "metrics": {},
-            "diagnostics": {}, "wall_time": 0.0,
-            "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    return {
+        "key": key,
+        "status": "error",
+        "message": message,
+        "metrics": {},
+        "diagnostics": {},
+        "wall_time": 0.0,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
