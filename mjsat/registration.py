@@ -42,9 +42,13 @@ def register_gym_envs() -> None:
 
     for task, env_id in GYM_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=ENTRY_POINT,
-                               vector_entry_point=VECTOR_ENTRY_POINT,
-                               max_episode_steps=MAX_EPISODE_STEPS, kwargs={"task": task})
+            gymnasium.register(
+                id=env_id,
+                entry_point=ENTRY_POINT,
+                vector_entry_point=VECTOR_ENTRY_POINT,
+                max_episode_steps=MAX_EPISODE_STEPS,
+                kwargs={"task": task},
+            )
 
 
 def register_when_gymnasium_loads() -> None:

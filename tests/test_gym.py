@@ -80,16 +80,26 @@ def test_import_mjsat_registers_in_either_order_without_heavy_imports(first):
     heavy = "('numpy', 'gymnasium', 'mujoco', 'dm_control')"
     code = (
         "import sys\n"
-        + ("import mjsat\n"
-           f"heavy = [m for m in {heavy} if m in sys.modules]\n"
-           "assert not heavy, heavy\n"
-           "import gymnasium\n" if first == "mjsat" else "import gymnasium, mjsat\n")
+        + (
+            "import mjsat\n"
+            f"heavy = [m for m in {heavy} if m in sys.modules]\n"
+            "assert not heavy, heavy\n"
+            "import gymnasium\n"
+            if first == "mjsat"
+            else "import gymnasium, mjsat\n"
+        )
         + "ids = sorted(k for k in gymnasium.registry if k.startswith('mjsat/'))\n"
         "assert 'mujoco' not in sys.modules and 'dm_control' not in sys.modules\n"
-        "print(','.join(ids))\n")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=False, timeout=120,
-                            cwd=os.path.dirname(os.path.dirname(mjsat.__file__)))
+        "print(','.join(ids))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+        cwd=os.path.dirname(os.path.dirname(mjsat.__file__)),
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip().split(",") == sorted(GYM_IDS.values())
 
@@ -111,11 +121,16 @@ def test_spaces_are_the_documented_bounds(params):
     space = env.observation_space
     assert space.dtype == np.float64 and space.shape == (len(flexsat.OBSERVATIONS),)
     l = params.L / params.segments
-    expected = {"tip_angle": 1e3, "hub_angle": 1e3, "hub_rate": 1e4,
-                "tip_deflection": params.L / 2, "root_curvature": 1 / l,
-                "root_curvature_rate": 1e4 / l, "reference": 0.15}
-    np.testing.assert_allclose(space.high, [expected[n] for n in flexsat.OBSERVATIONS],
-                               rtol=1e-15)
+    expected = {
+        "tip_angle": 1e3,
+        "hub_angle": 1e3,
+        "hub_rate": 1e4,
+        "tip_deflection": params.L / 2,
+        "root_curvature": 1 / l,
+        "root_curvature_rate": 1e4 / l,
+        "reference": 0.15,
+    }
+    np.testing.assert_allclose(space.high, [expected[n] for n in flexsat.OBSERVATIONS], rtol=1e-15)
     np.testing.assert_array_equal(space.low, -space.high)
     assert env.metadata["render_fps"] == pytest.approx(1 / params.control_dt)
 
@@ -127,13 +142,17 @@ def test_episode_equals_the_suite_episode_with_the_same_generator(task, backend)
     environment given that generator yields the same episode exactly."""
     actions = np.random.default_rng(3).uniform(-1.2, 1.2, 12)
     steps = rollout(make(task, backend), actions, seed=11)
-    reference = suite.load("flexsat", task,
-                           task_kwargs={"random": seeding.np_random(11)[0], "time_limit": 10.0},
-                           environment_kwargs={"plant": backend})
+    reference = suite.load(
+        "flexsat",
+        task,
+        task_kwargs={"random": seeding.np_random(11)[0], "time_limit": 10.0},
+        environment_kwargs={"plant": backend},
+    )
     expected = [reference.reset()] + [reference.step([a]) for a in actions]
     for (obs, reward, terminated, truncated), ts in zip(steps, expected, strict=True):
         np.testing.assert_array_equal(
-            obs, [ts.observation[name][0] for name in flexsat.OBSERVATIONS])
+            obs, [ts.observation[name][0] for name in flexsat.OBSERVATIONS]
+        )
         assert reward == ts.reward and not terminated and not truncated
 
 
@@ -148,8 +167,9 @@ def test_seeded_reset_draws_from_np_random(task):
     index = flexsat.OBSERVATIONS.index
     for obs in (first, second):
         if task == "stabilize":
-            delta = draws.uniform(-flexsat.STABILIZE_TIP_DEFLECTION,
-                                  flexsat.STABILIZE_TIP_DEFLECTION)
+            delta = draws.uniform(
+                -flexsat.STABILIZE_TIP_DEFLECTION, flexsat.STABILIZE_TIP_DEFLECTION
+            )
             draws.uniform(-flexsat.STABILIZE_TIP_RATE, flexsat.STABILIZE_TIP_RATE)
             assert obs[index("tip_deflection")] == pytest.approx(delta, rel=1e-12)
             assert obs[index("reference")] == 0.0
@@ -167,8 +187,9 @@ def test_noisy_slew_applies_the_noise_seeded_from_np_random():
     draws = np.random.RandomState(seeding.np_random(4)[0].bit_generator)
     noise_seed = draws.randint(0, 2**31 - 1)
     plant = FEPlant(Params())
-    expected = [plant.step(0.0, Disturbance(*row)).tip_angle
-                for row in process_noise(30, int(noise_seed))]
+    expected = [
+        plant.step(0.0, Disturbance(*row)).tip_angle for row in process_noise(30, int(noise_seed))
+    ]
     got = [obs[flexsat.OBSERVATIONS.index("tip_angle")] for obs, *_ in steps[1:]]
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
 
@@ -181,8 +202,9 @@ def test_full_zero_torque_slew_truncates_at_3000_with_the_analytic_return():
     assert [s[3] for s in steps[1:]] == [False] * 2999 + [True]
     assert not any(s[2] for s in steps)
     total = sum(s[1] for s in steps[1:])
-    assert total == pytest.approx(3000 * (1 - metrics.COST_Q * 0.01 / flexsat.COST_MARGIN),
-                                  rel=1e-12)
+    assert total == pytest.approx(
+        3000 * (1 - metrics.COST_Q * 0.01 / flexsat.COST_MARGIN), rel=1e-12
+    )
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -191,12 +213,15 @@ def test_divergence_terminates_with_the_observation_clipped_into_the_box(backend
     passes L/2 (per the suite's unclipped observation) terminates; the
     steps before it are the suite's; the terminal observation is clipped."""
     env = make("slew", backend, params=DIVERGING)
-    reference = suite.load("flexsat", "slew", task_kwargs={"params": DIVERGING},
-                           environment_kwargs={"plant": backend})
+    reference = suite.load(
+        "flexsat", "slew", task_kwargs={"params": DIVERGING}, environment_kwargs={"plant": backend}
+    )
     env.reset(seed=0)
     reference.reset()
     high = env.observation_space.high
+    steps = 0
     for k in range(100):
+        steps = k + 1
         obs, reward, terminated, truncated, info = env.step(np.array([1.0]))
         ts = reference.step([1.0])
         raw = np.array([ts.observation[name][0] for name in flexsat.OBSERVATIONS])
@@ -205,7 +230,7 @@ def test_divergence_terminates_with_the_observation_clipped_into_the_box(backend
         assert info["torque"] == 10.0 and info["cost"] == reference.task.last_cost
         if terminated:
             break
-    assert terminated and k > 0
+    assert terminated and steps > 1
     np.testing.assert_array_equal(obs, np.clip(raw, -high, high))
     assert obs in env.observation_space
 
@@ -215,8 +240,9 @@ def test_info_holds_the_stage_cost_of_the_step():
     obs, _ = env.reset(seed=2)
     _, reward, _, _, info = env.step(np.array([0.3]))
     error = obs[0] - obs[flexsat.OBSERVATIONS.index("reference")]
-    assert info["cost"] == pytest.approx(metrics.COST_Q * error**2 + metrics.COST_R * 3.0**2,
-                                         rel=1e-14)
+    assert info["cost"] == pytest.approx(
+        metrics.COST_Q * error**2 + metrics.COST_R * 3.0**2, rel=1e-14
+    )
     assert info["torque"] == pytest.approx(3.0, rel=1e-15)
     assert reward == pytest.approx(1 - info["cost"] / flexsat.COST_MARGIN, rel=1e-14)
 
@@ -263,13 +289,16 @@ def test_render_without_render_mode_is_none():
     assert env.render() is None
 
 
-@pytest.mark.parametrize("kwargs, words", [
-    ({"backend": "ode"}, ["'ode'", "fe", "mujoco"]),
-    ({"task": "swingup"}, ["'swingup'", "slew", "track"]),
-    ({"render_mode": "human"}, ["'human'", "rgb_array"]),
-    ({"backend": "fe", "camera": "oblique"}, ["'oblique'", "top"]),
-    ({"width": 0}, ["width=0"]),
-])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"backend": "ode"}, ["'ode'", "fe", "mujoco"]),
+        ({"task": "swingup"}, ["'swingup'", "slew", "track"]),
+        ({"render_mode": "human"}, ["'human'", "rgb_array"]),
+        ({"backend": "fe", "camera": "oblique"}, ["'oblique'", "top"]),
+        ({"width": 0}, ["width=0"]),
+    ],
+)
 def test_bad_arguments_are_rejected_naming_the_value(kwargs, words):
     with pytest.raises(ParameterError) as info:
         gym_env.FlexSatEnv(**kwargs)
@@ -288,10 +317,16 @@ def test_bad_actions_and_options_are_rejected():
 
 # -- the vector environment ------------------------------------------------------------
 def make_pair(task, num_envs, **kwargs):
-    vector = gymnasium.make_vec(GYM_IDS[task], num_envs=num_envs,
-                                vectorization_mode="vector_entry_point", backend="fe", **kwargs)
-    sync = gymnasium.make_vec(GYM_IDS[task], num_envs=num_envs, vectorization_mode="sync",
-                              backend="fe", **kwargs)
+    vector = gymnasium.make_vec(
+        GYM_IDS[task],
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        backend="fe",
+        **kwargs,
+    )
+    sync = gymnasium.make_vec(
+        GYM_IDS[task], num_envs=num_envs, vectorization_mode="sync", backend="fe", **kwargs
+    )
     return vector, sync
 
 
@@ -349,21 +384,20 @@ def test_sensor_noise_env_observes_the_truth_plus_the_drawn_errors():
     """The Gymnasium env's observations are slew's plus the errors of the
     seed drawn from np_random; rewards and info are slew's exactly."""
     actions = np.random.default_rng(1).uniform(-1, 1, 20)
-    noisy, true = rollout(make("slew_sensor_noise"), actions, 7), \
-        rollout(make("slew"), actions, 7)
+    noisy, true = rollout(make("slew_sensor_noise"), actions, 7), rollout(make("slew"), actions, 7)
     seed = np.random.RandomState(seeding.np_random(7)[0].bit_generator).randint(0, 2**31 - 1)
     errors = scenarios.sensor_noise(21, int(seed))
     columns = [flexsat.OBSERVATIONS.index(name) for name in scenarios.SENSED]
     for k, ((obs, reward, *_), (obs_t, reward_t, *_)) in enumerate(zip(noisy, true, strict=True)):
-        np.testing.assert_allclose(obs[columns] - obs_t[columns], errors[k],
-                                   rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(obs[columns] - obs_t[columns], errors[k], rtol=1e-9, atol=1e-15)
         assert obs[-1] == obs_t[-1] and reward == reward_t
 
 
 def test_vector_env_equals_single_envs_when_rows_diverge_at_different_steps():
     vector, sync = make_pair("stabilize", 64, max_episode_steps=12, params=DIVERGING)
-    actions = np.sign(np.random.default_rng(6).uniform(-1, 1, (40, 64, 1))) * \
-        np.random.default_rng(7).uniform(0.5, 1.0, (40, 64, 1))
+    actions = np.sign(np.random.default_rng(6).uniform(-1, 1, (40, 64, 1))) * np.random.default_rng(
+        7
+    ).uniform(0.5, 1.0, (40, 64, 1))
     terminated, truncated, resets = run_pair(vector, sync, actions, seed=1)
     assert terminated >= 20 and truncated >= 20 and resets >= terminated + truncated - 64
 
@@ -386,8 +420,9 @@ def test_vector_env_partial_reset_and_seed_lists_match_sync():
 
 
 def test_vector_env_spaces_metadata_and_default_episode_length():
-    envs = gymnasium.make_vec(GYM_IDS["slew"], num_envs=3,
-                              vectorization_mode="vector_entry_point", backend="fe")
+    envs = gymnasium.make_vec(
+        GYM_IDS["slew"], num_envs=3, vectorization_mode="vector_entry_point", backend="fe"
+    )
     single = make("slew").unwrapped
     assert envs.num_envs == 3 and envs.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
     assert envs.single_observation_space == single.observation_space
@@ -401,9 +436,15 @@ def test_vector_env_spaces_metadata_and_default_episode_length():
 
 
 def test_vector_env_frames_are_the_single_env_frames():
-    vector = gymnasium.make_vec(GYM_IDS["stabilize"], num_envs=2,
-                                vectorization_mode="vector_entry_point", backend="fe",
-                                render_mode="rgb_array", width=120, height=90)
+    vector = gymnasium.make_vec(
+        GYM_IDS["stabilize"],
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        backend="fe",
+        render_mode="rgb_array",
+        width=120,
+        height=90,
+    )
     vector.reset(seed=4)
     for _ in range(10):
         vector.step(np.full((2, 1), 0.7))
@@ -422,30 +463,38 @@ def test_vector_entry_point_falls_back_to_sync_for_mujoco():
     envs = gymnasium.make_vec(GYM_IDS["track"], num_envs=2, max_episode_steps=3)
     assert isinstance(envs, gymnasium.vector.SyncVectorEnv)
     assert [e.unwrapped.backend for e in envs.envs] == ["mujoco", "mujoco"]
-    sync = gymnasium.make_vec(GYM_IDS["track"], num_envs=2, max_episode_steps=3,
-                              vectorization_mode="sync")
+    sync = gymnasium.make_vec(
+        GYM_IDS["track"], num_envs=2, max_episode_steps=3, vectorization_mode="sync"
+    )
     actions = np.random.default_rng(9).uniform(-1, 1, (7, 2, 1))
     terminated, truncated, resets = run_pair(envs, sync, actions, seed=3)
     assert (terminated, truncated, resets) == (0, 4, 2)
 
 
-@pytest.mark.parametrize("kwargs, words", [
-    ({"backend": "ode"}, ["'ode'", "fe", "mujoco"]),
-    ({"num_envs": 0}, ["num_envs=0"]),
-    ({"max_episode_steps": 0}, ["max_episode_steps=0"]),
-    ({"backend": "mujoco", "max_episode_steps": 0}, ["max_episode_steps=0"]),
-])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"backend": "ode"}, ["'ode'", "fe", "mujoco"]),
+        ({"num_envs": 0}, ["num_envs=0"]),
+        ({"max_episode_steps": 0}, ["max_episode_steps=0"]),
+        ({"backend": "mujoco", "max_episode_steps": 0}, ["max_episode_steps=0"]),
+    ],
+)
 def test_vector_env_rejects_bad_arguments(kwargs, words):
     with pytest.raises(ParameterError) as info:
-        gymnasium.make_vec(GYM_IDS["slew"], vectorization_mode="vector_entry_point",
-                           **{"num_envs": 2, "backend": "fe", **kwargs})
+        gymnasium.make_vec(
+            GYM_IDS["slew"],
+            vectorization_mode="vector_entry_point",
+            **{"num_envs": 2, "backend": "fe", **kwargs},
+        )
     for word in words:
         assert word in str(info.value)
 
 
 def test_vector_env_rejects_non_finite_actions_of_stepping_rows():
-    envs = gymnasium.make_vec(GYM_IDS["slew"], num_envs=2,
-                              vectorization_mode="vector_entry_point", backend="fe")
+    envs = gymnasium.make_vec(
+        GYM_IDS["slew"], num_envs=2, vectorization_mode="vector_entry_point", backend="fe"
+    )
     envs.reset(seed=0)
     with pytest.raises(ParameterError, match=r"sub-environments \[1\]"):
         envs.step(np.array([[0.0], [math.inf]]))

@@ -30,12 +30,16 @@ from mjsat.suite import flexsat, policies
 
 TASKS = [task for _, task in suite.ALL_TASKS]
 PLANTS = list(suite.PLANTS)
-SHORT = 2.5            # [s]: 50 control steps, enough to see every effect
+SHORT = 2.5  # [s]: 50 control steps, enough to see every effect
 
 
 def load(task, plant, seed=0, time_limit=SHORT, **env_kwargs):
-    return suite.load("flexsat", task, task_kwargs={"random": seed, "time_limit": time_limit},
-                      environment_kwargs={"plant": plant, **env_kwargs})
+    return suite.load(
+        "flexsat",
+        task,
+        task_kwargs={"random": seed, "time_limit": time_limit},
+        environment_kwargs={"plant": plant, **env_kwargs},
+    )
 
 
 def rollout(env, actions):
@@ -60,14 +64,17 @@ def test_registry_lists_the_required_tasks():
     assert set(PLANTS) == {"mujoco", "fe"}
 
 
-@pytest.mark.parametrize("args, kwargs, names", [
-    (("cartpole", "slew"), {}, ["'cartpole'", "flexsat"]),
-    (("flexsat", "swingup"), {}, ["'swingup'", "slew", "stabilize", "track"]),
-    (("flexsat", "slew"), {"environment_kwargs": {"plant": "ode"}}, ["'ode'", "mujoco", "fe"]),
-    (("flexsat", "slew"), {"task_kwargs": {"seed": 1}}, ["'seed'", "random", "time_limit"]),
-    (("flexsat", "slew"), {"task_kwargs": {"time_limit": -1.0}}, ["time_limit=-1.0"]),
-    (("flexsat", "slew"), {"task_kwargs": {"random": "x"}}, ["random='x'"]),
-])
+@pytest.mark.parametrize(
+    "args, kwargs, names",
+    [
+        (("cartpole", "slew"), {}, ["'cartpole'", "flexsat"]),
+        (("flexsat", "swingup"), {}, ["'swingup'", "slew", "stabilize", "track"]),
+        (("flexsat", "slew"), {"environment_kwargs": {"plant": "ode"}}, ["'ode'", "mujoco", "fe"]),
+        (("flexsat", "slew"), {"task_kwargs": {"seed": 1}}, ["'seed'", "random", "time_limit"]),
+        (("flexsat", "slew"), {"task_kwargs": {"time_limit": -1.0}}, ["time_limit=-1.0"]),
+        (("flexsat", "slew"), {"task_kwargs": {"random": "x"}}, ["random='x'"]),
+    ],
+)
 def test_bad_names_are_rejected_with_the_valid_choices(args, kwargs, names):
     with pytest.raises(ParameterError) as info:
         suite.load(*args, **kwargs)
@@ -128,15 +135,20 @@ def test_physics_accessors_agree_with_the_observation_and_the_geometry(plant):
     for _ in range(7):
         step = env.step(np.array([0.3]))
     physics = env.physics
-    for name in ("hub_angle", "hub_rate", "tip_angle", "tip_deflection", "root_curvature",
-                 "root_curvature_rate"):
+    for name in (
+        "hub_angle",
+        "hub_rate",
+        "tip_angle",
+        "tip_deflection",
+        "root_curvature",
+        "root_curvature_rate",
+    ):
         assert getattr(physics, name)() == step.observation[name][0]
     points = physics.beam_points(11)
     assert points.shape == (11, 3)
     np.testing.assert_allclose(points[0], 0.0, atol=1e-12)
     tip = points[-1]
-    assert math.atan2(tip[1], tip[0]) == pytest.approx(step.observation["tip_angle"][0],
-                                                        abs=1e-12)
+    assert math.atan2(tip[1], tip[0]) == pytest.approx(step.observation["tip_angle"][0], abs=1e-12)
     assert np.hypot(tip[0], tip[1]) == pytest.approx(Params().L, rel=5e-3)
 
 
@@ -145,8 +157,14 @@ def test_mujoco_physics_is_a_named_model_and_copies_independently():
     env = load("slew", "mujoco")
     env.reset()
     model = env.physics.model
-    for kind, size in (("body", "nbody"), ("joint", "njnt"), ("geom", "ngeom"),
-                       ("site", "nsite"), ("actuator", "nu"), ("sensor", "nsensor")):
+    for kind, size in (
+        ("body", "nbody"),
+        ("joint", "njnt"),
+        ("geom", "ngeom"),
+        ("site", "nsite"),
+        ("actuator", "nu"),
+        ("sensor", "nsensor"),
+    ):
         assert all(model.id2name(i, kind) for i in range(getattr(model, size))), kind
     env.step(np.array([1.0]))
     twin = env.physics.copy()
@@ -161,10 +179,12 @@ def test_mujoco_physics_is_a_named_model_and_copies_independently():
 @pytest.mark.parametrize("task", TASKS)
 def test_same_seed_and_actions_give_identical_trajectories(task, plant):
     actions = random_actions(2)
-    first, second = rollout(load(task, plant, seed=7), actions), \
-        rollout(load(task, plant, seed=7), actions)
+    first, second = (
+        rollout(load(task, plant, seed=7), actions),
+        rollout(load(task, plant, seed=7), actions),
+    )
     assert len(first) == len(second)
-    for a, b in zip(first, second):
+    for a, b in zip(first, second, strict=True):
         assert a.step_type == b.step_type and a.reward == b.reward
         for name in a.observation:
             np.testing.assert_array_equal(a.observation[name], b.observation[name])
@@ -178,8 +198,10 @@ def test_different_seeds_differ_exactly_where_randomized(task, plant):
     on) change with the seed; the other tasks are the same for every seed."""
     zero = np.zeros(3)
     a, b = rollout(load(task, plant, seed=1), zero), rollout(load(task, plant, seed=2), zero)
-    differs = [any(not np.array_equal(x.observation[k], y.observation[k]) for k in x.observation)
-               for x, y in zip(a, b)]
+    differs = [
+        any(not np.array_equal(x.observation[k], y.observation[k]) for k in x.observation)
+        for x, y in zip(a, b, strict=True)
+    ]
     if task in ("stabilize", "track"):
         assert differs[0]
     elif task == "slew_sensor_noise":
@@ -224,7 +246,9 @@ def test_track_references_cover_the_documented_range():
 
 
 def test_random_accepts_a_generator_as_its_only_source():
-    draw = lambda g: load("track", "fe", seed=g).reset().observation["reference"][0]
+    def draw(g):
+        return load("track", "fe", seed=g).reset().observation["reference"][0]
+
     assert draw(np.random.default_rng(11)) == draw(np.random.default_rng(11))
     assert draw(np.random.default_rng(11)) != draw(np.random.default_rng(12))
 
@@ -268,8 +292,7 @@ def test_environment_reproduces_its_plant_and_return_is_the_paper_cost(plant):
     traj = experiment.simulate(sim, PD(kp=20.0, kd=200.0), duration, reference=0.1)
     np.testing.assert_allclose(tips, traj.tip_angle, rtol=1e-9, atol=1e-12)
     assert policy.saturated_steps == 0
-    assert total == pytest.approx(len(traj) - metrics.cost(traj) / flexsat.COST_MARGIN,
-                                  rel=1e-12)
+    assert total == pytest.approx(len(traj) - metrics.cost(traj) / flexsat.COST_MARGIN, rel=1e-12)
 
 
 @pytest.mark.parametrize("plant", PLANTS)
@@ -302,8 +325,12 @@ def _observed_errors(task_steps, true_steps):
     """(K, 6) observation minus true measurement per step, columns in the
     order of scenarios.SENSED."""
     pairs = zip(task_steps, true_steps, strict=True)
-    return np.array([[a.observation[name][0] - b.observation[name][0]
-                      for name in scenarios.SENSED] for a, b in pairs])
+    return np.array(
+        [
+            [a.observation[name][0] - b.observation[name][0] for name in scenarios.SENSED]
+            for a, b in pairs
+        ]
+    )
 
 
 def test_slew_sensor_noise_observes_the_scenario_errors_and_rewards_the_truth():
@@ -340,8 +367,9 @@ def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
     steps = rollout(env, np.zeros(10))
     true = rollout(load("slew", plant), np.zeros(10))
     draws = np.random.RandomState(3)
-    expected = np.concatenate([scenarios.sensor_noise(3, int(draws.randint(0, 2**31 - 1)))
-                               for _ in range(4)])[:11]
+    expected = np.concatenate(
+        [scenarios.sensor_noise(3, int(draws.randint(0, 2**31 - 1))) for _ in range(4)]
+    )[:11]
     np.testing.assert_allclose(_observed_errors(steps, true), expected, rtol=1e-9, atol=1e-15)
     with pytest.raises(ParameterError, match="step 0"):
         env.task._sensor_errors[0]
@@ -349,8 +377,14 @@ def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
 
 @pytest.mark.parametrize("plant", PLANTS)
 def test_suite_spec_maps_each_task_to_its_scenario(plant):
-    expected = {"slew": "nominal", "slew_heavy": "uncertainty", "slew_noisy": "noise",
-                "slew_sensor_noise": "sensor_noise", "stabilize": "nominal", "track": "nominal"}
+    expected = {
+        "slew": "nominal",
+        "slew_heavy": "uncertainty",
+        "slew_noisy": "noise",
+        "slew_sensor_noise": "sensor_noise",
+        "stabilize": "nominal",
+        "track": "nominal",
+    }
     assert set(expected) == set(TASKS)
     for task, scenario in expected.items():
         assert policies.suite_spec("pd", load(task, plant)).scenario == scenario
@@ -395,7 +429,8 @@ def test_paper_controllers_beat_zero_torque_and_random_actions_on_slew(name, pla
     duration = 60.0
     env = load("slew", plant, time_limit=duration)
     adapter = policies.ControllerPolicy.for_environment(
-        policies.make_controller(name, env, seed=0), env)
+        policies.make_controller(name, env, seed=0), env
+    )
     ours = policies.evaluate(env, adapter)
     zero = policies.evaluate(env, policies.zero_policy)
     rand = policies.evaluate(env, policies.random_policy(0))
@@ -414,15 +449,16 @@ def test_reward_order_is_the_paper_cost_order(plant):
         runs[f"pd{kp:g}"] = PD(kp=kp, kd=kd)
     runs["lyapunov"] = policies.make_controller("lyapunov", load("slew", plant))
     results = []
-    for name, controller in runs.items():
+    for controller in runs.values():
         env = load("slew", plant, time_limit=duration)
         total, _ = policies.run_episode(
-            env, policies.ControllerPolicy.for_environment(controller, env))
+            env, policies.ControllerPolicy.for_environment(controller, env)
+        )
         sim = make_plant(plant, Params())
         sim.reset()
         traj = experiment.simulate(sim, controller, duration, reference=0.1)
         results.append((metrics.cost(traj), total))
-    costs, returns = zip(*results)
+    costs, returns = zip(*results, strict=True)
     assert len(set(np.round(costs, 6))) == len(costs)  # distinct: the test can fail
     assert list(np.argsort(costs)) == list(np.argsort(returns)[::-1])
 
@@ -439,8 +475,7 @@ def test_controller_policy_needs_dict_observations_and_names_bad_controllers(cap
 def test_returns_command_prints_one_json_object(capsys):
     import json
 
-    assert policies.main(["--controllers", "none,pd", "--plants", "fe",
-                          "--time-limit", "1"]) == 0
+    assert policies.main(["--controllers", "none,pd", "--plants", "fe", "--time-limit", "1"]) == 0
     out = json.loads(capsys.readouterr().out)
     rows = {r["controller"]: r for r in out["rows"]}
     assert rows["none"]["steps"] == 20

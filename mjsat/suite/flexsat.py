@@ -69,20 +69,20 @@ import math
 from typing import Any
 
 import mujoco as mj
+import numpy as np
 from dm_control import mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
-import numpy as np
 
 from mjsat import metrics, mjcf
 from mjsat.errors import ParameterError, check_choice, choice_error
 from mjsat.params import Params
-from mjsat.plants.mujoco import MujocoPlant, beam_points, measurement
 from mjsat.plants.base import Disturbance, Measurement, check_torque
-from mjsat.scenarios import make_scenario, process_noise, sensor_noise
+from mjsat.plants.mujoco import MujocoPlant, beam_points, measurement
+from mjsat.scenarios import SENSED, make_scenario, process_noise, sensor_noise
 from mjsat.sensors import sensed
 from mjsat.suite.backend import Accessors
 from mjsat.suite.fe_env import FEPhysics
@@ -111,8 +111,15 @@ TRACK_REFERENCE_RANGE = (0.05, 0.15)
 #: The task names, as in ``SUITE``.
 TASKS = ("slew", "slew_heavy", "slew_noisy", "slew_sensor_noise", "stabilize", "track")
 
-OBSERVATIONS = ("tip_angle", "hub_angle", "hub_rate", "tip_deflection",
-                "root_curvature", "root_curvature_rate", "reference")
+OBSERVATIONS = (
+    "tip_angle",
+    "hub_angle",
+    "hub_rate",
+    "tip_deflection",
+    "root_curvature",
+    "root_curvature_rate",
+    "reference",
+)
 
 SUITE = containers.TaggedTasks()
 
@@ -132,9 +139,13 @@ def reward_from_cost(cost: float) -> float:
 def rewards_from_costs(costs):
     """:func:`reward_from_cost` of a stage cost or an array of them, by the
     same arithmetic (the vector environment's rewards)."""
-    return rewards.tolerance(np.sqrt(costs), bounds=(0.0, 0.0),
-                             margin=math.sqrt(COST_MARGIN),
-                             sigmoid="quadratic", value_at_margin=0.0)
+    return rewards.tolerance(
+        np.sqrt(costs),
+        bounds=(0.0, 0.0),
+        margin=math.sqrt(COST_MARGIN),
+        sigmoid="quadratic",
+        value_at_margin=0.0,
+    )
 
 
 # -- the physics --------------------------------------------------------------
@@ -152,15 +163,15 @@ class Physics(Accessors, mujoco.Physics):
     ``control_dt / timestep`` sub-steps per action).
     """
 
-    _plant = None
+    _plant: MujocoPlant | None = None
 
     @classmethod
-    def from_params(cls, params: Params | None = None) -> "Physics":
+    def from_params(cls, params: Params | None = None) -> Physics:
         """The physics of the model :func:`mjsat.mjcf.build_model` makes."""
         return cls._on(MujocoPlant(params or Params()))
 
     @classmethod
-    def _on(cls, plant: MujocoPlant) -> "Physics":
+    def _on(cls, plant: MujocoPlant) -> Physics:
         """The physics running on ``plant``'s MjData."""
         physics = cls(wrapper.MjData(plant.data))
         physics._plant = plant
@@ -170,8 +181,9 @@ class Physics(Accessors, mujoco.Physics):
     def plant(self):
         """The MujocoPlant whose MjData this physics runs on."""
         if self._plant is None:
-            raise ParameterError("flexsat Physics has no plant; build it with "
-                                 "Physics.from_params(params)")
+            raise ParameterError(
+                "flexsat Physics has no plant; build it with Physics.from_params(params)"
+            )
         return self._plant
 
     @property
@@ -180,7 +192,7 @@ class Physics(Accessors, mujoco.Physics):
         the step used, ``"auto"`` resolved)."""
         return self.plant.params
 
-    def copy(self, share_model: bool = False) -> "Physics":
+    def copy(self, share_model: bool = False) -> Physics:
         """An independent physics in the same state: its own MjData and
         MujocoPlant, on the same MjModel with ``share_model`` (as
         dm_control's ``Physics.copy``), else on a model built afresh."""
@@ -200,11 +212,17 @@ class Physics(Accessors, mujoco.Physics):
         """(n, 3) inertial positions [m] along the appendage, root first."""
         return beam_points(self.model.ptr, self.data.ptr, self.params, n)
 
-    def reset_state(self, hub_angle: float = 0.0, hub_rate: float = 0.0,
-                    tip_deflection: float = 0.0, tip_rate: float = 0.0) -> None:
+    def reset_state(
+        self,
+        hub_angle: float = 0.0,
+        hub_rate: float = 0.0,
+        tip_deflection: float = 0.0,
+        tip_rate: float = 0.0,
+    ) -> None:
         """Set the plant's initial state (``MujocoPlant.reset``)."""
-        self.plant.reset(hub_angle=hub_angle, hub_rate=hub_rate,
-                         tip_deflection=tip_deflection, tip_rate=tip_rate)
+        self.plant.reset(
+            hub_angle=hub_angle, hub_rate=hub_rate, tip_deflection=tip_deflection, tip_rate=tip_rate
+        )
 
     def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
         """Hold ``torque`` [N·m] and ``disturbance`` over the next period,
@@ -229,8 +247,9 @@ def _random_state(random: Any) -> np.random.RandomState:
         return random
     if random is None or (isinstance(random, (int, np.integer)) and not isinstance(random, bool)):
         return np.random.RandomState(random)
-    raise ParameterError(f"random={random!r} must be None, an integer seed, a "
-                         "numpy RandomState or a numpy Generator")
+    raise ParameterError(
+        f"random={random!r} must be None, an integer seed, a numpy RandomState or a numpy Generator"
+    )
 
 
 def _action_value(action: Any) -> float:
@@ -239,8 +258,9 @@ def _action_value(action: Any) -> float:
     action = getattr(action, "continuous_actions", action)
     value = np.asarray(action, dtype=float)
     if value.size != 1:
-        raise ParameterError(f"action {action!r} must hold exactly one value "
-                             "(the normalized hub torque)")
+        raise ParameterError(
+            f"action {action!r} must hold exactly one value (the normalized hub torque)"
+        )
     a = float(value.reshape(-1)[0])
     if not math.isfinite(a):
         raise ParameterError(f"action {action!r} must be finite")
@@ -262,9 +282,14 @@ class Slew(base.Task):
         random: Seed, RandomState or Generator: the only source of randomness.
     """
 
-    def __init__(self, reference: float = SLEW_REFERENCE, noise=None,
-                 max_torque: float = MAX_TORQUE, random: Any = None,
-                 sensors=None) -> None:
+    def __init__(
+        self,
+        reference: float = SLEW_REFERENCE,
+        noise=None,
+        max_torque: float = MAX_TORQUE,
+        random: Any = None,
+        sensors=None,
+    ) -> None:
         for name, value in (("reference", reference), ("max_torque", max_torque)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ParameterError(f"{name}={value!r} must be a finite number")
@@ -312,10 +337,12 @@ class Slew(base.Task):
         self._reference = self.episode_reference()
         physics.reset_state(**self.initial_state())
         physics.show_reference(self._reference)
-        self._disturbances = (None if self._noise is None
-                              else self._noise.start(self.random, physics.params))
-        self._sensor_errors = (None if self._sensors is None
-                               else self._sensors.start(self.random, physics.params))
+        self._disturbances = (
+            None if self._noise is None else self._noise.start(self.random, physics.params)
+        )
+        self._sensor_errors = (
+            None if self._sensors is None else self._sensors.start(self.random, physics.params)
+        )
         self._last_cost = None
         self._torque = 0.0
         super().initialize_episode(physics)
@@ -373,13 +400,18 @@ class Slew(base.Task):
         if self._sensor_errors is not None:
             k = round(physics.time() / physics.params.control_dt)
             m = sensed(m, self._sensor_errors[k])
-        values = {"tip_angle": m.tip_angle, "hub_angle": m.hub_angle,
-                  "hub_rate": m.hub_rate, "tip_deflection": m.tip_deflection,
-                  "root_curvature": m.root_curvature,
-                  "root_curvature_rate": m.root_curvature_rate,
-                  "reference": self._reference}
+        values = {
+            "tip_angle": m.tip_angle,
+            "hub_angle": m.hub_angle,
+            "hub_rate": m.hub_rate,
+            "tip_deflection": m.tip_deflection,
+            "root_curvature": m.root_curvature,
+            "root_curvature_rate": m.root_curvature_rate,
+            "reference": self._reference,
+        }
         return collections.OrderedDict(
-            (name, np.array([values[name]], dtype=np.float64)) for name in OBSERVATIONS)
+            (name, np.array([values[name]], dtype=np.float64)) for name in OBSERVATIONS
+        )
 
     def get_reward(self, physics) -> float:
         """Reward of the last step: its state's error and its torque."""
@@ -398,9 +430,12 @@ class Stabilize(Slew):
         super().__init__(reference=0.0, max_torque=max_torque, random=random)
 
     def initial_state(self) -> dict[str, float]:
-        return {"tip_deflection": self.random.uniform(-STABILIZE_TIP_DEFLECTION,
-                                                      STABILIZE_TIP_DEFLECTION),
-                "tip_rate": self.random.uniform(-STABILIZE_TIP_RATE, STABILIZE_TIP_RATE)}
+        return {
+            "tip_deflection": self.random.uniform(
+                -STABILIZE_TIP_DEFLECTION, STABILIZE_TIP_DEFLECTION
+            ),
+            "tip_rate": self.random.uniform(-STABILIZE_TIP_RATE, STABILIZE_TIP_RATE),
+        }
 
 
 class Track(Slew):
@@ -500,13 +535,16 @@ class SensorErrors:
 
     def __init__(self, stretches, rows: int) -> None:
         self._stretches, self.rows = stretches, rows
-        self._index, self._current = -1, None
+        self._index = -1
+        self._current: np.ndarray = np.empty((0, len(SENSED)))
 
     def __getitem__(self, k: int) -> np.ndarray:
         stretch = k // self.rows
         if k < 0 or stretch < self._index:
-            raise ParameterError(f"sensor errors of step {k} are gone (the episode is at "
-                                 f"stretch {self._index} of {self.rows} steps)")
+            raise ParameterError(
+                f"sensor errors of step {k} are gone (the episode is at "
+                f"stretch {self._index} of {self.rows} steps)"
+            )
         while self._index < stretch:
             self._current = next(self._stretches)
             self._index += 1
@@ -515,8 +553,12 @@ class SensorErrors:
 
 # -- factories ----------------------------------------------------------------
 def _check_time_limit(time_limit: Any) -> float:
-    if not (isinstance(time_limit, (int, float)) and not isinstance(time_limit, bool)
-            and time_limit > 0 and not math.isnan(time_limit)):
+    if not (
+        isinstance(time_limit, (int, float))
+        and not isinstance(time_limit, bool)
+        and time_limit > 0
+        and not math.isnan(time_limit)
+    ):
         raise ParameterError(f"time_limit={time_limit!r} must be a number > 0 (seconds)")
     return float(time_limit)
 
@@ -530,9 +572,13 @@ def make_physics(plant: str, params: Params):
     raise choice_error("plant", plant, PLANTS)
 
 
-def make_environment(task: Slew, params: Params | None, time_limit: float,
-                     environment_kwargs: dict | None,
-                     nominal: Params | None = None) -> control.Environment:
+def make_environment(
+    task: Slew,
+    params: Params | None,
+    time_limit: float,
+    environment_kwargs: dict | None,
+    nominal: Params | None = None,
+) -> control.Environment:
     """A ``control.Environment`` of ``task`` on the plant named by
     ``environment_kwargs["plant"]`` (default ``mujoco``) with ``params``; the
     other keys go to ``control.Environment`` (e.g. ``flat_observation``).
@@ -546,12 +592,15 @@ def make_environment(task: Slew, params: Params | None, time_limit: float,
     task.nominal_params = nominal or params
     kwargs.setdefault("control_timestep", params.control_dt)
     physics = make_physics(plant, params)
-    return control.Environment(physics, task, time_limit=_check_time_limit(time_limit),
-                               **kwargs)
+    return control.Environment(physics, task, time_limit=_check_time_limit(time_limit), **kwargs)
 
 
-def make_task(name: str, time_limit: float = DEFAULT_TIME_LIMIT, random: Any = None,
-              params: Params | None = None) -> tuple[Slew, Params, Params]:
+def make_task(
+    name: str,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    random: Any = None,
+    params: Params | None = None,
+) -> tuple[Slew, Params, Params]:
     """The task ``name`` (one of TASKS) without a physics.
 
     Returns:
@@ -577,8 +626,7 @@ def make_task(name: str, time_limit: float = DEFAULT_TIME_LIMIT, random: Any = N
 
 def _environment(name, time_limit, random, params, environment_kwargs):
     task, plant_params, nominal = make_task(name, time_limit, random, params)
-    return make_environment(task, plant_params, time_limit, environment_kwargs,
-                            nominal=nominal)
+    return make_environment(task, plant_params, time_limit, environment_kwargs, nominal=nominal)
 
 
 @SUITE.add("benchmarking")
@@ -588,24 +636,23 @@ def slew(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kw
 
 
 @SUITE.add("benchmarking")
-def slew_heavy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
-               environment_kwargs=None):
+def slew_heavy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
     """``slew`` with the appendage density ρ and the hub inertia J doubled
     (the plant of the paper's uncertainty scenario)."""
     return _environment("slew_heavy", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
-def slew_noisy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
-               environment_kwargs=None):
+def slew_noisy(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
     """``slew`` under the ``noise`` scenario's process noise (one random
     realization per episode, from ``random``)."""
     return _environment("slew_noisy", time_limit, random, params, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
-def slew_sensor_noise(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
-                      environment_kwargs=None):
+def slew_sensor_noise(
+    time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None
+):
     """``slew`` observed through the ``sensor_noise`` scenario's noisy
     sensors (one random realization per episode, from ``random``); the
     reward is the true one."""
@@ -613,8 +660,7 @@ def slew_sensor_noise(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
 
 
 @SUITE.add("benchmarking")
-def stabilize(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None,
-              environment_kwargs=None):
+def stabilize(time_limit=DEFAULT_TIME_LIMIT, random=None, params=None, environment_kwargs=None):
     """Damp a random initial vibration and hold the tip at angle 0."""
     return _environment("stabilize", time_limit, random, params, environment_kwargs)
 

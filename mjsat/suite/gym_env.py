@@ -91,18 +91,25 @@ def observation_bounds(params: Params) -> np.ndarray:
     """The (7,) upper bounds of the observations (the lower are their
     negatives) for a plant with ``params``, in the order of OBSERVATIONS."""
     element = params.element_length
-    high = {"tip_angle": ANGLE_LIMIT, "hub_angle": ANGLE_LIMIT, "hub_rate": RATE_LIMIT,
-            "tip_deflection": DEFLECTION_FRACTION * params.L,
-            "root_curvature": ELEMENT_BEND / element,
-            "root_curvature_rate": RATE_LIMIT / element, "reference": REFERENCE_LIMIT}
+    high = {
+        "tip_angle": ANGLE_LIMIT,
+        "hub_angle": ANGLE_LIMIT,
+        "hub_rate": RATE_LIMIT,
+        "tip_deflection": DEFLECTION_FRACTION * params.L,
+        "root_curvature": ELEMENT_BEND / element,
+        "root_curvature_rate": RATE_LIMIT / element,
+        "reference": REFERENCE_LIMIT,
+    }
     return np.array([high[name] for name in flexsat.OBSERVATIONS], dtype=np.float64)
 
 
 def spaces_for(params: Params) -> tuple[spaces.Box, spaces.Box]:
     """(observation space, action space) of one environment."""
     high = observation_bounds(params)
-    return (spaces.Box(-high, high, dtype=np.float64),
-            spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64))
+    return (
+        spaces.Box(-high, high, dtype=np.float64),
+        spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64),
+    )
 
 
 def diverged(observation: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -114,8 +121,10 @@ def diverged(observation: np.ndarray, high: np.ndarray) -> np.ndarray:
 def check_options(options: dict | None) -> None:
     """Reset takes no options; a ParameterError names any given."""
     if options:
-        raise ParameterError(f"reset options {sorted(options)!r} are not supported "
-                             "(the flexsat environments take none)")
+        raise ParameterError(
+            f"reset options {sorted(options)!r} are not supported "
+            "(the flexsat environments take none)"
+        )
 
 
 def check_render(render_mode: str | None, backend: str, camera: str) -> None:
@@ -140,18 +149,32 @@ class FlexSatEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, task: str = "slew", backend: str = "mujoco",
-                 params: Params | None = None, render_mode: str | None = None,
-                 width: int = 320, height: int = 240, camera: str = "top") -> None:
+    def __init__(
+        self,
+        task: str = "slew",
+        backend: str = "mujoco",
+        params: Params | None = None,
+        render_mode: str | None = None,
+        width: int = 320,
+        height: int = 240,
+        camera: str = "top",
+    ) -> None:
         check_choice("task", task, flexsat.TASKS)
         check_choice("backend", backend, flexsat.PLANTS)
         check_render(render_mode, backend, camera)
         self._size = check_size(width, height)
         self.task_name, self.backend, self.render_mode, self._camera = (
-            task, backend, render_mode, camera)
-        self._env = load(flexsat.DOMAIN, task,
-                         task_kwargs={"time_limit": math.inf, "params": params},
-                         environment_kwargs={"plant": backend})
+            task,
+            backend,
+            render_mode,
+            camera,
+        )
+        self._env = load(
+            flexsat.DOMAIN,
+            task,
+            task_kwargs={"time_limit": math.inf, "params": params},
+            environment_kwargs={"plant": backend},
+        )
         self.params = self._env.physics.params
         self.observation_space, self.action_space = spaces_for(self.params)
         self._high = self.observation_space.high
@@ -163,8 +186,9 @@ class FlexSatEnv(gymnasium.Env):
         """The dm_control environment this one drives."""
         return self._env
 
-    def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         check_options(options)
         if self._bound_random is not self.np_random:
@@ -179,8 +203,13 @@ class FlexSatEnv(gymnasium.Env):
         if terminated:
             obs = np.clip(obs, -self._high, self._high)
         task = self._env.task
-        return (obs, float(time_step.reward), terminated, False,
-                {"cost": float(task.last_cost), "torque": float(task.torque)})
+        return (
+            obs,
+            float(time_step.reward),
+            terminated,
+            False,
+            {"cost": float(task.last_cost), "torque": float(task.torque)},
+        )
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (height, width, 3) of the current state, or None
@@ -191,10 +220,15 @@ class FlexSatEnv(gymnasium.Env):
         physics = self._env.physics
         if self.backend == "mujoco":
             return physics.render(height=height, width=width, camera_id=self._camera)
-        return top_view(physics.beam_points(RENDER_POINTS), self.params.L, width, height,
-                        reference=self._env.task.reference, hub_angle=physics.hub_angle())
+        return top_view(
+            physics.beam_points(RENDER_POINTS),
+            self.params.L,
+            width,
+            height,
+            reference=self._env.task.reference,
+            hub_angle=physics.hub_angle(),
+        )
 
     @staticmethod
     def _observation(observation) -> np.ndarray:
-        return np.array([observation[name][0] for name in flexsat.OBSERVATIONS],
-                        dtype=np.float64)
+        return np.array([observation[name][0] for name in flexsat.OBSERVATIONS], dtype=np.float64)

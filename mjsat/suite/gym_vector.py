@@ -50,7 +50,13 @@ from mjsat.params import Params
 from mjsat.scenarios import SENSED
 from mjsat.suite import flexsat
 from mjsat.suite.gym_env import (
-    RENDER_POINTS, FlexSatEnv, check_options, check_render, diverged, spaces_for)
+    RENDER_POINTS,
+    FlexSatEnv,
+    check_options,
+    check_render,
+    diverged,
+    spaces_for,
+)
 from mjsat.suite.render import check_size, top_view
 
 #: The state arguments of ``reset_state`` (and FEBatch.reset_episodes).
@@ -72,8 +78,9 @@ def _check_steps(value: Any) -> int | None:
     return int(value)
 
 
-def make_vector_env(num_envs: int = 1, backend: str = "mujoco",
-                    max_episode_steps: int | None = None, **kwargs: Any) -> VectorEnv:
+def make_vector_env(
+    num_envs: int = 1, backend: str = "mujoco", max_episode_steps: int | None = None, **kwargs: Any
+) -> VectorEnv:
     """The vector entry point of the mjsat ids (``gymnasium.make_vec``).
 
     Args:
@@ -113,12 +120,23 @@ class FlexSatVectorEnv(VectorEnv):
         camera: ``top``.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"],
-                "render_fps": 20}
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+    }
 
-    def __init__(self, num_envs: int = 1, task: str = "slew", params: Params | None = None,
-                 max_episode_steps: int | None = None, render_mode: str | None = None,
-                 width: int = 320, height: int = 240, camera: str = "top") -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        task: str = "slew",
+        params: Params | None = None,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        width: int = 320,
+        height: int = 240,
+        camera: str = "top",
+    ) -> None:
         check_render(render_mode, "fe", camera)
         self.num_envs = _check_count("num_envs", num_envs)
         self.max_episode_steps = _check_steps(max_episode_steps)
@@ -136,7 +154,7 @@ class FlexSatVectorEnv(VectorEnv):
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._reference = np.zeros(n)
-        self._tip = np.zeros(n)           # unclipped tip angle of each row's state [rad]
+        self._tip = np.zeros(n)  # unclipped tip angle of each row's state [rad]
         self._obs = np.zeros((n, len(flexsat.OBSERVATIONS)))
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
@@ -154,11 +172,12 @@ class FlexSatVectorEnv(VectorEnv):
         self._sensor_iters: list = [None] * n
         self._sensor_stretches = np.zeros((n, rows, len(SENSED)))
         self._sensor_index = np.full(n, -1, dtype=np.int64)
-        self._sensed_columns = [flexsat.OBSERVATIONS.index(name) for name in SENSED]
+        self._sensed_columns = np.array([flexsat.OBSERVATIONS.index(name) for name in SENSED])
 
     # -- reset ----------------------------------------------------------
-    def reset(self, *, seed: int | list[int | None] | None = None,
-              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
         """Reset every row (or those of ``options["reset_mask"]``); ``seed``
         an int (row i gets seed + i), a list of per-row seeds, or None."""
         seeds = self._seeds(seed)
@@ -183,10 +202,16 @@ class FlexSatVectorEnv(VectorEnv):
     def _reset_mask(self, mask) -> np.ndarray:
         if mask is None:
             return np.ones(self.num_envs, dtype=bool)
-        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
-                and mask.shape == (self.num_envs,) and mask.any()):
-            raise ParameterError(f"reset_mask={mask!r} must be a bool array of shape "
-                                 f"({self.num_envs},) with at least one True")
+        if not (
+            isinstance(mask, np.ndarray)
+            and mask.dtype == np.bool_
+            and mask.shape == (self.num_envs,)
+            and mask.any()
+        ):
+            raise ParameterError(
+                f"reset_mask={mask!r} must be a bool array of shape "
+                f"({self.num_envs},) with at least one True"
+            )
         return mask
 
     def _reset_rows(self, rows: np.ndarray, seeds: list[int | None]) -> None:
@@ -205,8 +230,8 @@ class FlexSatVectorEnv(VectorEnv):
                 self._stretch_iters[i] = task.noise.stretches(task.random, self.params)
             if self._sensed:
                 self._sensor_iters[i] = task.sensor_noise.stretches(task.random, self.params)
-        self._cursor[rows] = self._stretches.shape[1]   # drawn at the first step
-        self._sensor_index[rows] = -1                   # drawn at the observation below
+        self._cursor[rows] = self._stretches.shape[1]  # drawn at the first step
+        self._sensor_index[rows] = -1  # drawn at the observation below
         self._batch.reset_episodes(rows, **states)
         self._elapsed[rows] = 0
         obs = self._observe(self._batch.measure())
@@ -226,20 +251,26 @@ class FlexSatVectorEnv(VectorEnv):
             cost, rewards = np.where(stepping, cost, 0.0), np.where(stepping, rewards, 0.0)
         hub, load = self._noise(stepping) if self._noisy else (None, None)
         obs = self._observe(self._batch.step(torque, hub, load))
-        self._tip = obs[:, 0].copy()    # the true tip angle: the reward's
+        self._tip = obs[:, 0].copy()  # the true tip angle: the reward's
         self._elapsed += stepping
         if self._sensed:
             self._sense(obs, np.flatnonzero(stepping))
         terminated = stepping & diverged(obs, self._high)
         if terminated.any():
             obs[terminated] = np.clip(obs[terminated], -self._high, self._high)
-        truncated = np.zeros(self.num_envs, dtype=bool) if self.max_episode_steps is None \
+        truncated = (
+            np.zeros(self.num_envs, dtype=bool)
+            if self.max_episode_steps is None
             else stepping & (self._elapsed >= self.max_episode_steps)
+        )
         self._obs = obs
         if not everyone:
             self._reset_rows(np.flatnonzero(~stepping), [None] * self.num_envs)
-        info = {} if not stepping.any() else {
-            "cost": cost, "_cost": stepping, "torque": torque, "_torque": stepping.copy()}
+        info = (
+            {}
+            if not stepping.any()
+            else {"cost": cost, "_cost": stepping, "torque": torque, "_torque": stepping.copy()}
+        )
         self._autoreset = terminated | truncated
         return self._obs.copy(), rewards, terminated, truncated, info
 
@@ -249,15 +280,18 @@ class FlexSatVectorEnv(VectorEnv):
         step)."""
         a = np.asarray(actions, dtype=float)
         if a.size != self.num_envs:
-            raise ParameterError(f"actions of shape {a.shape} must hold one value per "
-                                 f"sub-environment ({self.num_envs}, 1)")
+            raise ParameterError(
+                f"actions of shape {a.shape} must hold one value per "
+                f"sub-environment ({self.num_envs}, 1)"
+            )
         a = a.reshape(self.num_envs)
         if stepping is not None:
             a = np.where(stepping, a, 0.0)
         bad = ~np.isfinite(a)
         if bad.any():
-            raise ParameterError(f"actions of sub-environments {np.flatnonzero(bad)[:5].tolist()}"
-                                 " must be finite")
+            raise ParameterError(
+                f"actions of sub-environments {np.flatnonzero(bad)[:5].tolist()} must be finite"
+            )
         return np.clip(a, -1.0, 1.0) * self._max_torque
 
     def _noise(self, stepping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -290,8 +324,13 @@ class FlexSatVectorEnv(VectorEnv):
 
     def _observe(self, m) -> np.ndarray:
         """(num_envs, 7) observations from the batch's measurement ``m``."""
-        return np.stack([self._reference if name == "reference" else getattr(m, name)
-                         for name in flexsat.OBSERVATIONS], axis=1)
+        return np.stack(
+            [
+                self._reference if name == "reference" else getattr(m, name)
+                for name in flexsat.OBSERVATIONS
+            ],
+            axis=1,
+        )
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One RGB frame per row (FlexSatEnv.render of the FE plant), or
@@ -300,7 +339,8 @@ class FlexSatVectorEnv(VectorEnv):
             return None
         width, height = self._size
         points = self._batch.beam_points(RENDER_POINTS)
-        hub = self._batch.measure().hub_angle
-        return tuple(top_view(p, self.params.L, width, height, reference=float(r),
-                              hub_angle=float(h))
-                     for p, r, h in zip(points, self._reference, hub))
+        hub = np.asarray(self._batch.measure().hub_angle)
+        return tuple(
+            top_view(p, self.params.L, width, height, reference=float(r), hub_angle=float(h))
+            for p, r, h in zip(points, self._reference, hub, strict=True)
+        )

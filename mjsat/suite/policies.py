@@ -14,7 +14,8 @@ import argparse
 import json
 import math
 import sys
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import dm_env
 import numpy as np
@@ -42,10 +43,13 @@ def measurement_from_observation(observation, time: float) -> Measurement:
             tip_deflection=float(observation["tip_deflection"][0]),
             tip_angle=float(observation["tip_angle"][0]),
             root_curvature=float(observation["root_curvature"][0]),
-            root_curvature_rate=float(observation["root_curvature_rate"][0]))
+            root_curvature_rate=float(observation["root_curvature_rate"][0]),
+        )
     except (KeyError, TypeError, IndexError) as error:
-        raise ParameterError(f"observation lacks flexsat field {error}; a ControllerPolicy "
-                             "needs the dict observations (flat_observation=False)") from None
+        raise ParameterError(
+            f"observation lacks flexsat field {error}; a ControllerPolicy "
+            "needs the dict observations (flat_observation=False)"
+        ) from None
 
 
 class ControllerPolicy:
@@ -63,8 +67,9 @@ class ControllerPolicy:
     ``peak_torque`` is the largest |torque| [N·m] the controller asked for.
     """
 
-    def __init__(self, controller: Controller, max_torque: float = MAX_TORQUE,
-                 control_dt: float = 0.05) -> None:
+    def __init__(
+        self, controller: Controller, max_torque: float = MAX_TORQUE, control_dt: float = 0.05
+    ) -> None:
         for name, value in (("max_torque", max_torque), ("control_dt", control_dt)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"{name}={value!r} must be a finite number > 0")
@@ -76,7 +81,7 @@ class ControllerPolicy:
         self.peak_torque = 0.0
 
     @classmethod
-    def for_environment(cls, controller: Controller, env) -> "ControllerPolicy":
+    def for_environment(cls, controller: Controller, env) -> ControllerPolicy:
         """The policy with ``env``'s maximum torque and control timestep."""
         return cls(controller, env.task.max_torque, env.control_timestep())
 
@@ -116,8 +121,14 @@ def _episode(env: dm_env.Environment, policy: Policy, observers=()) -> int:
     def count(k: int, before: Any, action: Any, after: Any) -> None:
         steps[0] = k + 1
 
-    loop.drive_steps(env.reset(), lambda k, action: env.step(action), policy, None,
-                     [count, *observers], done=lambda time_step: time_step.last())
+    loop.drive_steps(
+        env.reset(),
+        lambda k, action: env.step(action),
+        policy,
+        None,
+        [count, *observers],
+        done=lambda time_step: time_step.last(),
+    )
     return steps[0]
 
 
@@ -132,8 +143,9 @@ def run_episode(env: dm_env.Environment, policy: Policy) -> tuple[float, int]:
     return total[0], steps
 
 
-def suite_spec(name: str, env, seed: int = 0, preset: str | None = None,
-               options: dict | None = None) -> RunSpec:
+def suite_spec(
+    name: str, env, seed: int = 0, preset: str | None = None, options: dict | None = None
+) -> RunSpec:
     """The RunSpec of the study that matches ``env``: its plant kind, the
     task's nominal parameters, and the scenario the task is (``slew_heavy``:
     uncertainty; process noise: noise; sensor noise: sensor_noise;
@@ -146,19 +158,27 @@ def suite_spec(name: str, env, seed: int = 0, preset: str | None = None,
     params = params.replace(mujoco_timestep=nominal.mujoco_timestep)
     if params == nominal:
         scenario = "noise" if noisy else "sensor_noise" if sensed else "nominal"
-    elif (params == make_scenario("uncertainty", nominal).plant_params
-          and not noisy and not sensed):
+    elif params == make_scenario("uncertainty", nominal).plant_params and not noisy and not sensed:
         scenario = "uncertainty"
     else:
-        raise ParameterError(f"the environment's plant {params} is no scenario of its "
-                             f"nominal parameters {nominal}")
+        raise ParameterError(
+            f"the environment's plant {params} is no scenario of its nominal parameters {nominal}"
+        )
     fields = {"config": options} if options else {}
-    return make_spec(plant=env.physics.plant.name, controller=name, scenario=scenario,
-                     params=nominal, seed=seed, preset=preset or DEFAULT_PRESET, **fields)
+    return make_spec(
+        plant=env.physics.plant.name,
+        controller=name,
+        scenario=scenario,
+        params=nominal,
+        seed=seed,
+        preset=preset or DEFAULT_PRESET,
+        **fields,
+    )
 
 
-def make_controller(name: str, env, seed: int = 0, preset: str | None = None,
-                    options: dict | None = None) -> Controller:
+def make_controller(
+    name: str, env, seed: int = 0, preset: str | None = None, options: dict | None = None
+) -> Controller:
     """Controller ``name`` (``none``, ``pd``, ``lyapunov``, ``deepc``) for
     ``env``, set up as the study (:func:`mjsat.experiment.run`) sets it up
     for :func:`suite_spec`.
@@ -199,39 +219,56 @@ def main(argv: list[str] | None = None) -> int:
 
     ``python -m mjsat.suite.policies [--task slew] [--plants mujoco,fe] ...``
     prints one JSON object."""
-    parser = argparse.ArgumentParser(description=main.__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(main.__doc__ or "").splitlines()[0])
     parser.add_argument("--task", default="slew")
     parser.add_argument("--plants", default="mujoco,fe")
     parser.add_argument("--controllers", default="none,random,pd,lyapunov,deepc")
     parser.add_argument("--time-limit", type=float, default=150.0)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--preset", default=None,
-                        help="controller settings (mjsat.control.PRESETS; default reproduce)")
+    parser.add_argument(
+        "--preset",
+        default=None,
+        help="controller settings (mjsat.control.PRESETS; default reproduce)",
+    )
     args = parser.parse_args(argv)
     try:
         rows = []
         for plant in args.plants.split(","):
             for name in args.controllers.split(","):
-                env = suite.load("flexsat", args.task,
-                                 task_kwargs={"random": args.seed, "time_limit": args.time_limit},
-                                 environment_kwargs={"plant": plant})
+                env = suite.load(
+                    "flexsat",
+                    args.task,
+                    task_kwargs={"random": args.seed, "time_limit": args.time_limit},
+                    environment_kwargs={"plant": plant},
+                )
                 if name == "random":
                     policy, adapter = random_policy(args.seed), None
                 else:
                     adapter = ControllerPolicy.for_environment(
-                        make_controller(name, env, args.seed, preset=args.preset), env)
+                        make_controller(name, env, args.seed, preset=args.preset), env
+                    )
                     policy = adapter
                 row = {"plant": plant, "controller": name, **evaluate(env, policy)}
                 if adapter is not None:
-                    row.update(peak_torque=adapter.peak_torque,
-                               saturated_steps=adapter.saturated_steps)
+                    row.update(
+                        peak_torque=adapter.peak_torque, saturated_steps=adapter.saturated_steps
+                    )
                 rows.append(row)
     except MjsatError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    json.dump({"task": args.task, "time_limit": args.time_limit, "seed": args.seed,
-               "preset": args.preset or DEFAULT_PRESET, "max_torque": MAX_TORQUE,
-               "rows": rows}, sys.stdout, indent=1)
+    json.dump(
+        {
+            "task": args.task,
+            "time_limit": args.time_limit,
+            "seed": args.seed,
+            "preset": args.preset or DEFAULT_PRESET,
+            "max_torque": MAX_TORQUE,
+            "rows": rows,
+        },
+        sys.stdout,
+        indent=1,
+    )
     sys.stdout.write("\n")
     return 0
 
