@@ -29,6 +29,11 @@ class DataError(MjsatError, ValueError):
     data that is not persistently exciting."""
 
 
+class MissingExtraError(MjsatError):
+    """An optional dependency (an ``extra``: plot, ray, parquet) is not
+    installed; the message says how to install it."""
+
+
 class SimulationError(MjsatError, RuntimeError):
     """A simulator or closed loop diverged or produced a non-finite state.
     (DeePC's solver failures are not errors: they are handled and counted.)"""

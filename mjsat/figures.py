@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mjsat import experiment
-from mjsat.errors import MjsatError, ParameterError
+from mjsat.errors import MissingExtraError, ParameterError
 from mjsat.params import Params
 from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
@@ -43,10 +43,6 @@ SCENARIO_FIGURES = {"nominal": (4, 5), "uncertainty": (6, 7), "noise": (8, 9)}
 #: Controllers compared, with their legend names and colours.
 CONTROLLERS = {"lyapunov": ("Lyapunov", "C0"), "deepc": ("DeePC", "C1")}
 DPI = 120
-
-
-class MissingExtraError(MjsatError):
-    """An optional dependency (an ``extra``) is not installed."""
 
 
 def _matplotlib():

@@ -9,7 +9,7 @@ moment EI·y_xx lumped over one segment).  The half segment [0, ℓ/2] at the ro
 is rigid with the hub (its mass and inertia are added to the hub body), links
 1 … N−1 are uniform rods of length ℓ spanning [x_j, x_j + ℓ], and link N is a
 half link [L − ℓ/2, L].  Naive layouts (hinges at the nodes) are several
-percent off (shared/NOTES.md); this one is second-order accurate, modes 1–3 at
+percent off; this one is second-order accurate, modes 1–3 at
 N = 20 being +0.040 / +0.205 / +0.330 % off the analytic values for the
 paper's parameters (``mjsat validate``; tests/test_mujoco_plant.py).
 

@@ -131,7 +131,7 @@ def test_impulse_response_matches_exact_zero_order_hold():
 
 
 def test_hub_balance_pins_the_sign_convention():
-    """J θ_tt − EI y_xx(0) = τ along a forced run (DESIGN.md, eq. 1)."""
+    """J θ_tt − EI y_xx(0) = τ along a forced run (the paper's hub equation)."""
     params = Params()
     plant = FEPlant(params)
     model = plant.model

@@ -10,7 +10,7 @@ def test_defaults_are_the_papers():
     p = Params()
     assert (p.EI, p.J, p.rho, p.L, p.segments, p.control_dt) == (120.0, 400.0, 20.0, 5.0, 20, 0.05)
     assert p.element_length == pytest.approx(0.25)
-    # NOTES.md: J + rho L^3 / 3 = 1233.3 kg m^2
+    # J + rho L^3 / 3 = 400 + 20 * 125 / 3 = 1233.3 kg m^2
     assert p.total_inertia == pytest.approx(1233.333, rel=1e-6)
 
 

@@ -16,8 +16,7 @@ import json
 import os
 from typing import Any
 
-from mjsat.errors import ParameterError
-from mjsat.figures import MissingExtraError
+from mjsat.errors import MissingExtraError, ParameterError
 from mjsat.spec import canonical_json
 from mjsat.sweep.store import Store
 

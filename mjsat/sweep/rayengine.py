@@ -25,7 +25,7 @@ from collections.abc import Iterable, Iterator
 from typing import Any
 
 import mjsat
-from mjsat.figures import MissingExtraError
+from mjsat.errors import MissingExtraError
 from mjsat.sweep.engine import IN_FLIGHT_PER_WORKER, MAX_RETRIES, Task, lost_row
 from mjsat.sweep.worker import run_episode, worker_env
 
