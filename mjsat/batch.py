@@ -38,8 +38,10 @@ from typing import Any
 import numpy as np
 
 from mjsat.errors import ParameterError, SimulationError
+from mjsat.metrics import cost
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS, Measurement, check_points
+from mjsat.plants.fe import FEPlant
 from mjsat.spec import steps_for
 
 #: Control periods per ``mujoco.rollout`` call: bounds the memory of the
@@ -92,8 +94,6 @@ class FEBatch:
     """
 
     def __init__(self, params: Params | Sequence[Params], episodes: int | None = None) -> None:
-        from mjsat.plants.fe import FEPlant
-
         plist = _params_list(params, episodes)
         for field in ("segments", "control_dt"):
             values = {getattr(p, field) for p in plist}
@@ -257,9 +257,7 @@ class BatchTrajectory:
 
     def cost(self) -> np.ndarray:
         """The paper's cost per episode (mjsat.metrics.cost), shape (B,)."""
-        from mjsat.metrics import cost
-
-        return cost(self)
+        return np.asarray(cost(self))
 
 
 _FIELDS = tuple(name for name in MEASUREMENT_FIELDS if name != "time")
@@ -336,6 +334,29 @@ def mujoco_initial_states(
     return models, np.array(states)
 
 
+def _check_rollout(models, X0: np.ndarray, torques: np.ndarray, substeps: int) -> None:
+    """ParameterErrors for inputs :func:`rollout_mujoco` cannot run."""
+    if torques.ndim != 2 or X0.ndim != 2 or X0.shape[0] != torques.shape[0]:
+        raise ParameterError(
+            f"torques {torques.shape} must be (B, K) and initial_states "
+            f"{X0.shape} (B, nstate) with the same B"
+        )
+    if not np.all(np.isfinite(torques)):
+        raise ParameterError("torques must be finite")
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ParameterError(f"substeps={substeps!r} must be an integer >= 1")
+    single = not isinstance(models, (list, tuple))
+    steps_used = {float(m.opt.timestep) for m in ([models] if single else models)}
+    if len(steps_used) > 1:
+        # one substeps count for all episodes: different steps would give
+        # different control periods
+        listed = ", ".join(f"{t:g}" for t in sorted(steps_used))
+        raise ParameterError(
+            f"the models' physics time steps differ ({listed} s); "
+            "give the episodes one explicit mujoco_timestep"
+        )
+
+
 def rollout_mujoco(
     models,
     initial_states: np.ndarray,
@@ -366,27 +387,10 @@ def rollout_mujoco(
 
     torques = np.asarray(torques, dtype=float)
     X0 = np.asarray(initial_states, dtype=float)
-    if torques.ndim != 2 or X0.ndim != 2 or X0.shape[0] != torques.shape[0]:
-        raise ParameterError(
-            f"torques {torques.shape} must be (B, K) and initial_states "
-            f"{X0.shape} (B, nstate) with the same B"
-        )
-    if not np.all(np.isfinite(torques)):
-        raise ParameterError("torques must be finite")
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ParameterError(f"substeps={substeps!r} must be an integer >= 1")
+    _check_rollout(models, X0, torques, substeps)
     B, K = torques.shape
     single = not isinstance(models, (list, tuple))
     first = models if single else models[0]
-    steps_used = {float(m.opt.timestep) for m in ([first] if single else models)}
-    if len(steps_used) > 1:
-        # one substeps count for all episodes: different steps would give
-        # different control periods
-        listed = ", ".join(f"{t:g}" for t in sorted(steps_used))
-        raise ParameterError(
-            f"the models' physics time steps differ ({listed} s); "
-            "give the episodes one explicit mujoco_timestep"
-        )
     ndata = max(1, int(threads))
     datas = [mujoco.MjData(first) for _ in range(ndata)]
     out = np.empty((B, K, X0.shape[1]))

@@ -41,6 +41,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from mjsat import batch
 from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, hold_steps, numerical_rank
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError, SimulationError, check_choice
@@ -242,9 +243,7 @@ def _mujoco_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | 
     """:func:`pulse_response` on MuJoCo: the pulse period stepped, the rest
     through ``mujoco.rollout`` (without noise) or one ``mj_step`` call per
     period (the beam load's direction follows the hub)."""
-    import mujoco
-
-    from mjsat import batch
+    import mujoco  # here: FE-only work never loads MuJoCo (0.3 s)
 
     signal = np.empty(steps)
     first = np.zeros((1, 2)) if disturbances is None else np.array(disturbances[:1], float)
@@ -347,13 +346,8 @@ def collect(
     """
     spec = spec or DataSpec()
     check_choice("collection method", method, METHODS)
-    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
-        raise ParameterError(f"hold={hold!r} must be an integer >= 1 (control periods)")
+    _check_design(spec, hold, disturbances)
     samples, steps = spec.samples, spec.samples * hold
-    if disturbances is not None and np.shape(disturbances) != (steps, 2):
-        raise ParameterError(
-            f"disturbances of shape {np.shape(disturbances)} do not match ({steps}, 2)"
-        )
     rng = np.random.default_rng(seed)
     period = hold * plant.params.control_dt
     targets = setpoint_schedule(samples, period, rng, spec.angles, spec.dwell)
@@ -372,8 +366,27 @@ def collect(
         y = y + sensor[hold : steps + 1 : hold, SENSED.index("tip_angle")]
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise SimulationError("collected data are not finite: the PD loop diverged")
+    settings = _settings(plant, spec, hold, seed, disturbances is not None, sensor is not None)
+    return Dataset(u, y, period, settings)
+
+
+def _check_design(spec: DataSpec, hold: int, disturbances: np.ndarray | None) -> None:
+    """ParameterErrors for a bad ``hold`` or a noise array of the wrong shape."""
+    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
+        raise ParameterError(f"hold={hold!r} must be an integer >= 1 (control periods)")
+    steps = spec.samples * hold
+    if disturbances is not None and np.shape(disturbances) != (steps, 2):
+        raise ParameterError(
+            f"disturbances of shape {np.shape(disturbances)} do not match ({steps}, 2)"
+        )
+
+
+def _settings(
+    plant: Plant, spec: DataSpec, hold: int, seed: int, noisy: bool, sensed: bool
+) -> dict:
+    """How a data set was made (JSON-serializable)."""
     settings = {
-        "samples": int(samples),
+        "samples": int(spec.samples),
         "hold": int(hold),
         "seed": int(seed),
         "kp": spec.kp,
@@ -381,14 +394,14 @@ def collect(
         "angles": list(spec.angles),
         "dwell": list(spec.dwell),
         "dither": spec.dither,
-        "noisy": disturbances is not None,
-        "sensed": sensor is not None,
+        "noisy": noisy,
+        "sensed": sensed,
         "plant": plant.name,
         "params": plant.params.to_dict(),
     }
     if plant.torque_limit is not None:
         settings["torque_limit"] = plant.torque_limit
-    return Dataset(u, y, period, settings)
+    return settings
 
 
 def _step_collect(

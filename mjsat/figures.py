@@ -27,6 +27,7 @@ import numpy as np
 
 from mjsat import experiment
 from mjsat.errors import MissingExtraError, ParameterError
+from mjsat.modal import frequencies
 from mjsat.params import Params
 from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
@@ -168,7 +169,6 @@ def comparison(trajs: Sequence[Trajectory], suptitle: str) -> Figure:
 
 def _shapes_axes(ax, traj: Trajectory, count: int = 8) -> None:
     """Snapshots of y(x) over the first period of the first flexible mode."""
-    from mjsat.modal import frequencies
 
     period = 2 * np.pi / frequencies(traj.params, 1)[0]
     x, y = body_deflection(traj)

@@ -45,6 +45,7 @@ import scipy.linalg
 
 from mjsat import mjcf
 from mjsat.errors import ParameterError, check_choice
+from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS, Plant
 from mjsat.plants.fe import FEModel, FEPlant, step_map
@@ -148,7 +149,6 @@ class LinearModel:
         """Flexible natural frequencies [rad/s] of the discrete model, those
         of :meth:`modes` with ζ < :data:`FLEXIBLE_DAMPING` (the ``count``
         lowest, or all)."""
-        from mjsat.modal import check_count
 
         omega, zeta = self.modes()
         omega = omega[zeta < FLEXIBLE_DAMPING]

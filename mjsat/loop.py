@@ -97,7 +97,21 @@ def drive(
 
     Returns the last measurement.
     """
-    limit = DEFLECTION_LIMIT * plant.params.L
+    act = _actor(policy, reference, check)
+    step = _stepper(plant, impulse, disturbances, check)
+    observed = list(observers)
+    if impulse or plant.torque_limit is not None:
+        # Observers see the torque the plant held: the actuator's (saturated)
+        # torque, impulse included.
+        observed = [_as_held(o, plant, impulse) for o in observed]
+    # Overflows end in a non-finite state, detected by check_state and the
+    # plants; numpy's warnings would only add lines to stderr.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return drive_steps(plant.measure(), step, act, steps, observed)
+
+
+def _actor(policy: Policy, reference: float, check: bool) -> Callable[[Measurement], float]:
+    """The policy's torque [N·m] for a measurement, checked to be finite."""
     name = getattr(policy, "name", "policy")
 
     def act(meas: Measurement) -> float:
@@ -108,6 +122,16 @@ def drive(
                 f"t={meas.time:.3f} s: the closed loop diverged"
             )
         return tau
+
+    return act
+
+
+def _stepper(
+    plant: Plant, impulse: float, disturbances: np.ndarray | None, check: bool
+) -> Callable[[int, float], Measurement]:
+    """One control period of ``plant`` under torque τ_k, with step k's
+    disturbance (and the impulse at k = 0), its state checked."""
+    limit = DEFLECTION_LIMIT * plant.params.L
 
     def step(k: int, tau: float) -> Measurement:
         dist = None if disturbances is None else Disturbance(*disturbances[k])
@@ -122,15 +146,7 @@ def drive(
             check_state(meas, limit)
         return meas
 
-    observed = list(observers)
-    if impulse or plant.torque_limit is not None:
-        # Observers see the torque the plant held: the actuator's (saturated)
-        # torque, impulse included.
-        observed = [_as_held(o, plant, impulse) for o in observed]
-    # Overflows end in a non-finite state, detected by check_state and the
-    # plants; numpy's warnings would only add lines to stderr.
-    with np.errstate(over="ignore", invalid="ignore"):
-        return drive_steps(plant.measure(), step, act, steps, observed)
+    return step
 
 
 def _as_held(observer: Observer, plant: Plant, impulse: float) -> Observer:

@@ -8,14 +8,11 @@ outside that band.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, overload
+from typing import Any, overload
 
 import numpy as np
 
 from mjsat.trajectory import Trajectory
-
-if TYPE_CHECKING:
-    from mjsat.batch import BatchTrajectory
 
 COST_Q = 1000.0
 COST_R = 0.25e-3
@@ -26,10 +23,6 @@ TAIL_WINDOW = 30.0
 
 @overload
 def cost(traj: Trajectory, q: float = ..., r: float = ..., output: str = ...) -> float: ...
-@overload
-def cost(
-    traj: BatchTrajectory, q: float = ..., r: float = ..., output: str = ...
-) -> np.ndarray: ...
 @overload
 def cost(traj: Any, q: float = ..., r: float = ..., output: str = ...) -> float | np.ndarray: ...
 

@@ -36,6 +36,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from mjsat import metrics
 from mjsat.errors import DataError, ParameterError
 from mjsat.trajectory import Trajectory
 
@@ -125,7 +126,6 @@ def _check(traj: Trajectory) -> int:
 
 def _markdown(run: _Run) -> str:
     """Parameters, settings and metrics of a run as a markdown document."""
-    from mjsat import metrics
 
     def table(title: str, mapping: dict) -> list[str]:
         rows = [f"## {title}", "", "| name | value |", "| --- | --- |"]

@@ -77,84 +77,98 @@ def on_paper_grid(traj: Trajectory, dt: float = PAPER_GRID) -> Trajectory:
     return dataclasses.replace(traj, **fields)
 
 
-def study_specs(name: str, plants: Sequence[str] = ("fe", "mujoco")) -> list[tuple[dict, RunSpec]]:
+Runs = list[tuple[dict, RunSpec]]
+
+
+def _lyapunov_runs(plants: Sequence[str]) -> Runs:
+    """Every curvature source at 0.05 s, and the printed law at 0.01 s."""
+    runs: Runs = []
+    for plant in plants:
+        for scenario in ("nominal", "uncertainty"):
+            for curvature in ("sensor", "hub_balance", "difference", "none"):
+                labels = {
+                    "plant": plant,
+                    "scenario": scenario,
+                    "curvature": curvature,
+                    "control_dt": 0.05,
+                }
+                spec = make_spec(
+                    plant=plant,
+                    controller="lyapunov",
+                    scenario=scenario,
+                    **{"config.curvature": curvature},
+                )
+                runs.append((labels, spec))
+            labels = {
+                "plant": plant,
+                "scenario": scenario,
+                "curvature": "sensor",
+                "control_dt": 0.01,
+            }
+            spec = make_spec(
+                plant=plant,
+                controller="lyapunov",
+                scenario=scenario,
+                control_dt=0.01,
+                duration=600.0,
+                **{"config.curvature": "sensor"},
+            )
+            runs.append((labels, spec))
+    return runs
+
+
+def _deepc_period_runs(plants: Sequence[str]) -> Runs:
+    """DeePC's sample period and start, nominal, FE."""
+    return [
+        (
+            {"plant": "fe", "sample_period_option": period, "start": start},
+            make_spec(
+                controller="deepc", **{"config.sample_period": period, "config.start": start}
+            ),
+        )
+        for period in (0.05, 0.1, 0.25, 0.5, "auto", 1.0)
+        for start in ("paper", "rest")
+    ]
+
+
+def _deepc_rank_runs(plants: Sequence[str]) -> Runs:
+    """The SVD cutoff r, nominal and noise, FE."""
+    return [
+        (
+            {"plant": "fe", "rank": rank, "scenario": scenario},
+            make_spec(controller="deepc", scenario=scenario, **{"config.rank": rank}),
+        )
+        for rank in ("full", "turning", 60, 45)
+        for scenario in ("nominal", "noise")
+    ]
+
+
+def _deepc_data_runs(plants: Sequence[str]) -> Runs:
+    """DeePC on the uncertain plant with its own or the nominal plant's data."""
+    return [
+        (
+            {"plant": plant, "data_from": source},
+            make_spec(
+                plant=plant, controller="deepc", scenario="uncertainty", **{"data.source": source}
+            ),
+        )
+        for plant in plants
+        for source in ("own", "nominal")
+    ]
+
+
+_STUDY_RUNS = {
+    "lyapunov": _lyapunov_runs,
+    "deepc-period": _deepc_period_runs,
+    "deepc-rank": _deepc_rank_runs,
+    "deepc-data": _deepc_data_runs,
+}
+
+
+def study_specs(name: str, plants: Sequence[str] = ("fe", "mujoco")) -> Runs:
     """(labels, spec) of every run of study ``name`` (module docstring)."""
     check_choice("study", name, STUDIES)
-    runs: list[tuple[dict, RunSpec]] = []
-    if name == "lyapunov":
-        for plant in plants:
-            for scenario in ("nominal", "uncertainty"):
-                for curvature in ("sensor", "hub_balance", "difference", "none"):
-                    runs.append(
-                        (
-                            {
-                                "plant": plant,
-                                "scenario": scenario,
-                                "curvature": curvature,
-                                "control_dt": 0.05,
-                            },
-                            make_spec(
-                                plant=plant,
-                                controller="lyapunov",
-                                scenario=scenario,
-                                **{"config.curvature": curvature},
-                            ),
-                        )
-                    )
-                runs.append(
-                    (
-                        {
-                            "plant": plant,
-                            "scenario": scenario,
-                            "curvature": "sensor",
-                            "control_dt": 0.01,
-                        },
-                        make_spec(
-                            plant=plant,
-                            controller="lyapunov",
-                            scenario=scenario,
-                            control_dt=0.01,
-                            duration=600.0,
-                            **{"config.curvature": "sensor"},
-                        ),
-                    )
-                )
-    elif name == "deepc-period":
-        for period in (0.05, 0.1, 0.25, 0.5, "auto", 1.0):
-            for start in ("paper", "rest"):
-                runs.append(
-                    (
-                        {"plant": "fe", "sample_period_option": period, "start": start},
-                        make_spec(
-                            controller="deepc",
-                            **{"config.sample_period": period, "config.start": start},
-                        ),
-                    )
-                )
-    elif name == "deepc-rank":
-        for rank in ("full", "turning", 60, 45):
-            for scenario in ("nominal", "noise"):
-                runs.append(
-                    (
-                        {"plant": "fe", "rank": rank, "scenario": scenario},
-                        make_spec(controller="deepc", scenario=scenario, **{"config.rank": rank}),
-                    )
-                )
-    else:
-        for plant in plants:
-            for source in ("own", "nominal"):
-                runs.append(
-                    (
-                        {"plant": plant, "data_from": source},
-                        make_spec(
-                            plant=plant,
-                            controller="deepc",
-                            scenario="uncertainty",
-                            **{"data.source": source},
-                        ),
-                    )
-                )
-    return runs
+    return _STUDY_RUNS[name](plants)
 
 
 def study(name: str, plants: Sequence[str] = ("fe", "mujoco")) -> list[dict]:

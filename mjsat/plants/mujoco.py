@@ -47,6 +47,7 @@ import numpy as np
 from mjsat import mjcf
 from mjsat.errors import SimulationError
 from mjsat.mjmodes import linear_modes, max_stable_timestep
+from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import (
     Disturbance,
@@ -94,7 +95,6 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
     """The first ``count`` flexible natural frequencies [rad/s] of the MuJoCo
     model for ``params``, from its mass matrix and stiffness (no time-step
     check: the modes do not depend on it)."""
-    from mjsat.modal import check_count
 
     check_count(count)
     omega = linear_modes(mjcf.build_spec(params).compile())

@@ -249,7 +249,7 @@ def latin_hypercube(
     """``samples`` points of a Latin hypercube over ``ranges`` (one column
     per range, in their order), seeded: the same arguments give the same
     points on every machine."""
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # here: scipy.stats takes 0.5 s, only [random] needs it
 
     unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(samples)
     lo, hi = zip(*ranges.values(), strict=True)
