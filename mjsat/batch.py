@@ -314,6 +314,7 @@ def mujoco_initial_states(
     episode's model (``mjcf.build_model``) and its full physics state after
     :meth:`MujocoPlant.reset` (``**reset``: the same keyword arguments,
     scalars shared by all episodes)."""
+    # MuJoCo (0.3 s to import) only for the MuJoCo paths: FE batches never load it.
     import mujoco
 
     from mjsat.plants.mujoco import MujocoPlant
@@ -382,7 +383,7 @@ def rollout_mujoco(
     Returns:
         (B, K, nstate) states at the end of every control period.
     """
-    import mujoco
+    import mujoco  # only here, as in mujoco_initial_states
     from mujoco import rollout
 
     torques = np.asarray(torques, dtype=float)

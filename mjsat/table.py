@@ -111,7 +111,7 @@ def table(
         trajectories.append(outcome.trajectory)
         rows.append(_row(outcome))
     if rerun:
-        from mjsat import record
+        from mjsat import record  # rerun takes 1.1 s to import: only when asked
 
         record.record_table(trajectories, rerun)
     params = base.params
