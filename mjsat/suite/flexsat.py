@@ -212,18 +212,6 @@ class Physics(Accessors, mujoco.Physics):
         """(n, 3) inertial positions [m] along the appendage, root first."""
         return beam_points(self.model.ptr, self.data.ptr, self.params, n)
 
-    def reset_state(
-        self,
-        hub_angle: float = 0.0,
-        hub_rate: float = 0.0,
-        tip_deflection: float = 0.0,
-        tip_rate: float = 0.0,
-    ) -> None:
-        """Set the plant's initial state (``MujocoPlant.reset``)."""
-        self.plant.reset(
-            hub_angle=hub_angle, hub_rate=hub_rate, tip_deflection=tip_deflection, tip_rate=tip_rate
-        )
-
     def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
         """Hold ``torque`` [N·m] and ``disturbance`` over the next period,
         applied as the MuJoCo plant applies them."""
