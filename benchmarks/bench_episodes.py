@@ -63,9 +63,9 @@ def table_physics_steps() -> int:
         nstep = MujocoPlant(spec.params).nstep
         total += nstep * spec.steps
         if spec.controller == "deepc":
-            params, noisy = datacollect.data_params(spec)
+            params, noisy, sensed, _ = datacollect.data_params(spec)
             period = datacollect.auto_sample_period(
-                "mujoco", params, noisy, spec.seed, spec.data.pulse_duration
+                "mujoco", params, noisy, spec.seed, spec.data.pulse_duration, sensed
             )
             hold = int(round(period / params.control_dt))
             pulse = int(round(spec.data.pulse_duration / params.control_dt))

@@ -518,22 +518,15 @@ def _mujoco_collect(
 
 
 # -- DeePC's data for a run -------------------------------------------------------
-def data_params(spec: RunSpec) -> tuple[Params, bool, bool]:
-    """(parameters, noisy, sensed) of the plant DeePC's data come from: the
-    plant DeePC controls, in the scenario's environment and through its
-    sensors (``own``), or the nominal plant without noise (``nominal``)."""
-    scenario = make_scenario(spec.scenario, spec.params)
+def data_params(spec: RunSpec) -> tuple[Params, bool, bool, float | None]:
+    """(parameters, noisy, sensed, actuator limit [N·m]) of the plant DeePC's
+    data come from: the plant DeePC controls, in the scenario's environment,
+    through its sensors and actuator (``own``), or the nominal plant without
+    noise or limit (``nominal``)."""
+    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
     if spec.data.source == "own":
-        return scenario.plant_params, scenario.noisy, scenario.sensed
-    return scenario.assumed_params, False, False
-
-
-def data_torque_limit(spec: RunSpec) -> float | None:
-    """The actuator limit [N·m] DeePC's data are taken through: the run's
-    (``own``: the plant DeePC controls) or none (``nominal``)."""
-    if spec.data.source != "own":
-        return None
-    return make_scenario(spec.scenario, spec.params, spec.torque_limit).torque_limit
+        return scenario.plant_params, scenario.noisy, scenario.sensed, scenario.torque_limit
+    return scenario.assumed_params, False, False, None
 
 
 def deepc_data(spec: RunSpec) -> Dataset:
@@ -541,14 +534,13 @@ def deepc_data(spec: RunSpec) -> Dataset:
     ``spec.config.sample_period`` [s] (``auto``: :func:`auto_sample_period`);
     collected once per process for the same plant, parameters, noise,
     actuator limit, seed and data spec (:data:`CACHE`)."""
-    params, noisy, sensed = data_params(spec)
+    params, noisy, sensed, limit = data_params(spec)
     period = spec.config.sample_period
     if period == "auto":
         period = auto_sample_period(
             spec.plant, params, noisy, spec.seed, spec.data.pulse_duration, sensed
         )
     hold = hold_steps(period, params.control_dt)
-    limit = data_torque_limit(spec)
     key = (spec.plant, params, noisy, sensed, limit, hold, spec.seed, spec.data.key)
     data = CACHE.get(key)
     if data is None:

@@ -46,7 +46,7 @@ import dataclasses
 
 import numpy as np
 
-from mjsat.errors import ParameterError, choice_error
+from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.plants.base import check_torque_limit
 from mjsat.spec import SCENARIOS
@@ -106,9 +106,7 @@ class Scenario:
 
 def check_scenario(name: str) -> str:
     """``name`` if it is a scenario, else a ParameterError listing them."""
-    if name not in SCENARIOS:
-        raise choice_error("scenario", name, SCENARIOS)
-    return name
+    return check_choice("scenario", name, SCENARIOS)
 
 
 def make_scenario(

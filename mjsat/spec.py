@@ -212,10 +212,9 @@ class DeePCConfig(_Config):
             set_(self, name, _integer("DeePC ", name, getattr(self, name), 1))
         for name in ("q", "r", "lambda_g", "lambda_y"):
             set_(self, name, _number("DeePC weight ", name, getattr(self, name), nonnegative=True))
-        if isinstance(self.rank, str) and self.rank not in RANK_CHOICES:
-            raise choice_error("DeePC rank", self.rank, RANK_CHOICES + ("an integer r",))
         if isinstance(self.rank, str):
-            pass
+            if self.rank not in RANK_CHOICES:
+                raise choice_error("DeePC rank", self.rank, RANK_CHOICES + ("an integer r",))
         else:
             set_(self, "rank", _integer("DeePC ", "rank", self.rank, 1))
         if self.sample_period != "auto":
