@@ -20,9 +20,11 @@ from mjsat import __version__
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.spec import (
+    CONTROLLERS,
     DATA_SOURCES,
     DEFAULT_PRESET,
     PAPER_SCENARIOS,
+    PLANTS,
     PRESETS,
     SCENARIOS,
     RunSpec,
@@ -61,13 +63,18 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def one_of(names: Sequence[str]) -> str:
+    """``"a, b or c"``: a list of choices for a help text, from the list in the code."""
+    return " or ".join(filter(None, (", ".join(names[:-1]), names[-1])))
+
+
 def _add_preset(parser: argparse.ArgumentParser, default: str | None = DEFAULT_PRESET) -> None:
     parser.add_argument(
         "--preset",
         choices=PRESETS,
         default=default,
-        help="controller settings: as_written (the paper read literally) "
-        "or reproduce (documented departures, docs/REPRODUCTION.md); "
+        help=f"controller settings, {one_of(PRESETS)}: as_written is the paper read "
+        "literally, reproduce makes documented departures (docs/REPRODUCTION.md); "
         f"default {DEFAULT_PRESET}",
     )
 
@@ -83,9 +90,9 @@ def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
         help="a run spec file (mjsat run --json's 'spec'); flags given "
         "override its fields; repeatable, later files override earlier",
     )
-    p.add_argument("--plant", help="fe or mujoco (default fe)")
-    p.add_argument("--controller", help="none, pd, lyapunov or deepc (default none)")
-    p.add_argument("--scenario", help="nominal, uncertainty, noise or saturation (default nominal)")
+    p.add_argument("--plant", help=f"{one_of(PLANTS)} (default fe)")
+    p.add_argument("--controller", help=f"{one_of(CONTROLLERS)} (default none)")
+    p.add_argument("--scenario", help=f"{one_of(SCENARIOS)} (default nominal)")
     p.add_argument("--reference", type=_finite, help="tip-angle reference [rad] (default 0.1)")
     p.add_argument("--duration", type=_finite, help="run length [s] (default 150)")
     p.add_argument(
@@ -115,7 +122,11 @@ def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
 def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
     """``mjsat table``: the plants and scenarios of Table I."""
     p = sub.add_parser("table", parents=[common], help="the paper's Table I on each plant")
-    p.add_argument("--plants", default="fe,mujoco", help="comma-separated plants")
+    p.add_argument(
+        "--plants",
+        default=",".join(PLANTS),
+        help=f"comma-separated plants of {','.join(PLANTS)} (default {','.join(PLANTS)})",
+    )
     p.add_argument(
         "--scenarios",
         default=",".join(PAPER_SCENARIOS),
@@ -185,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("modes", parents=[common], help="natural frequencies")
-    p.add_argument("--plant", choices=("analytic", "fe", "mujoco"), default="analytic")
+    p.add_argument("--plant", choices=("analytic", *PLANTS), default="analytic")
     p.add_argument(
         "--count", type=_positive_int, default=4, help="number of flexible modes (default 4)"
     )
@@ -214,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
         parents=[common],
         help="the plant's discrete linear model (A, B, C, D) at control_dt",
     )
-    p.add_argument("--plant", default="fe", help="fe or mujoco")
+    p.add_argument("--plant", default="fe", help=f"{one_of(PLANTS)} (default fe)")
 
     _add_sweep_parser(sub, common)
     return parser

@@ -1,5 +1,6 @@
-"""The paper's three scenarios (Sec. IV-C): nominal, uncertainty, noise; and
-``saturation``, ours.
+"""The scenarios (:data:`mjsat.spec.SCENARIOS`): the paper's three (Sec. IV-C),
+``nominal``, ``uncertainty`` and ``noise``; and two of ours, ``saturation`` and
+``sensor_noise``.
 
 - ``nominal``: the plant has the nominal parameters; the model-based
   controller (Lyapunov) assumes them too.

@@ -327,8 +327,8 @@ class RunSpec(_Config):
             ``controller``).
         data: DeePC's data (ignored by the other controllers, but part of
             the key only for DeePC).
-        scenario: ``nominal``, ``uncertainty``, ``noise`` or ``saturation``
-            (mjsat.scenarios).
+        scenario: ``nominal``, ``uncertainty``, ``noise``, ``saturation`` or
+            ``sensor_noise`` (:data:`SCENARIOS`; mjsat.scenarios).
         params: The nominal parameters; the plant's follow from the
             scenario.
         reference: Tip-angle reference [rad].

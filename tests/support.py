@@ -1,4 +1,12 @@
-"""Constants shared by the test modules."""
+"""Constants and comparisons shared by the test modules.
+
+The tolerance policy (tests/README.md) is written here once: every numeric comparison in
+the suite is one of four kinds, and each kind has its tolerance below, with its reason.
+"""
+
+from __future__ import annotations
+
+import numpy as np
 
 from mjsat.params import Params
 
@@ -7,3 +15,48 @@ OTHER_PARAMS = [
     Params(EI=60.0, J=150.0, rho=8.0, L=3.0),
     Params(EI=500.0, J=2000.0, rho=35.0, L=7.5),
 ]
+
+#: Kind 2, two code paths of the same mathematics (a fast path and the stepped loop, a
+#: batched product and one-at-a-time steps, a vector env and sync envs), as a fraction of
+#: the signal's range.  They sum the same terms in another order, so they differ by
+#: rounding: about n·ε ≈ 1e-13 of the range for mjsat's sizes (123 states, 3000 steps).
+#: Measured: at most 2.6e-13 of the range under the SkylakeX, Haswell and Sandybridge
+#: OpenBLAS kernels.  A real mistake (a term dropped, an index or a step out of place)
+#: moves a signal by 1e-4 of its range or more.  1e-9 is 4000× above the rounding and
+#: 1e5× below a mistake.
+PATHS = 1e-9
+
+#: Kind 3, a pinned closed-loop output (tests/data/*.json), relative to the pinned value.
+#: Such outputs go through BLAS and MuJoCo, and another OpenBLAS kernel or a MuJoCo release
+#: moves their last bits; through 3000 steps of feedback, and a DeePC data matrix whose SVD
+#: is cut at a numerical rank, the move grows.  Measured against tests/data/pinned_cli.json
+#: (``python -m tests.test_pinned --drift``): mujoco 4.0.1 -> 4.1.0 moves nothing (bit for
+#: bit); the Haswell and Sandybridge kernels against this machine's SkylakeX move a DeePC
+#: run's final error by 3.5e-10 and the Lyapunov and free runs by <= 7e-12; an AMD EPYC
+#: moved a flexcomp convergence figure by 2e-9.  1e-7 is 50× the largest of these, and a
+#: change that is meant to move a number moves it by 1e-6 or more.
+PIN_RTOL = 1e-7
+
+#: Kind 3, the absolute floor of a pinned value at or near zero, in the value's own unit:
+#: a relative frequency error of 6e-8 (the FE mode 1 against the analytic one) moves by
+#: 1e-10 under another kernel; 1e-9 is 10× that and 60× below the value itself.
+PIN_ATOL = 1e-9
+
+
+def scale_of(expected) -> float:
+    """The range (max − min) of ``expected``; its largest magnitude where it is constant,
+    1 where it is all zeros: what a kind-2 tolerance is a fraction of."""
+    e = np.asarray(expected, dtype=float)
+    if e.size == 0:
+        return 1.0
+    span = float(np.ptp(e))
+    return span or float(np.max(np.abs(e))) or 1.0
+
+
+def assert_same_path(actual, expected, tol: float = PATHS, err_msg: str = "") -> None:
+    """Kind 2: ``actual`` equals ``expected`` to ``tol`` of ``expected``'s range, element
+    by element (not relative to each element: a signal that crosses zero has elements whose
+    own rounding is relative to the signal's size, not to theirs)."""
+    a, e = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
+    assert a.shape == e.shape, f"{err_msg}: shape {a.shape} != {e.shape}"
+    np.testing.assert_allclose(a, e, rtol=0, atol=tol * scale_of(e), err_msg=err_msg)

@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 
 from mjsat import batch, experiment, metrics, mjcf
+from mjsat.control.lyapunov import Lyapunov
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS
 from mjsat.plants.fe import FEPlant
 from mjsat.plants.mujoco import MujocoPlant
+from tests.support import PATHS, assert_same_path
 
 FIELDS = [f for f in MEASUREMENT_FIELDS if f != "time"]
 
@@ -26,19 +28,14 @@ def _loop(params: Params, duration: float, disturbances=None, **reset):
 
 
 def _assert_same(bt: batch.BatchTrajectory, i: int, traj) -> None:
-    """Equal to rounding: a matrix-matrix product sums in another order than
-    the loop's matrix-vector product.  The root curvature rate is 6/ℓ² = 96
-    m⁻² times nodal velocities, so its rounding is ~100× larger (seen:
-    3e-12 after 3000 steps; the other fields stay below 3e-13)."""
-    np.testing.assert_allclose(bt.time, traj.time, rtol=0, atol=1e-12)
+    """Kind 2 of the tolerance policy (tests/support.py): a matrix-matrix product sums in
+    another order than the loop's matrix-vector product.  The root curvature rate is 6/ℓ²
+    = 96 m⁻² times nodal velocities, so its rounding is the largest (seen: 3e-12 of its
+    range after 3000 steps; the other fields stay below 3e-13)."""
+    assert_same_path(bt.time, traj.time, err_msg="time")
     for name in FIELDS + ["torque"]:
-        ref = getattr(traj, name)
-        scale = max(1.0, float(np.max(np.abs(ref))))
-        atol = (1e-11 if name == "root_curvature_rate" else 1e-12) * scale
-        np.testing.assert_allclose(
-            getattr(bt, name)[i], ref, rtol=0, atol=atol, err_msg=f"episode {i}, {name}"
-        )
-    assert bt.cost()[i] == pytest.approx(metrics.cost(traj), rel=1e-12)
+        assert_same_path(getattr(bt, name)[i], getattr(traj, name), err_msg=f"episode {i}, {name}")
+    assert bt.cost()[i] == pytest.approx(metrics.cost(traj), rel=PATHS)
 
 
 def test_fe_batch_noise_seeds_equal_the_loop():
@@ -54,6 +51,36 @@ def test_fe_batch_noise_seeds_equal_the_loop():
     bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
     for i in range(B):
         _assert_same(bt, i, _loop(p, duration, noise[i], tip_deflection=tips[i], hub_angle=0.01))
+
+
+@pytest.mark.parametrize(
+    ("make", "duration"),
+    [
+        # The law as printed, with the sensed root curvature, chatters between the torque
+        # limits (docs/REPRODUCTION.md) and so amplifies rounding: the batch and the loop
+        # differ by 3e-15 of the tip angle's range after 5 s, 1e-13 after 10 s and 2e-12
+        # after 20 s (measured); 10 s keeps it 1e4 below the kind-2 tolerance.
+        (lambda: Lyapunov(curvature="sensor", torque_limit=0.5), 10.0),
+        (lambda: Lyapunov(curvature="none", torque_limit=0.5), 20.0),
+        (lambda: PD(torque_limit=0.5), 20.0),
+    ],
+    ids=["lyapunov-sensor", "lyapunov-limited", "pd-limited"],
+)
+def test_fe_batch_runs_arithmetic_controllers_unchanged(make, duration):
+    """The module's claim: a controller built from arithmetic (PD, the Lyapunov law with
+    sensed curvature, either with its torque clip) takes (B,) measurements as they are."""
+    p, B = Params(), 3
+    K = experiment.steps_for(duration, p.control_dt)
+    noise = np.random.default_rng(3).normal(scale=[0.5, 0.05], size=(B, K, 2))
+    fb = batch.FEBatch(p, B)
+    fb.reset()
+    bt = batch.simulate_fe(fb, make(), duration, reference=0.1, disturbances=noise)
+    for i in range(B):
+        plant = FEPlant(p)
+        plant.reset()
+        traj = experiment.simulate(plant, make(), duration, reference=0.1, disturbances=noise[i])
+        _assert_same(bt, i, traj)
+    assert np.max(np.abs(bt.torque[1] - bt.torque[0])) > 1e-3  # the noise made them differ
 
 
 def test_fe_batch_parameter_perturbations_equal_the_loop():

@@ -8,6 +8,7 @@ from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
 from mjsat.scenarios import process_noise
 from mjsat.spec import DataSpec
+from tests.support import assert_same_path
 
 
 def test_same_seed_same_data_bit_for_bit():
@@ -93,7 +94,7 @@ def test_fast_fe_collection_equals_the_step_by_step_one(noisy, limit):
     step = collect(FEPlant(Params(), limit), spec, hold, seed=4, disturbances=dist, method="step")
     fast = collect(FEPlant(Params(), limit), spec, hold, seed=4, disturbances=dist)
     for a, b in ((fast.u, step.u), (fast.y, step.y)):
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.abs(b).max())
+        assert_same_path(a, b)  # kind 2 (tests/support.py): the same sums, reordered
     if limit:
         assert np.abs(fast.u).max() == limit == np.abs(step.u).max()
     assert fast.settings == step.settings
@@ -123,7 +124,7 @@ def test_fast_pulse_response_equals_the_step_by_step_one(plant, noisy):
     dist = process_noise(400, seed=1, stream=4) if noisy else None
     step = pulse_response(make_plant(plant), 400, 10.0, dist, method="step")
     fast = pulse_response(make_plant(plant), 400, 10.0, dist)
-    np.testing.assert_allclose(fast, step, rtol=0, atol=1e-11 * np.abs(step).max())
+    assert_same_path(fast, step)  # kind 2: FE's convolution against its loop
     if plant == "mujoco":  # the same physics steps (rollout or one call per period)
         np.testing.assert_array_equal(fast, step)
 

@@ -1,13 +1,19 @@
 """The command line's numbers, pinned: every field of every output equals the
-one recorded in tests/data/pinned_cli.json to 1e-9 relative.
+one recorded in tests/data/pinned_cli.json: a float to PIN_RTOL relative (with
+the floor PIN_ATOL for values at zero), anything else (a settling time on the
+0.05 s grid that is null, a count, a name, a key) exactly.
 
-The file was written before the orchestration layer was redesigned and last
-regenerated when DeePC's default solver became the exact KKT map ('auto',
-numbers moved by <= 2.8e-9 relative); a refactoring that changes any number
-fails here.  Regenerate it only for a
-change that is meant to move numbers, and say so in the change:
+Kind 3 of the tolerance policy (tests/support.py, tests/README.md): these are
+closed-loop outputs through BLAS and MuJoCo, and another BLAS kernel or a
+MuJoCo release moves their last bits; ``python -m tests.test_pinned --drift``
+prints how far each case is from its pins.  The file was written before the
+orchestration layer was redesigned and last regenerated when DeePC's default
+solver became the exact KKT map ('auto', numbers moved by <= 2.8e-9
+relative); a refactoring that changes any number by more than rounding fails
+here.  Regenerate it only for a change that is meant to move numbers, and say
+so in the change:
 
-    python tests/test_pinned.py
+    python -m tests.test_pinned            (from the checkout's root)
 """
 
 from __future__ import annotations
@@ -20,6 +26,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tests.support import PIN_ATOL, PIN_RTOL
 
 DATA = Path(__file__).parent / "data" / "pinned_cli.json"
 
@@ -127,7 +135,7 @@ def run_case(args: list[str], tmp: str) -> dict:
 
 
 def assert_same(actual, expected, path: str = "") -> None:
-    """``actual`` equals ``expected`` field by field (floats to 1e-9 relative)."""
+    """``actual`` equals ``expected`` field by field (floats to PIN_RTOL relative)."""
     if isinstance(expected, dict):
         assert isinstance(actual, dict), path
         missing = set(expected) - set(actual)
@@ -140,7 +148,7 @@ def assert_same(actual, expected, path: str = "") -> None:
             assert_same(a, e, f"{path}[{i}]")
     elif isinstance(expected, float) and not isinstance(actual, bool):
         assert isinstance(actual, (int, float)), f"{path}: {actual!r}"
-        assert math.isclose(actual, expected, rel_tol=1e-9, abs_tol=1e-12), (
+        assert math.isclose(actual, expected, rel_tol=PIN_RTOL, abs_tol=PIN_ATOL), (
             f"{path}: {actual!r} != {expected!r}"
         )
     else:
@@ -161,6 +169,41 @@ def test_output_is_pinned(name, pinned, tmp_path_factory):
     assert_same(run_case(CASES[name], tmp), pinned[name], name)
 
 
+def leaves(value, path: str = ""):
+    """Every (path, float) leaf of a pinned output."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield from leaves(item, f"{path}.{key}")
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            yield from leaves(item, f"{path}[{i}]")
+    elif isinstance(value, float):
+        yield path, value
+
+
+def _drift() -> None:  # pragma: no cover
+    """Print, per case, the largest relative move of a float from its pin and the
+    largest share of the tolerance any float uses: what another BLAS kernel or a
+    MuJoCo release moves."""
+    import tempfile
+
+    pinned = json.loads(DATA.read_text())
+    worst = (0.0, "", 0.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, args in CASES.items():
+            got = dict(leaves(run_case(args, tmp), name))
+            moves = [
+                (abs(got[p] - v) / abs(v), p, abs(got[p] - v) / (PIN_RTOL * abs(v) + PIN_ATOL))
+                for p, v in leaves(pinned[name], name)
+                if v and p in got
+            ]
+            case = max(moves, default=(0.0, name, 0.0))
+            share = max((m[2] for m in moves), default=0.0)
+            worst = max(worst, (case[0], case[1], share))
+            print(f"{name:<28} {case[0]:.2e} at {case[1]}; {share:.1e} of the tolerance")
+    print(f"largest relative move {worst[0]:.2e} at {worst[1]}")
+
+
 def _regenerate() -> None:  # pragma: no cover
     import tempfile
 
@@ -171,4 +214,4 @@ def _regenerate() -> None:  # pragma: no cover
 
 
 if __name__ == "__main__":  # pragma: no cover
-    _regenerate()
+    _drift() if sys.argv[1:] == ["--drift"] else _regenerate()

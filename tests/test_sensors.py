@@ -14,6 +14,7 @@ from mjsat.plants.fe import FEPlant
 from mjsat.scenarios import SENSED, SENSOR_NOISE, make_scenario, sensor_noise
 from mjsat.sensors import NoisySensors, sensed
 from mjsat.spec import DataSpec, make_spec
+from tests.support import assert_same_path
 
 
 def test_noise_model_is_seeded_and_of_the_documented_size():
@@ -119,8 +120,10 @@ def test_collection_through_noisy_sensors_equals_the_sensed_loop(method):
         FEPlant(Params()), spec, hold=hold, seed=seed, sensor=errors, method=method
     )
     u, y = _sensed_collection(spec, hold, seed, errors)
-    np.testing.assert_allclose(data.u, u, rtol=1e-10, atol=1e-13)
-    np.testing.assert_allclose(data.y, y, rtol=1e-10, atol=1e-13)
+    # Kind 2 (tests/support.py): the fast path's products sum in another order; under the
+    # Haswell kernel one of these 300 samples differs by 2.6e-13 of the signal's range.
+    assert_same_path(data.u, u, err_msg="u")
+    assert_same_path(data.y, y, err_msg="y")
     clean = datacollect.collect(FEPlant(Params()), spec, hold=hold, seed=seed)
     assert np.abs(data.y - clean.y).max() > 1e-4 and data.settings["sensed"]
 

@@ -41,6 +41,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from mjsat.control.base import Controller
 from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.params import Params
@@ -165,6 +167,8 @@ class Lyapunov(Controller):
             yxx0,
             yxxt0,
         )
+        if not isinstance(tau, float):  # a batch (mjsat.batch): one torque per episode
+            return self._batch(measurement, np.asarray(tau, dtype=float))
         if not math.isfinite(tau):
             raise SimulationError(
                 f"Lyapunov torque is not finite at t={measurement.time:.3f} s: "
@@ -176,6 +180,20 @@ class Lyapunov(Controller):
         self._previous = measurement
         self._previous_torque = tau
         return float(tau)
+
+    def _batch(self, measurement: Measurement, tau: np.ndarray) -> np.ndarray:
+        """The law's (B,) torques [N·m] for a batch of episodes, clipped to the limit."""
+        if not np.isfinite(tau).all():
+            bad = int(np.flatnonzero(~np.isfinite(tau))[0])
+            raise SimulationError(
+                f"Lyapunov torque of episode {bad} is not finite at "
+                f"t={float(measurement.time):.3f} s: the closed loop diverged"
+            )
+        if self.torque_limit is not None:
+            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        self._previous = measurement
+        self._previous_torque = tau  # type: ignore[assignment]
+        return tau
 
     def settings(self) -> dict:
         out = {

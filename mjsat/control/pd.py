@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from mjsat.control.base import Controller
 from mjsat.errors import ParameterError, check_choice
 from mjsat.plants.base import Measurement, check_torque_limit
@@ -54,7 +56,11 @@ class PD(Controller):
         angle = measurement.hub_angle if self.output == "hub" else measurement.tip_angle
         tau = -self.kp * (angle - reference) - self.kd * measurement.hub_rate
         limit = self.torque_limit
-        return tau if limit is None else min(max(tau, -limit), limit)
+        if limit is None:
+            return tau
+        if not isinstance(tau, float):  # a batch (mjsat.batch): one torque per episode
+            return np.clip(tau, -limit, limit)
+        return min(max(tau, -limit), limit)
 
     def settings(self) -> dict:
         out = {"controller": self.name, "kp": self.kp, "kd": self.kd, "output": self.output}
