@@ -15,6 +15,7 @@ from mjsat.params import Params
 from mjsat.plants import mujoco as mujoco_plant
 from mjsat.plants.fe import FEModel, FEPlant, generalized_alpha
 from mjsat.plants.mujoco import MujocoPlant
+from tests.support import assert_same_path
 
 
 def plant_outputs(plant, torques):
@@ -152,9 +153,9 @@ def test_mujoco_frequencies(kind):
     omega = mujoco_plant.frequencies(p, 5)
     expected = np.arccos(1.0 - (omega * h) ** 2 / 2.0) / h
     np.testing.assert_allclose(model.frequencies(5), expected, rtol=1e-7)
-    assert np.allclose(
-        model.substep_A @ np.linalg.matrix_power(model.substep_A, 9), model.A, rtol=0, atol=1e-12
-    )
+    # Kind 2 (tests/support.py): the same ten products in another order (1.5e-12 apart under
+    # the Sandybridge kernel, 2.4e-15 of A's range of 650).
+    assert_same_path(model.substep_A @ np.linalg.matrix_power(model.substep_A, 9), model.A)
     if kind == "links":
         np.testing.assert_allclose(model.frequencies(3), modal.frequencies(p, 3), rtol=0.005)
 
