@@ -2,26 +2,44 @@
 the one-at-a-time loop, and open-loop MuJoCo episodes through
 ``mujoco.rollout`` against plant and bare ``mj_step`` loops.
 
-Keys: ``fe_batch`` {``noise_seeds``, ``perturbed_params``} and
-``mujoco_rollout``.
+Keys: ``fe_batch`` {``noise_seeds`` (rows: ``episodes``,
+``batch_episodes_per_s``, ``loop_episodes_per_s``, ``speedup``),
+``perturbed_params`` (``batch_episodes_per_s``, ``speedup_vs_loop``)} and
+``mujoco_rollout`` (``rollout_1_thread_episodes_per_s``,
+``rollout_2_thread_episodes_per_s``, ``plant_loop_episodes_per_s``,
+``mj_step_loop_episodes_per_s``).
 """
 
 from __future__ import annotations
 
 import time
 
+import harness
 import mujoco
 import numpy as np
 
-from mjsat import batch, experiment
+from mjsat import batch, experiment, mjcf
 from mjsat.control.pd import PD
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
 from mjsat.plants.fe import FEPlant
 from mjsat.plants.mujoco import MujocoPlant
 
+KEYS = (
+    "fe_batch.noise_seeds.*.episodes",
+    "fe_batch.noise_seeds.*.batch_episodes_per_s",
+    "fe_batch.noise_seeds.*.loop_episodes_per_s",
+    "fe_batch.noise_seeds.*.speedup",
+    "fe_batch.perturbed_params.batch_episodes_per_s",
+    "fe_batch.perturbed_params.speedup_vs_loop",
+    "mujoco_rollout.rollout_1_thread_episodes_per_s",
+    "mujoco_rollout.rollout_2_thread_episodes_per_s",
+    "mujoco_rollout.plant_loop_episodes_per_s",
+    "mujoco_rollout.mj_step_loop_episodes_per_s",
+)
 
-def fe_batch(sizes, quick: bool) -> dict:
+
+def fe_batch(sizes, size: str) -> dict:
     """Episodes/s of B noisy closed-loop 150 s PD episodes: FEBatch vs the
     one-at-a-time loop (FEPlant.step + the PD law + a Disturbance)."""
     p, duration, ref = Params(), 150.0, 0.1
@@ -37,7 +55,7 @@ def fe_batch(sizes, quick: bool) -> dict:
         bt = batch.simulate_fe(fb, pd, duration, reference=ref, disturbances=noise)
         tb = time.perf_counter() - t0
         if loop_rate is None:  # the per-episode loop cost does not depend on B
-            n_loop = 3 if quick else 10
+            n_loop = harness.pick(size, 1, 3, 10)
             plant = FEPlant(p)
             t0 = time.perf_counter()
             for i in range(n_loop):
@@ -55,7 +73,7 @@ def fe_batch(sizes, quick: bool) -> dict:
             }
         )
     # Parameter perturbations: a stacked Φ, one batched matmul per period.
-    B = sizes[-1] if quick else min(sizes[-1], 200)
+    B = sizes[-1] if size != "full" else min(sizes[-1], 200)
     rng = np.random.default_rng(1)
     plist = [p.replace(J=p.J * f1, rho=p.rho * f2) for f1, f2 in rng.uniform(0.8, 1.2, size=(B, 2))]
     t0 = time.perf_counter()
@@ -73,13 +91,13 @@ def fe_batch(sizes, quick: bool) -> dict:
     return {"noise_seeds": rows, "perturbed_params": perturbed}
 
 
-def mujoco_rollout(B: int, quick: bool) -> dict:
+def mujoco_rollout(B: int, size: str) -> dict:
     """Episodes/s of B open-loop 150 s episodes (random torques held per
     control period): mujoco.rollout vs MujocoPlant.step one at a time vs a
     bare mj_step loop."""
     p = Params()
     K = experiment.steps_for(150.0, p.control_dt)
-    nstep = int(round(p.control_dt / p.mujoco_timestep))
+    nstep = mjcf.substeps(p)  # physics steps per control period, "auto" resolved
     torques = np.random.default_rng(0).normal(scale=2.0, size=(B, K))
     models, X0 = batch.mujoco_initial_states(p, B)
     out = {"episodes": B, "physics_steps_per_episode": K * nstep}
@@ -88,7 +106,7 @@ def mujoco_rollout(B: int, quick: bool) -> dict:
         batch.rollout_mujoco(models[0], X0, torques, nstep, threads=threads)
         out[f"rollout_{threads}_thread_episodes_per_s"] = round(B / (time.perf_counter() - t0), 2)
     plant = MujocoPlant(p)
-    n_loop = 1 if quick else 3
+    n_loop = 1 if size != "full" else 3
     t0 = time.perf_counter()
     for i in range(n_loop):
         plant.reset()
@@ -106,10 +124,11 @@ def mujoco_rollout(B: int, quick: bool) -> dict:
     return out
 
 
-def run(quick: bool) -> dict:
+def run(size: str) -> dict:
+    """The module's keys (module docstring) at run size ``size``."""
     return {
-        "fe_batch": fe_batch((1, 10, 100) if quick else (1, 10, 100, 1000), quick),
-        "mujoco_rollout": mujoco_rollout(4 if quick else 16, quick),
+        "fe_batch": fe_batch(harness.pick(size, (1, 4), (1, 10, 100), (1, 10, 100, 1000)), size),
+        "mujoco_rollout": mujoco_rollout(harness.pick(size, 2, 4, 16), size),
     }
 
 

@@ -15,13 +15,22 @@ Keys ``deepc_solve_us`` (medians [µs]): ``auto`` (the default solver; no
 bounds, so every step is the exact KKT map), ``reduced`` (``solver="osqp"``
 on the SVD-reduced g ∈ R⁸⁰), ``full`` (OSQP on the unreduced g ∈ R³⁹⁶¹, the
 first few samples), ``cvxpy`` (benchmarks/cvxpy_deepc.py on the reduced
-blocks), ``reduced_linear`` (``solver="linear"``), ``auto_active`` (the
-saturation scenario's run, ±0.5 N·m: the steps whose exact plan breaks the
-bounds, solved by OSQP on the condensed QP), ``auto_saturation`` (all of that
-run's steps) and ``osqp_active`` (``solver="osqp"`` with the same bounds on
-the same active steps).  ``deepc_detail`` says how many solves, the setups,
-and how far each formulation's first input is from ``auto``'s (and, on the
-active steps, from a tightly solved reference); ``deepc_scaling`` varies T.
+blocks; ``null`` without the ``bench`` extra), ``reduced_linear``
+(``solver="linear"``), ``auto_active`` (the saturation scenario's run,
+±0.5 N·m: the steps whose exact plan breaks the bounds, solved by OSQP on
+the condensed QP), ``auto_saturation`` (all of that run's steps) and
+``osqp_active`` (``solver="osqp"`` with the same bounds on the same active
+steps).  ``deepc_detail`` says how many solves (``solves``),
+the setups (``setup_s``), how far each formulation's first input is from
+``auto``'s (``first_input_max_diff_vs_auto``) and, for the ``saturation``
+run, how many steps were active and how far their plans are from a tightly
+solved reference; ``deepc_scaling`` varies T
+(rows: ``T``, ``reduced_us``, ``auto_us``, ``full_us``, the last ``null``
+above the largest T whose full problem is solved).
+
+Run sizes: ``full`` and ``quick`` differ in the solves of the full problem
+and the largest T it is solved at; ``smoke`` takes T = 1000 samples (Hankel 80 × 961) and
+the first 20 samples of the nominal run, in seconds.
 """
 
 from __future__ import annotations
@@ -43,6 +52,36 @@ CVXPY_AGREEMENT = 1e-5
 REPLAY_AGREEMENT = 1e-9
 #: OSQP settings of the reference for the active-bound steps.
 TIGHT = {"eps_abs": 1e-11, "eps_rel": 1e-11, "polishing": True, "max_iter": 400000}
+#: Data length T of the smoke run (the full problem's setup at T = 4000 takes
+#: seconds to minutes: a dense KKT factorization).
+SMOKE_SAMPLES = 1000
+
+KEYS = (
+    "deepc_solve_us.auto",
+    "deepc_solve_us.reduced",
+    "deepc_solve_us.full",
+    "deepc_solve_us.cvxpy",
+    "deepc_solve_us.reduced_linear",
+    "deepc_solve_us.auto_active",
+    "deepc_solve_us.auto_saturation",
+    "deepc_solve_us.osqp_active",
+    "deepc_detail.solves",
+    "deepc_detail.setup_s",
+    "deepc_detail.first_input_max_diff_vs_auto",
+    "deepc_detail.saturation",
+    "deepc_scaling.*.T",
+    "deepc_scaling.*.reduced_us",
+    "deepc_scaling.*.auto_us",
+    "deepc_scaling.*.full_us",
+)
+#: Keys that may be null: cvxpy's figure without the ``bench`` extra, the
+#: full problem above the T it is solved at, the nominal run's (absent)
+#: torque bounds in its config.
+OPTIONAL = {
+    "deepc_solve_us.cvxpy": "cvxpy",
+    "deepc_scaling.*.full_us": None,
+    "deepc_detail.config.torque_bounds": None,
+}
 
 
 def pasts(result: experiment.RunResult) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -97,12 +136,19 @@ def build(data, spec: RunSpec, **config) -> tuple[DeePCProblem, float]:
     return problem, time.perf_counter() - t0
 
 
-def nominal(quick: bool, full_solves: int) -> dict:
+def base_spec(size: str, **fields) -> RunSpec:
+    """The FE DeePC spec of run size ``size`` (smoke: SMOKE_SAMPLES)."""
+    if size == "smoke":
+        fields["data.samples"] = SMOKE_SAMPLES
+    return make_spec(plant="fe", controller="deepc", **fields)
+
+
+def nominal(size: str, full_solves: int) -> dict:
     """The nominal run's solves by every formulation (module docstring)."""
-    spec = make_spec(plant="fe", controller="deepc")
+    spec = base_spec(size)
     result = experiment.run(spec)
     data = datacollect.deepc_data(spec)
-    problems = pasts(result)
+    problems = pasts(result)[: 20 if size == "smoke" else None]
     runs, setup = {}, {}
     for name, config in (
         ("auto", {}),
@@ -113,7 +159,7 @@ def nominal(quick: bool, full_solves: int) -> dict:
         problem, setup[name] = build(data, spec, **config)
         runs[name] = solve_all(problem, problems, full_solves if name == "full" else None)
     hold = result.diagnostics["hold"]
-    applied = result.trajectory.torque[::hold]
+    applied = result.trajectory.torque[::hold][: len(problems)]
     replay = max(abs(float(p[0]) - a) for p, a in zip(runs["auto"]["plans"], applied, strict=True))
     if not replay < REPLAY_AGREEMENT:
         raise RuntimeError(f"the read-back pasts do not replay the run ({replay:g} N·m)")
@@ -153,10 +199,10 @@ def nominal(quick: bool, full_solves: int) -> dict:
     }
 
 
-def saturation() -> dict:
+def saturation(size: str) -> dict:
     """The saturation scenario's solves: the exact map where the bounds are
     inactive, the condensed QP where they are not (module docstring)."""
-    spec = make_spec(plant="fe", controller="deepc", scenario="saturation")
+    spec = base_spec(size, scenario="saturation")
     result = experiment.run(spec)
     data = datacollect.deepc_data(spec)
     problems = pasts(result)
@@ -204,13 +250,13 @@ def saturation() -> dict:
     }
 
 
-def scaling(grid, full_max: int, quick: bool) -> list[dict]:
+def scaling(grid, full_max: int, size: str) -> list[dict]:
     """Solve time against the data length T: the reduced problem by OSQP
     and the exact map on the first samples of a closed loop, the full
     problem on a few (skipped above ``full_max``: its OSQP setup factorizes
     a dense (T − 39)-square KKT matrix, O(T³))."""
     rows = []
-    samples = 30 if quick else 60
+    samples = harness.pick(size, 10, 30, 60)
     for T in grid:
         spec = make_spec(plant="fe", controller="deepc", **{"data.samples": T})
         data = datacollect.deepc_data(spec)
@@ -229,21 +275,30 @@ def scaling(grid, full_max: int, quick: bool) -> list[dict]:
         }
         if T <= full_max:
             full, row["full_setup_s"] = build(data, spec, solver="osqp", rank="none")
-            times = solve_all(full, problems, 2 if quick else 4)["times"]
+            times = solve_all(full, problems, 4 if size == "full" else 2)["times"]
             row["full_us"] = round(harness.median_us(times), 1)
             row["full_over_reduced"] = round(row["full_us"] / row["reduced_us"], 1)
         rows.append(row)
     return rows
 
 
-def run(quick: bool) -> dict:
-    free = nominal(quick, full_solves=3 if quick else 10)
-    bounded = saturation()
+#: T of the scaling rows (quick and full runs).
+GRID = (1000, 2000, 4000, 8000, 16000)
+
+
+def run(size: str) -> dict:
+    """The module's keys (module docstring) at run size ``size``."""
+    free = nominal(size, full_solves=harness.pick(size, 2, 3, 10))
+    bounded = saturation(size)
+    solve_us = {**free["solve_us"], **bounded["solve_us"]}
+    solve_us.setdefault("cvxpy", None)  # without the bench extra
     return {
-        "deepc_solve_us": {**free["solve_us"], **bounded["solve_us"]},
+        "deepc_solve_us": solve_us,
         "deepc_detail": {**free["detail"], "saturation": bounded["detail"]},
         "deepc_scaling": scaling(
-            (1000, 2000, 4000, 8000, 16000), full_max=2000 if quick else 8000, quick=quick
+            harness.pick(size, (1000, 2000), GRID, GRID),
+            full_max=harness.pick(size, 1000, 2000, 8000),
+            size=size,
         ),
     }
 

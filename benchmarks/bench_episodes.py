@@ -7,25 +7,36 @@ Keys:
   ``experiment.run`` of a 150 s nominal DeePC run (default preset) in this
   process with every cache emptied first (DeePC's data, the pulse
   response's sample period, the DeePC build), after one warm-up run (so
-  imports and first-call costs are not counted); ``*_cpu`` the same in CPU
-  time.  ``mujoco_floor``: that MuJoCo run's physics steps (pulse response,
-  data collection, closed loop: ``mujoco_physics_steps``) times the time of
-  one bare ``mj_step`` (``mj_step_us``, measured around the runs), i.e. what
-  the physics alone costs; ``mujoco_over_floor`` their ratio (``_cpu``: the
-  same in CPU time, steadier on a shared machine).
-- ``end_to_end_detail``: ``mjsat run --plant P --controller deepc --json``
-  in a subprocess (process start, imports and data collection included),
-  with the caller's BLAS threads and with one; ``import_s``; ``table``
-  (``mjsat table --json``, both plants) and ``table_floor``, the physics
-  steps of its MuJoCo cells (:func:`table_physics_steps`) times one bare
-  ``mj_step``.  ``table_s``: the table's time.
+  imports and first-call costs are not counted); ``fe_deepc_cpu`` and
+  ``mujoco_deepc_cpu`` the same in CPU time.  ``mujoco_floor``: that MuJoCo
+  run's physics steps (pulse response, data collection, closed loop:
+  ``mujoco_physics_steps``) times the time of one bare ``mj_step``
+  (``mj_step_us``, measured around the runs), i.e. what the physics alone
+  costs; ``mujoco_over_floor`` their ratio (``mujoco_floor_cpu`` and
+  ``mujoco_over_floor_cpu``: the same in CPU time, steadier on a shared
+  machine).
+- ``end_to_end_detail``: each a subprocess's median wall time ``s`` and CPU
+  time ``cpu_s``: ``fe_deepc`` and ``mujoco_deepc`` (``mjsat run --plant P
+  --controller deepc --json``, process start, imports and data collection
+  included, with the caller's BLAS threads), ``fe_deepc_one_blas_thread``
+  (with one), ``import_s`` (``import mjsat.cli``), ``table`` (``mjsat table
+  --json``, both plants); and ``table_floor``, the ``physics_steps`` of the
+  table's MuJoCo cells (:func:`table_physics_steps`) times one bare
+  ``mj_step`` (``s``, and ``cpu_s`` in CPU time).
+- ``table_s``: the table's wall time.
+
+Run sizes: ``smoke`` runs DeePC on T = 1000 samples (in process and through
+``mjsat run --spec``), one repeat each, and the table's ``nominal`` row
+only (4 cells), in seconds.
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import statistics
 import sys
+import tempfile
 import time
 
 import harness
@@ -34,7 +45,41 @@ import mujoco
 from mjsat import datacollect, experiment, table
 from mjsat.control.deepc import clear_build_cache
 from mjsat.plants.mujoco import MujocoPlant
-from mjsat.spec import make_spec
+from mjsat.spec import PAPER_SCENARIOS, RunSpec, make_spec
+
+KEYS = (
+    "episode_s.fe_deepc",
+    "episode_s.fe_deepc_cpu",
+    "episode_s.mujoco_deepc",
+    "episode_s.mujoco_deepc_cpu",
+    "episode_s.mujoco_floor",
+    "episode_s.mujoco_floor_cpu",
+    "episode_s.mujoco_over_floor",
+    "episode_s.mujoco_over_floor_cpu",
+    "episode_s.mujoco_physics_steps",
+    "episode_s.mj_step_us",
+    "end_to_end_detail.fe_deepc.s",
+    "end_to_end_detail.fe_deepc.cpu_s",
+    "end_to_end_detail.fe_deepc_one_blas_thread.s",
+    "end_to_end_detail.mujoco_deepc.s",
+    "end_to_end_detail.mujoco_deepc.cpu_s",
+    "end_to_end_detail.import_s.s",
+    "end_to_end_detail.table.s",
+    "end_to_end_detail.table.cpu_s",
+    "end_to_end_detail.table_floor.s",
+    "end_to_end_detail.table_floor.physics_steps",
+    "table_s",
+)
+#: Data length T of the smoke run's DeePC episodes.
+SMOKE_SAMPLES = 1000
+#: The table's scenarios in the smoke run (the full table: the paper's three).
+SMOKE_SCENARIOS = ("nominal",)
+
+
+def deepc_spec(plant: str, size: str) -> RunSpec:
+    """The 150 s nominal DeePC run on ``plant`` at run size ``size``."""
+    fields = {"data.samples": SMOKE_SAMPLES} if size == "smoke" else {}
+    return make_spec(plant=plant, controller="deepc", **fields)
 
 
 def cold_run(spec) -> experiment.RunResult:
@@ -54,12 +99,13 @@ def physics_steps(result: experiment.RunResult, nstep: int) -> int:
     return nstep * (pulse + data + spec.steps)
 
 
-def table_physics_steps() -> int:
-    """Physics steps of the MuJoCo half of ``mjsat table``: each closed
-    loop, and for each DeePC cell its pulse response and data collection
-    (the sample period from :func:`datacollect.auto_sample_period`)."""
+def table_physics_steps(scenarios=PAPER_SCENARIOS) -> int:
+    """Physics steps of the MuJoCo half of ``mjsat table`` (its rows
+    ``scenarios``): each closed loop, and for each DeePC cell its pulse
+    response and data collection (the sample period from
+    :func:`datacollect.auto_sample_period`)."""
     total = 0
-    for spec in table.table_specs(["mujoco"]):
+    for spec in table.table_specs(["mujoco"], scenarios=scenarios):
         nstep = MujocoPlant(spec.params).nstep
         total += nstep * spec.steps
         if spec.controller == "deepc":
@@ -87,18 +133,22 @@ def mj_step_us(steps: int = 20_000, repeats: int = 5) -> tuple[float, float]:
     return 1e6 * statistics.median(walls), 1e6 * statistics.median(cpus)
 
 
-def in_process(quick: bool) -> dict:
+def in_process(size: str) -> dict:
     """The in-process episodes and the MuJoCo floor (module docstring)."""
     out = {}
-    for plant, repeats in (("fe", 3 if quick else 7), ("mujoco", 1 if quick else 3)):
-        spec = make_spec(plant=plant, controller="deepc")
+    steps = harness.pick(size, (5000, 3), (20_000, 5), (20_000, 5))
+    for plant, repeats in (
+        ("fe", harness.pick(size, 1, 3, 7)),
+        ("mujoco", harness.pick(size, 1, 1, 3)),
+    ):
+        spec = deepc_spec(plant, size)
         result = cold_run(spec)  # warm-up
-        step_before = mj_step_us() if plant == "mujoco" else None
+        step_before = mj_step_us(*steps) if plant == "mujoco" else None
         t = harness.timed(functools.partial(cold_run, spec), repeats)
         out[f"{plant}_deepc"], out[f"{plant}_deepc_cpu"] = t["s"], t["cpu_s"]
         out[f"{plant}_deepc_runs"] = t["runs"]
         if plant == "mujoco":
-            step_after = mj_step_us()
+            step_after = mj_step_us(*steps)
             per_step = statistics.median([step_before[0], step_after[0]])
             per_step_cpu = statistics.median([step_before[1], step_after[1]])
             steps = physics_steps(result, MujocoPlant(spec.params).nstep)
@@ -114,30 +164,45 @@ def in_process(quick: bool) -> dict:
     return out
 
 
-def end_to_end(quick: bool) -> dict:
+def end_to_end(size: str, folder: str) -> dict:
+    """The command lines (module docstring); ``folder`` for the smoke run's
+    spec files."""
     run = [*harness.MJSAT, "run", "--controller", "deepc", "--duration", "150", "--json"]
+    if size == "smoke":
+        path = os.path.join(folder, "spec.json")
+        with open(path, "w") as f:
+            f.write(deepc_spec("fe", size).to_json())
+        run += ["--spec", path]
+    table_cmd = [*harness.MJSAT, "table", "--json"]
+    if size == "smoke":
+        table_cmd += ["--scenarios", ",".join(SMOKE_SCENARIOS)]
+    repeats = harness.pick(size, 1, 1, 3)
     return {
-        "fe_deepc": harness.wall(run + ["--plant", "fe"], 1 if quick else 3),
+        "fe_deepc": harness.wall(run + ["--plant", "fe"], repeats),
         "fe_deepc_one_blas_thread": harness.wall(
-            run + ["--plant", "fe"], 1 if quick else 3, harness.ONE_THREAD_ENV
+            run + ["--plant", "fe"], repeats, harness.ONE_THREAD_ENV
         ),
-        "mujoco_deepc": harness.wall(run + ["--plant", "mujoco"], 1 if quick else 2),
-        "import_s": harness.wall([sys.executable, "-c", "import mjsat.cli"], 3),
-        "table": harness.wall([*harness.MJSAT, "table", "--json"], 1),
+        "mujoco_deepc": harness.wall(run + ["--plant", "mujoco"], harness.pick(size, 1, 1, 2)),
+        "import_s": harness.wall(
+            [sys.executable, "-c", "import mjsat.cli"], harness.pick(size, 1, 3, 3)
+        ),
+        "table": harness.wall(table_cmd, 1),
     }
 
 
-def run(quick: bool) -> dict:
-    e2e = end_to_end(quick)
-    steps = table_physics_steps()
-    per_step, per_step_cpu = mj_step_us()
+def run(size: str) -> dict:
+    """The module's keys (module docstring) at run size ``size``."""
+    with tempfile.TemporaryDirectory() as folder:
+        e2e = end_to_end(size, folder)
+    steps = table_physics_steps(SMOKE_SCENARIOS if size == "smoke" else PAPER_SCENARIOS)
+    per_step, per_step_cpu = mj_step_us(*harness.pick(size, (5000, 3), (20_000, 5), (20_000, 5)))
     e2e["table_floor"] = {
         "physics_steps": steps,
         "mj_step_us": per_step,
         "s": steps * per_step * 1e-6,
         "cpu_s": steps * per_step_cpu * 1e-6,
     }
-    return {"episode_s": in_process(quick), "end_to_end_detail": e2e, "table_s": e2e["table"]["s"]}
+    return {"episode_s": in_process(size), "end_to_end_detail": e2e, "table_s": e2e["table"]["s"]}
 
 
 def report(r: dict) -> list[str]:

@@ -4,8 +4,9 @@ the model size.
 Keys: ``fe_step_us`` (median of one ``FEPlant.step``, measurement
 included; ``fe_step_cpu_us`` in CPU time), ``fe_step_us_default_blas`` (the
 same in a subprocess with the BLAS threads the caller's environment gives),
-``fe_scaling``, ``mujoco_steps_per_s`` (``mj_step`` rate of the 20-link
-model) and ``mujoco_scaling``.
+``fe_scaling`` (rows: ``elements``, ``step_us``), ``mujoco_steps_per_s``
+(``mj_step`` rate of the 20-link model) and ``mujoco_scaling`` (rows:
+``links``, ``timestep``, ``steps_per_s``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,18 @@ from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
 from mjsat.plants.mujoco import MujocoPlant
+
+KEYS = (
+    "fe_step_us",
+    "fe_step_cpu_us",
+    "fe_step_us_default_blas",
+    "fe_scaling.*.elements",
+    "fe_scaling.*.step_us",
+    "mujoco_steps_per_s",
+    "mujoco_scaling.*.links",
+    "mujoco_scaling.*.timestep",
+    "mujoco_scaling.*.steps_per_s",
+)
 
 
 def fe_step_us(
@@ -40,18 +53,18 @@ p = FEPlant(); p.reset(tip_deflection=0.1)
 out = []
 for _ in range(7):
     t0 = time.perf_counter()
-    for _ in range(2000):
+    for _ in range({count}):
         p.step(0.1)
-    out.append((time.perf_counter() - t0) / 2000)
+    out.append((time.perf_counter() - t0) / {count})
 print(1e6 * statistics.median(out))
 """
 
 
-def fe_step_us_default_blas() -> float | None:
+def fe_step_us_default_blas(count: int = 2000) -> float | None:
     """fe_step_us in a subprocess with the BLAS threading as the caller's
     environment leaves it (OpenBLAS default: one thread per core)."""
     proc = subprocess.run(
-        [sys.executable, "-c", _FE_STEP_SNIPPET],
+        [sys.executable, "-c", _FE_STEP_SNIPPET.format(count=count)],
         capture_output=True,
         text=True,
         env=harness.SUBPROCESS_ENV,
@@ -60,16 +73,16 @@ def fe_step_us_default_blas() -> float | None:
     return float(proc.stdout) if proc.returncode == 0 else None
 
 
-def fe_scaling(grid, quick: bool) -> list[dict]:
+def fe_scaling(grid, size: str) -> list[dict]:
     """FE step time against the number of elements."""
     rows = []
     for ne in grid:
-        count = 2000 if ne <= 40 else 300
+        count = harness.pick(size, 100, 2000, 2000) if ne <= 40 else 300
         rows.append(
             {
                 "elements": ne,
                 "state_size": 3 * (2 * ne + 1),
-                "step_us": round(fe_step_us(ne, count, 3 if quick else 5), 2),
+                "step_us": round(fe_step_us(ne, count, harness.pick(size, 1, 3, 5)), 2),
             }
         )
     return rows
@@ -98,13 +111,19 @@ def mujoco_rate(plant: MujocoPlant, steps: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def mujoco_scaling(grid, quick: bool) -> list[dict]:
+#: Links of the MuJoCo scaling rows (quick and full runs).
+GRID = (5, 10, 20, 40, 80)
+
+
+def mujoco_scaling(grid, size: str) -> list[dict]:
     """MuJoCo steps/s against the number of links (links model)."""
     rows = []
     for links in grid:
         plant = mujoco_plant(links)
         dt = plant.model.opt.timestep
-        rate = mujoco_rate(plant, 20_000 if quick else 100_000, 3 if quick else 5)
+        rate = mujoco_rate(
+            plant, harness.pick(size, 2000, 20_000, 100_000), harness.pick(size, 1, 3, 5)
+        )
         rows.append(
             {
                 "links": links,
@@ -117,14 +136,20 @@ def mujoco_scaling(grid, quick: bool) -> list[dict]:
     return rows
 
 
-def run(quick: bool) -> dict:
+def run(size: str) -> dict:
+    """The module's keys (module docstring) at run size ``size``."""
+    count, repeats = harness.pick(size, (200, 3), (2000, 7), (2000, 7))
     return {
-        "fe_step_us": fe_step_us(),
-        "fe_step_cpu_us": fe_step_us(clock=time.process_time),
-        "fe_step_us_default_blas": fe_step_us_default_blas(),
-        "fe_scaling": fe_scaling((5, 10, 20, 40, 80) if quick else (5, 10, 20, 40, 80, 160), quick),
-        "mujoco_steps_per_s": mujoco_rate(mujoco_plant(20), 50_000 if quick else 200_000, 5),
-        "mujoco_scaling": mujoco_scaling((5, 10, 20, 40, 80), quick),
+        "fe_step_us": fe_step_us(count=count, repeats=repeats),
+        "fe_step_cpu_us": fe_step_us(count=count, repeats=repeats, clock=time.process_time),
+        "fe_step_us_default_blas": fe_step_us_default_blas(count),
+        "fe_scaling": fe_scaling(
+            harness.pick(size, (5, 20), (5, 10, 20, 40, 80), (5, 10, 20, 40, 80, 160)), size
+        ),
+        "mujoco_steps_per_s": mujoco_rate(
+            mujoco_plant(20), harness.pick(size, 5000, 50_000, 200_000), 5
+        ),
+        "mujoco_scaling": mujoco_scaling(harness.pick(size, (5, 20), GRID, GRID), size),
     }
 
 

@@ -1,7 +1,7 @@
 """Speed of the batched FE vector environment against Gymnasium's SyncVectorEnv.
 
 Usage: ``python benchmarks/gym_vector.py [--task slew] [--num-envs 64]
-[--steps 400] [--repeats 5]``; prints one JSON object.  Both vector
+[--steps 400] [--repeats 5] [--smoke]``; prints one JSON object.  Both vector
 environments hold ``num_envs`` FE episodes of ``mjsat/FlexSat-<Task>-v0``:
 ``make_vec(..., vectorization_mode="vector_entry_point", backend="fe")``
 (:class:`mjsat.suite.gym_vector.FlexSatVectorEnv`, one matrix product per
@@ -14,26 +14,47 @@ timed in turn, ``repeats`` times each.  Reported: ``gym_vector_speedup`` =
 vector steps/s ÷ sync steps/s of the best repeat of each (other jobs on a
 shared machine only ever slow a repeat down), and the same ratio of the
 medians; target ≥ 10.  Set OPENBLAS_NUM_THREADS=1 on a shared machine (done
-here unless already set).
+here unless already set, benchmarks/harness.py).  Keys: ``benchmark``,
+``id``, ``num_envs``, ``steps``, ``repeats``, ``vector_steps_per_s``,
+``sync_steps_per_s``, ``gym_vector_speedup``, ``gym_vector_speedup_median``,
+``vector_steps_per_s_all``, ``sync_steps_per_s_all``, ``target``, ``pass``,
+``load_average``, ``smoke``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import statistics
 import sys
 import time
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import harness  # first: one BLAS thread, this checkout's mjsat
 
-import gymnasium  # after the BLAS setting
+# isort: split
+import gymnasium
 import numpy as np
 
 from mjsat.registration import GYM_IDS
 
 TARGET = 10.0
+KEYS = (
+    "benchmark",
+    "id",
+    "num_envs",
+    "steps",
+    "repeats",
+    "vector_steps_per_s",
+    "sync_steps_per_s",
+    "gym_vector_speedup",
+    "gym_vector_speedup_median",
+    "vector_steps_per_s_all",
+    "sync_steps_per_s_all",
+    "target",
+    "pass",
+    "load_average",
+    "smoke",
+)
 
 
 def steps_per_second(envs, actions: np.ndarray) -> float:
@@ -46,11 +67,11 @@ def steps_per_second(envs, actions: np.ndarray) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.SizedParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="slew", choices=sorted(GYM_IDS))
-    parser.add_argument("--num-envs", type=int, default=64)
-    parser.add_argument("--steps", type=int, default=400, help="step calls per repeat")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_size("--num-envs", 64, 4, "episodes in each vector environment")
+    parser.add_size("--steps", 400, 20, "step calls per repeat")
+    parser.add_size("--repeats", 5, 1, "timed runs of each vector environment")
     args = parser.parse_args(argv)
     env_id = GYM_IDS[args.task]
     envs = {
@@ -81,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         "target": TARGET,
         "pass": vector / sync >= TARGET,
         "load_average": os.getloadavg()[0],
+        "smoke": args.smoke,
     }
     json.dump(result, sys.stdout)
     sys.stdout.write("\n")

@@ -1,8 +1,16 @@
-"""What every benchmark module shares: timing helpers, machine information,
-the targets and their check, JSON output.
+"""What every benchmark shares: timing helpers, machine information, the
+targets and their check, run sizes, JSON output.
 
-A benchmark module exposes ``run(quick: bool) -> dict`` (its part of the
-result, keyed as in the JSON object) and uses mjsat's public API only.
+A benchmark module (``bench_*.py``, collected by ``run.py``) exposes
+``run(size: str) -> dict`` (its part of the result, keyed as in the JSON
+object; ``size`` one of :data:`SIZES`), ``report(result) -> list[str]`` and
+``KEYS``, the dotted paths of the keys it documents; it uses mjsat's public
+API only.  A standalone script (``python benchmarks/NAME.py``) prints one
+JSON object, takes ``--smoke`` (:class:`SizedParser`) and declares its
+``KEYS`` the same way.  ``benchmarks/smoke.py`` checks both against
+``KEYS`` (a ``*`` in a path stands for every item of a list or dict) and
+``OPTIONAL`` (the paths that may be ``null``, each with the module whose
+absence allows it, or ``None``: always allowed).
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ SUBPROCESS_ENV = dict(os.environ)
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
+import argparse
 import dataclasses
 import datetime
 import json
@@ -39,6 +48,47 @@ if ROOT not in sys.path:
 #: The ``mjsat`` command line of this checkout.
 MJSAT = [sys.executable, "-m", "mjsat"]
 ONE_THREAD_ENV = {**SUBPROCESS_ENV, "OPENBLAS_NUM_THREADS": "1"}
+
+
+# -------------------------------------------------------------- sizes
+#: Run sizes: ``smoke`` (tiny, seconds: that the benchmark runs and gives
+#: every key; its figures mean little), ``quick`` and ``full``.
+SIZES = ("smoke", "quick", "full")
+
+
+def pick(size: str, smoke: Any, quick: Any, full: Any) -> Any:
+    """The value for run size ``size`` (one of :data:`SIZES`)."""
+    return {"smoke": smoke, "quick": quick, "full": full}[size]
+
+
+class SizedParser(argparse.ArgumentParser):
+    """An argument parser with ``--smoke`` and size options whose default
+    depends on it (:meth:`add_size`); an option given explicitly wins."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._sizes: dict[str, tuple[Any, Any]] = {}
+        self.add_argument(
+            "--smoke",
+            action="store_true",
+            help="tiny sizes, a few seconds, the same JSON keys (checks that it runs)",
+        )
+
+    def add_size(self, flag: str, full: Any, smoke: Any, help: str) -> None:
+        """Add ``flag`` of the type of ``full``: ``full`` by default, ``smoke``
+        with ``--smoke``."""
+        dest = flag.lstrip("-").replace("-", "_")
+        self._sizes[dest] = (full, smoke)
+        self.add_argument(
+            flag, type=type(full), default=None, help=f"{help} (default {full}; --smoke {smoke})"
+        )
+
+    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
+        ns = super().parse_args(args, namespace)
+        for dest, (full, smoke) in self._sizes.items():
+            if getattr(ns, dest) is None:
+                setattr(ns, dest, smoke if ns.smoke else full)
+        return ns
 
 
 # ------------------------------------------------------------- timing

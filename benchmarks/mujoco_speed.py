@@ -1,23 +1,41 @@
 """Physics steps per second of the generated MuJoCo models, on one core.
 
-    python benchmarks/mujoco_speed.py [--steps N] [--repeats R]
+    python benchmarks/mujoco_speed.py [--steps N] [--repeats R] [--smoke]
 
-Prints one JSON object: for each model kind (20 segments, default time step)
-the best-of-R rate of ``mujoco.mj_step(m, d, N)`` from a deflected, moving
-state, and the wall time of one ``MujocoPlant.step`` (one control period,
-including the measurement).  Target (issue 3): links >= 100,000 steps/s.
+Prints one JSON object: ``mujoco_version``, ``smoke``, and for each model
+kind, ``links`` and ``flexcomp`` (20 segments, default time step: its
+``segments``, ``timestep`` [s], ``nv``), the best-of-R rate of
+``mujoco.mj_step(m, d, N)`` from a deflected, moving state
+(``steps_per_s``), and the wall time of one ``MujocoPlant.step`` (one
+control period, including the measurement: ``control_step_us``).  Target:
+links >= 100,000 steps/s.  One BLAS thread (benchmarks/harness.py).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
+import harness  # first: one BLAS thread, this checkout's mjsat
 import mujoco
 
 from mjsat.params import Params
 from mjsat.plants.mujoco import MujocoPlant
+
+KEYS = (
+    "mujoco_version",
+    "smoke",
+    "links.segments",
+    "links.timestep",
+    "links.nv",
+    "links.steps_per_s",
+    "links.control_step_us",
+    "flexcomp.segments",
+    "flexcomp.timestep",
+    "flexcomp.nv",
+    "flexcomp.steps_per_s",
+    "flexcomp.control_step_us",
+)
 
 
 def physics_rate(plant: MujocoPlant, steps: int, repeats: int) -> float:
@@ -40,12 +58,13 @@ def control_step_us(plant: MujocoPlant, count: int = 2000) -> float:
     return 1e6 * (time.perf_counter() - start) / count
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=200_000)
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
-    result = {"mujoco_version": mujoco.__version__}
+def main(argv: list[str] | None = None) -> None:
+    parser = harness.SizedParser(description=__doc__.splitlines()[0])
+    parser.add_size("--steps", 200_000, 2000, "physics steps per timed run")
+    parser.add_size("--repeats", 3, 1, "timed runs (the best is reported)")
+    parser.add_size("--count", 2000, 100, "plant steps timed for control_step_us")
+    args = parser.parse_args(argv)
+    result: dict = {"mujoco_version": mujoco.__version__, "smoke": args.smoke}
     for kind in ("links", "flexcomp"):
         params = Params(mujoco_model=kind)
         plant = MujocoPlant(params)
@@ -54,7 +73,7 @@ def main() -> None:
             "timestep": plant.params.mujoco_timestep,
             "nv": int(plant.model.nv),
             "steps_per_s": round(physics_rate(plant, args.steps, args.repeats)),
-            "control_step_us": round(control_step_us(plant), 1),
+            "control_step_us": round(control_step_us(plant, args.count), 1),
         }
     print(json.dumps(result))
 

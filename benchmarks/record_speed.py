@@ -1,14 +1,17 @@
 """Time logging a 150 s run (3000 control steps, 21 beam points) to rerun.
 
-Usage: ``python benchmarks/record_speed.py [--repeats N]``; prints one JSON
-object.  The run is simulated once on the FE plant (5 N·m impulse, no
-control); only :func:`mjsat.record.record_run` is timed, writing to a
-temporary ``.rrd`` file, including the flush to disk.  Target: < 0.2 s.
+Usage: ``python benchmarks/record_speed.py [--repeats N] [--smoke]``; prints
+one JSON object.  The run is simulated once on the FE plant (5 N·m impulse,
+no control); only :func:`mjsat.record.record_run` is timed, writing to a
+temporary ``.rrd`` file, including the flush to disk.  Keys: ``benchmark``,
+``steps`` (control steps), ``beam_points``, ``repeats``, ``min_s``,
+``median_s``, ``max_s``, ``file_bytes``, ``target_s`` (0.2 s), ``pass``
+(median below it), ``smoke``.  The exit status is 0 whether or not the
+target is met (a benchmark reports, it does not gate).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import statistics
@@ -16,16 +19,33 @@ import sys
 import tempfile
 import time
 
+import harness  # first: one BLAS thread, this checkout's mjsat
+
 from mjsat import experiment, record
+from mjsat.spec import make_spec
 
 TARGET_S = 0.2
+KEYS = (
+    "benchmark",
+    "steps",
+    "beam_points",
+    "repeats",
+    "min_s",
+    "median_s",
+    "max_s",
+    "file_bytes",
+    "target_s",
+    "pass",
+    "smoke",
+)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="timed repetitions")
+    parser = harness.SizedParser(description=__doc__.splitlines()[0])
+    parser.add_size("--repeats", 5, 1, "timed repetitions")
     args = parser.parse_args(argv)
-    traj = experiment.run(plant="fe", controller="none", duration=150.0, impulse=5.0)
+    spec = make_spec(plant="fe", controller="none", duration=150.0, impulse=5.0)
+    traj = experiment.run(spec).trajectory
     times = []
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "run.rrd")
@@ -46,10 +66,11 @@ def main(argv: list[str] | None = None) -> int:
         "file_bytes": size,
         "target_s": TARGET_S,
         "pass": statistics.median(times) < TARGET_S,
+        "smoke": args.smoke,
     }
     json.dump(result, sys.stdout)
     sys.stdout.write("\n")
-    return 0 if result["pass"] else 1
+    return 0
 
 
 if __name__ == "__main__":

@@ -1,16 +1,19 @@
 """mjsat's benchmarks, one module each behind a small harness
 (benchmarks/harness.py), against their targets.
 
-    python benchmarks/run.py [--quick] [--json] [--out FILE] [--only NAMES]
+    python benchmarks/run.py [--quick | --smoke] [--json] [--out FILE] [--only NAMES]
 
 Prints a report, or with ``--json`` one JSON object: each module's keys
-(bench_deepc: ``deepc_solve_us``, ``deepc_detail``, ``deepc_scaling``;
-bench_plants: ``fe_step_us``, ``fe_step_us_default_blas``, ``fe_scaling``,
-``mujoco_steps_per_s``, ``mujoco_scaling``; bench_batch: ``fe_batch``,
-``mujoco_rollout``; bench_episodes: ``episode_s``, ``end_to_end_detail``,
-``table_s``), and ``targets``, ``machine``, ``load_average_start`` /
-``_end``, ``benchmark_s``, ``quick``.  ``--quick`` takes fewer samples and
-smaller grids.  Every module times mjsat's public API only.
+(its ``KEYS``, described in its docstring: bench_plants, bench_batch,
+bench_deepc, bench_episodes), and ``targets`` (per target its measured
+``value``, ``limit`` and whether it is met, ``pass``), ``machine`` (its
+``date``, CPU and versions: ``mujoco``, ``cvxpy`` (null without the
+``bench`` extra) and more), ``load_average_start``, ``load_average_end``,
+``benchmark_s`` (the run's wall time), ``quick`` and ``smoke`` (the run
+size).  ``--quick`` takes fewer samples and smaller grids; ``--smoke`` tiny
+ones (seconds per module: it checks that every benchmark runs and gives
+every key, benchmarks/smoke.py; its figures are not benchmarks).  Every
+module times mjsat's public API only.
 """
 
 from __future__ import annotations
@@ -29,6 +32,28 @@ import bench_deepc
 import bench_episodes
 import bench_plants
 import harness  # (each bench module imports it first: it sets the BLAS threads)
+
+KEYS = (
+    "targets.*.value",
+    "targets.*.limit",
+    "targets.*.pass",
+    "machine.date",
+    "machine.mujoco",
+    "machine.cvxpy",
+    "load_average_start",
+    "load_average_end",
+    "benchmark_s",
+    "quick",
+    "smoke",
+)
+#: How benchmarks/smoke.py runs this script.
+SMOKE_ARGS = ("--smoke", "--json")
+#: Keys that may be null, with the module whose absence allows it.
+OPTIONAL = {
+    "machine.cvxpy": "cvxpy",
+    "targets.cvxpy_over_auto.value": "cvxpy",
+    "targets.cvxpy_over_auto.pass": "cvxpy",
+}
 
 MODULES = {
     "plants": bench_plants,
@@ -101,26 +126,34 @@ TARGETS = [
 ]
 
 
-def run_all(quick: bool, only: list[str] | None = None) -> dict:
+def run_all(size: str, only: list[str] | None = None) -> dict:
+    """Every module (or those in ``only``) at run size ``size``, the
+    machine, the load and the targets."""
     result: dict = {
-        "quick": quick,
+        "quick": size == "quick",
+        "smoke": size == "smoke",
         "machine": harness.machine(),
         "load_average_start": harness.load_average(),
     }
     t_all = time.perf_counter()
     for name, module in MODULES.items():
         if only is None or name in only:
-            result.update(module.run(quick))
+            result.update(module.run(size))
     result["load_average_end"] = harness.load_average()
     result["benchmark_s"] = time.perf_counter() - t_all
     result["targets"] = harness.check_targets(result, TARGETS)
     return result
 
 
+def size_of(r: dict) -> str:
+    """The run size of result ``r``."""
+    return "smoke" if r["smoke"] else "quick" if r["quick"] else "full"
+
+
 def print_report(r: dict) -> None:
     m = r["machine"]
     print(
-        f"mjsat benchmarks ({'quick' if r['quick'] else 'full'}), {m['date']}, "
+        f"mjsat benchmarks ({size_of(r)}), {m['date']}, "
         f"{m['nproc']} × {m['cpu']}, load {r['load_average_start']:.2f} → "
         f"{r['load_average_end']:.2f}, {r['benchmark_s']:.0f} s"
     )
@@ -147,7 +180,13 @@ def print_report(r: dict) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer samples, smaller grids")
+    sizes = parser.add_mutually_exclusive_group()
+    sizes.add_argument("--quick", action="store_true", help="fewer samples, smaller grids")
+    sizes.add_argument(
+        "--smoke",
+        action="store_true",
+        help="tiny sizes, seconds per module, the same keys (checks that it runs)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--out", metavar="FILE", help="also write the JSON object to FILE")
     parser.add_argument(
@@ -160,7 +199,7 @@ def main(argv=None) -> int:
     for name in only or ():
         if name not in MODULES:
             parser.error(f"unknown module {name!r}; valid choices: {', '.join(MODULES)}")
-    result = run_all(args.quick, only)
+    result = run_all("smoke" if args.smoke else "quick" if args.quick else "full", only)
     text = harness.to_json(result)
     if args.out:
         with open(args.out, "w") as f:

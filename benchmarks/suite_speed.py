@@ -1,32 +1,51 @@
 """Time one full episode of the MuJoCo-backed ``flexsat/slew`` task.
 
-Usage: ``python benchmarks/suite_speed.py [--repeats N] [--plant mujoco|fe]``;
-prints one JSON object.  An episode is 150 s, 3000 control steps of 0.05 s
+Usage: ``python benchmarks/suite_speed.py [--repeats N] [--plant mujoco|fe]
+[--smoke]``; prints one JSON object.  An episode is 150 s, 3000 control steps of 0.05 s
 (30,000 MuJoCo steps of 0.005 s), driven by a fixed policy: the PD law
 (kp = 20 N·m/rad, kd = 200 N·m·s/rad) through ``ControllerPolicy``.  Timed:
 ``env.reset()`` and every ``env.step`` (observations, reward, policy
 included); environment construction is not.  Single-threaded (MuJoCo's
-stepping is).  Target: < 2 s per episode.
+stepping is).  Target: < 2 s per episode.  Keys: ``benchmark``, ``plant``,
+``policy``, ``steps``, ``episode_seconds``, ``repeats``, ``min_s``,
+``median_s``, ``max_s`` (per episode), ``return`` (the first episode's),
+``target_s``, ``pass``, ``smoke``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import sys
 import time
+
+import harness  # first: one BLAS thread, this checkout's mjsat
 
 from mjsat import suite
 from mjsat.control.pd import PD
 from mjsat.suite import policies
 
 TARGET_S = 2.0
+KEYS = (
+    "benchmark",
+    "plant",
+    "policy",
+    "steps",
+    "episode_seconds",
+    "repeats",
+    "min_s",
+    "median_s",
+    "max_s",
+    "return",
+    "target_s",
+    "pass",
+    "smoke",
+)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3, help="timed episodes")
+    parser = harness.SizedParser(description=__doc__.splitlines()[0])
+    parser.add_size("--repeats", 3, 1, "timed episodes")
     parser.add_argument("--plant", default="mujoco", choices=suite.PLANTS)
     args = parser.parse_args(argv)
     env = suite.load("flexsat", "slew", environment_kwargs={"plant": args.plant})
@@ -50,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         "return": returns[0],
         "target_s": TARGET_S,
         "pass": statistics.median(times) < TARGET_S,
+        "smoke": args.smoke,
     }
     json.dump(result, sys.stdout)
     sys.stdout.write("\n")

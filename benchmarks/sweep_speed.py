@@ -2,6 +2,7 @@
 and the driver's own cost per episode.
 
     python benchmarks/sweep_speed.py [--episodes N] [--duration D] [--trivial M] [--repeats R]
+                                     [--smoke]
 
 prints one JSON object, everything under the key ``sweep``:
 
@@ -21,12 +22,12 @@ prints one JSON object, everything under the key ``sweep``:
   difference (per episode, 2 workers: local_ms - compute_ms / 2);
   ``spec_ms_per_episode`` building the
   RunSpecs from the file; ``max_rss_mb`` the driver's peak memory.
-- ``load_average_start`` / ``_end``: the machine is shared.
+- ``load_average_start``, ``load_average_end``: the machine is shared;
+  ``machine``, ``duration_s``, ``targets``, ``smoke``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -35,16 +36,36 @@ import sys
 import tempfile
 import time
 
-# One BLAS thread in this process too (numpy is not imported yet).
-for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_name, "1")
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import harness  # first: one BLAS thread in this process too, this checkout's mjsat
 
 from mjsat.sweep import driver, specfile
 from mjsat.sweep.local import LocalEngine
 from mjsat.sweep.rayengine import RayEngine
 from mjsat.sweep.store import Store
+
+KEYS = (
+    "sweep.local_1.episodes_per_s",
+    "sweep.local_1.wall_s",
+    "sweep.local_2.episodes_per_s",
+    "sweep.local_2.wall_s",
+    "sweep.ray_2.episodes_per_s",
+    "sweep.ray_2.wall_s",
+    "sweep.ray_2.startup_s",
+    "sweep.speedup_2_vs_1",
+    "sweep.ray_vs_local",
+    "sweep.driver.store_ms_per_episode",
+    "sweep.driver.local_ms_per_episode",
+    "sweep.driver.compute_ms",
+    "sweep.driver.local_overhead_ms",
+    "sweep.driver.spec_ms_per_episode",
+    "sweep.driver.max_rss_mb",
+    "sweep.load_average_start",
+    "sweep.load_average_end",
+    "sweep.machine",
+    "sweep.duration_s",
+    "sweep.targets",
+    "sweep.smoke",
+)
 
 STUDY = """
 [base]
@@ -157,13 +178,13 @@ def overhead(folder: str, episodes: int) -> dict:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--episodes", type=int, default=200, help="FE episodes per engine")
-    parser.add_argument("--duration", type=float, default=150.0, help="episode length [s]")
-    parser.add_argument("--trivial", type=int, default=1000, help="one-step episodes")
-    parser.add_argument("--repeats", type=int, default=2, help="runs of each engine")
-    args = parser.parse_args()
+def main(argv: list[str] | None = None) -> None:
+    parser = harness.SizedParser(description=__doc__.split("\n\n")[0])
+    parser.add_size("--episodes", 200, 4, "FE episodes per engine")
+    parser.add_size("--duration", 150.0, 5.0, "episode length [s]")
+    parser.add_size("--trivial", 1000, 10, "one-step episodes")
+    parser.add_size("--repeats", 2, 1, "runs of each engine")
+    args = parser.parse_args(argv)
     load_start = os.getloadavg()
     with tempfile.TemporaryDirectory() as folder:
         result = {
@@ -173,6 +194,7 @@ def main() -> None:
             **throughput(folder, args.episodes, args.duration, args.repeats),
             "driver": overhead(folder, args.trivial),
             "load_average_end": os.getloadavg(),
+            "smoke": args.smoke,
         }
     result["targets"] = {"speedup_2_vs_1": 1.8, "ray_vs_local": 0.9, "store_ms_per_episode": 5.0}
     json.dump({"sweep": result}, sys.stdout, indent=1)
