@@ -70,9 +70,9 @@ class Script:
     optional: dict[str, str | None] = field(default_factory=dict)
     requires: tuple[str, ...] = ()
     smoke_args: tuple[str, ...] = ("--smoke",)
-    #: (docstring, keys) pairs to check the docs of: its own, and for
-    #: run.py each bench module's.
-    docs: list[tuple[str, str, tuple[str, ...]]] = field(default_factory=list)
+    #: (file, docstring, keys) to check the docs of: its own, and for
+    #: run.py each bench module's (docstring None: not checked).
+    docs: list[tuple[str, str | None, tuple[str, ...]]] = field(default_factory=list)
     is_script: bool = False
     fallback: bool = False
 
@@ -127,8 +127,8 @@ def read(path: str) -> Script:
         is_script=_has_main(tree),
         fallback=name in FALLBACK and "KEYS" not in _literals(tree),
     )
-    if script.keys is not None and not script.fallback:
-        script.docs.append((name, script.doc, script.keys))
+    if script.keys is not None:
+        script.docs.append((name, None if script.fallback else script.doc, script.keys))
     return script
 
 
@@ -227,19 +227,25 @@ def check_result(
 
 
 def check_docs(script: Script, readme: str) -> list[str]:
-    """Each key's parts named in its docstring; the script and its top-level
-    keys in the README."""
+    """Each key's parts named in its file's docstring (as ``name``), and
+    each top-level key in the file's row of the README's keys table (a
+    table row that names the file as `file.py`)."""
     problems = []
     for source, doc, keys in script.docs:
-        parts = {p for k in keys for p in k.split(".") if p != "*" and not p.isdigit()}
-        for part in sorted(parts):
-            if f"``{part}``" not in doc:
-                problems.append(f"docstring of {source} does not name key ``{part}``")
-    if script.name not in readme:
-        problems.append(f"benchmarks/README.md does not name {script.name}")
-    for top in sorted({k.split(".")[0] for k in script.keys or ()}):
-        if f"`{top}`" not in readme:
-            problems.append(f"benchmarks/README.md does not name key `{top}` of {script.name}")
+        if doc is not None:
+            parts = {p for k in keys for p in k.split(".") if p != "*" and not p.isdigit()}
+            for part in sorted(parts):
+                if f"``{part}``" not in doc:
+                    problems.append(f"docstring of {source} does not name key ``{part}``")
+        rows = [
+            line for line in readme.splitlines() if line.startswith("|") and f"`{source}`" in line
+        ]
+        if not rows:
+            problems.append(f"benchmarks/README.md has no table row for `{source}`")
+            continue
+        for top in sorted({k.split(".")[0] for k in keys}):
+            if not any(f"`{top}`" in row for row in rows):
+                problems.append(f"benchmarks/README.md's row for {source} does not name `{top}`")
     return problems
 
 
@@ -320,7 +326,12 @@ def selftest(scripts: list[Script]) -> list[str]:
     expect("not one JSON object", parse_output('{"a": 1}\n{"b": 2}\n')[1], True)
     doc_script = Script("x.py", "x.py", "Keys: ``a``, ``b``.", ("a.b", "c"))
     doc_script.docs.append(("x.py", doc_script.doc, doc_script.keys or ()))
-    expect("a docstring missing a key", check_docs(doc_script, "x.py `a` `c`"), True)
+    row = "| `x.py` | `a`, `c` |"
+    expect("a docstring missing a key", check_docs(doc_script, row), True)
+    doc_script.docs[0] = ("x.py", "Keys: ``a``, ``b``, ``c``.", ("a.b", "c"))
+    expect("a docstring naming every key", check_docs(doc_script, row), False)
+    expect("a README row missing a key", check_docs(doc_script, "| `x.py` | `a` |"), True)
+    expect("no README row", check_docs(doc_script, "`x.py`: `a`, `c`"), True)
     # Each script's own keys: a synthetic result passes, and loses each key.
     for s in scripts:
         assert s.keys is not None
