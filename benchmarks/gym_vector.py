@@ -18,7 +18,9 @@ here unless already set, benchmarks/harness.py).  Keys: ``benchmark``,
 ``id``, ``num_envs``, ``steps``, ``repeats``, ``vector_steps_per_s``,
 ``sync_steps_per_s``, ``gym_vector_speedup``, ``gym_vector_speedup_median``,
 ``vector_steps_per_s_all``, ``sync_steps_per_s_all``, ``target``, ``pass``,
-``load_average``, ``smoke``.
+``load_average``, ``smoke``; and by CPU time (this process's, steadier on a
+shared machine) ``vector_cpu_steps_per_s``, ``sync_cpu_steps_per_s`` (best
+repeats) and ``gym_vector_speedup_cpu``.
 """
 
 from __future__ import annotations
@@ -54,16 +56,23 @@ KEYS = (
     "pass",
     "load_average",
     "smoke",
+    "vector_cpu_steps_per_s",
+    "sync_cpu_steps_per_s",
+    "gym_vector_speedup_cpu",
 )
 
 
-def steps_per_second(envs, actions: np.ndarray) -> float:
-    """Sub-environment steps per second over ``actions`` (steps, n, 1)."""
+def steps_per_second(envs, actions: np.ndarray) -> tuple[float, float]:
+    """Sub-environment steps per second over ``actions`` (steps, n, 1), by
+    wall and by CPU time."""
     envs.reset(seed=0)
-    start = time.perf_counter()
+    cpu, start = time.process_time(), time.perf_counter()
     for a in actions:
         envs.step(a)
-    return actions.shape[0] * actions.shape[1] / (time.perf_counter() - start)
+    steps = actions.shape[0] * actions.shape[1]
+    # (the CPU clock ticks in ns on Linux; the max only guards a coarse one)
+    cpu_s = max(time.process_time() - cpu, 1e-9)
+    return steps / (time.perf_counter() - start), steps / cpu_s
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -81,11 +90,15 @@ def main(argv: list[str] | None = None) -> int:
         for mode in ("vector_entry_point", "sync")
     }
     actions = np.random.default_rng(0).uniform(-1.0, 1.0, (args.steps, args.num_envs, 1))
-    rates = {mode: [] for mode in envs}
+    rates: dict[str, list[float]] = {mode: [] for mode in envs}
+    cpu_rates: dict[str, list[float]] = {mode: [] for mode in envs}
     for _ in range(args.repeats):
         for mode, env in envs.items():
-            rates[mode].append(steps_per_second(env, actions))
+            rate, cpu_rate = steps_per_second(env, actions)
+            rates[mode].append(rate)
+            cpu_rates[mode].append(cpu_rate)
     vector, sync = (max(rates[m]) for m in ("vector_entry_point", "sync"))
+    vector_cpu, sync_cpu = (max(cpu_rates[m]) for m in ("vector_entry_point", "sync"))
     median = {m: statistics.median(r) for m, r in rates.items()}
     result = {
         "benchmark": "gym_vector",
@@ -103,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
         "pass": vector / sync >= TARGET,
         "load_average": os.getloadavg()[0],
         "smoke": args.smoke,
+        "vector_cpu_steps_per_s": vector_cpu,
+        "sync_cpu_steps_per_s": sync_cpu,
+        "gym_vector_speedup_cpu": vector_cpu / sync_cpu,
     }
     json.dump(result, sys.stdout)
     sys.stdout.write("\n")

@@ -6,8 +6,9 @@ Prints one JSON object: ``mujoco_version``, ``smoke``, and for each model
 kind, ``links`` and ``flexcomp`` (20 segments, default time step: its
 ``segments``, ``timestep`` [s], ``nv``), the best-of-R rate of
 ``mujoco.mj_step(m, d, N)`` from a deflected, moving state
-(``steps_per_s``), and the wall time of one ``MujocoPlant.step`` (one
-control period, including the measurement: ``control_step_us``).  Target:
+(``steps_per_s``; by CPU time ``cpu_steps_per_s``), and the wall time of
+one ``MujocoPlant.step`` (one control period, including the measurement:
+``control_step_us``).  Target:
 links >= 100,000 steps/s.  One BLAS thread (benchmarks/harness.py).
 """
 
@@ -29,24 +30,28 @@ KEYS = (
     "links.timestep",
     "links.nv",
     "links.steps_per_s",
+    "links.cpu_steps_per_s",
     "links.control_step_us",
     "flexcomp.segments",
     "flexcomp.timestep",
     "flexcomp.nv",
     "flexcomp.steps_per_s",
+    "flexcomp.cpu_steps_per_s",
     "flexcomp.control_step_us",
 )
 
 
-def physics_rate(plant: MujocoPlant, steps: int, repeats: int) -> float:
-    """Best physics steps/s over ``repeats`` runs of ``steps`` steps."""
-    best = 0.0
+def physics_rate(plant: MujocoPlant, steps: int, repeats: int) -> tuple[float, float]:
+    """Best physics steps/s over ``repeats`` runs of ``steps`` steps, by wall
+    and by CPU time."""
+    best, best_cpu = 0.0, 0.0
     for _ in range(repeats):
         plant.reset(tip_deflection=0.05, hub_rate=0.01)
-        start = time.perf_counter()
+        cpu, start = time.process_time(), time.perf_counter()
         mujoco.mj_step(plant.model, plant.data, steps)
         best = max(best, steps / (time.perf_counter() - start))
-    return best
+        best_cpu = max(best_cpu, steps / max(time.process_time() - cpu, 1e-9))
+    return best, best_cpu
 
 
 def control_step_us(plant: MujocoPlant, count: int = 2000) -> float:
@@ -68,11 +73,13 @@ def main(argv: list[str] | None = None) -> None:
     for kind in ("links", "flexcomp"):
         params = Params(mujoco_model=kind)
         plant = MujocoPlant(params)
+        rate, cpu_rate = physics_rate(plant, args.steps, args.repeats)
         result[kind] = {
             "segments": params.segments,
             "timestep": plant.params.mujoco_timestep,
             "nv": int(plant.model.nv),
-            "steps_per_s": round(physics_rate(plant, args.steps, args.repeats)),
+            "steps_per_s": round(rate),
+            "cpu_steps_per_s": round(cpu_rate),
             "control_step_us": round(control_step_us(plant, args.count), 1),
         }
     print(json.dumps(result))

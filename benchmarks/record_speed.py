@@ -5,7 +5,8 @@ one JSON object.  The run is simulated once on the FE plant (5 N·m impulse,
 no control); only :func:`mjsat.record.record_run` is timed, writing to a
 temporary ``.rrd`` file, including the flush to disk.  Keys: ``benchmark``,
 ``steps`` (control steps), ``beam_points``, ``repeats``, ``min_s``,
-``median_s``, ``max_s``, ``file_bytes``, ``target_s`` (0.2 s), ``pass``
+``median_s``, ``max_s``, ``median_cpu_s`` (CPU time of this process, rerun's
+threads included), ``file_bytes``, ``target_s`` (0.2 s), ``pass``
 (median below it), ``smoke``.  The exit status is 0 whether or not the
 target is met (a benchmark reports, it does not gate).
 """
@@ -33,6 +34,7 @@ KEYS = (
     "min_s",
     "median_s",
     "max_s",
+    "median_cpu_s",
     "file_bytes",
     "target_s",
     "pass",
@@ -46,14 +48,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     spec = make_spec(plant="fe", controller="none", duration=150.0, impulse=5.0)
     traj = experiment.run(spec).trajectory
-    times = []
+    times, cpus = [], []
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "run.rrd")
         record.record_run(traj, path)  # warm-up: imports, first-call setup
         for _ in range(args.repeats):
-            start = time.perf_counter()
+            cpu, start = time.process_time(), time.perf_counter()
             record.record_run(traj, path)
             times.append(time.perf_counter() - start)
+            cpus.append(time.process_time() - cpu)
         size = os.path.getsize(path)
     result = {
         "benchmark": "record_run",
@@ -63,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         "min_s": min(times),
         "median_s": statistics.median(times),
         "max_s": max(times),
+        "median_cpu_s": statistics.median(cpus),
         "file_bytes": size,
         "target_s": TARGET_S,
         "pass": statistics.median(times) < TARGET_S,

@@ -402,14 +402,16 @@ def main(argv: list[str] | None = None) -> int:
     problems = [f"smoke: {p}" for p in problems]
     t_all = time.perf_counter()
     for s in chosen:
-        problems += [f"{s.name}: {p}" for p in check_docs(s, readme)]
+        docs = check_docs(s, readme)
         missing = [m for m in s.requires if not _installed(m)]
         if missing:
+            problems += [f"{s.name}: {p}" for p in docs]
             print(f"skip  {s.name}: needs {', '.join(missing)}, not installed here")
             continue
         result, found, wall = run_script(s, args.timeout)
         if result is not None:
             found += check_result(result, s.keys or (), s.optional)
+        found += docs
         problems += [f"{s.name}: {p}" for p in found]
         print(f"{'ok  ' if not found else 'FAIL'}  {s.name} ({wall:.1f} s)", flush=True)
     for line in problems:

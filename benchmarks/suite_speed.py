@@ -8,7 +8,8 @@ Usage: ``python benchmarks/suite_speed.py [--repeats N] [--plant mujoco|fe]
 included); environment construction is not.  Single-threaded (MuJoCo's
 stepping is).  Target: < 2 s per episode.  Keys: ``benchmark``, ``plant``,
 ``policy``, ``steps``, ``episode_seconds``, ``repeats``, ``min_s``,
-``median_s``, ``max_s`` (per episode), ``return`` (the first episode's),
+``median_s``, ``max_s`` (per episode), ``median_cpu_s`` (the same in CPU
+time, steadier on a shared machine), ``return`` (the first episode's),
 ``target_s``, ``pass``, ``smoke``.
 """
 
@@ -36,6 +37,7 @@ KEYS = (
     "min_s",
     "median_s",
     "max_s",
+    "median_cpu_s",
     "return",
     "target_s",
     "pass",
@@ -50,11 +52,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     env = suite.load("flexsat", "slew", environment_kwargs={"plant": args.plant})
     policy = policies.ControllerPolicy.for_environment(PD(), env)
-    times, returns, steps = [], [], 0
+    times, cpus, returns, steps = [], [], [], 0
     for _ in range(args.repeats):
-        start = time.perf_counter()
+        cpu, start = time.process_time(), time.perf_counter()
         total, steps = policies.run_episode(env, policy)
         times.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
         returns.append(total)
     result = {
         "benchmark": "suite_slew_episode",
@@ -66,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         "min_s": min(times),
         "median_s": statistics.median(times),
         "max_s": max(times),
+        "median_cpu_s": statistics.median(cpus),
         "return": returns[0],
         "target_s": TARGET_S,
         "pass": statistics.median(times) < TARGET_S,
