@@ -46,8 +46,9 @@ KEYS = (
     "quick",
     "smoke",
 )
-#: How benchmarks/smoke.py runs this script.
-SMOKE_ARGS = ("--smoke", "--json")
+#: How benchmarks/smoke.py runs this script: the JSON to a file ({out}), so
+#: that the printed report is exercised too.
+SMOKE_ARGS = ("--smoke", "--out", "{out}")
 #: Keys that may be null, with the module whose absence allows it.
 OPTIONAL = {
     "machine.cvxpy": "cvxpy",
@@ -150,7 +151,9 @@ def size_of(r: dict) -> str:
     return "smoke" if r["smoke"] else "quick" if r["quick"] else "full"
 
 
-def print_report(r: dict) -> None:
+def print_report(r: dict, only: list[str] | None = None) -> None:
+    """The human-readable report of result ``r`` (modules ``only``, default
+    all)."""
     m = r["machine"]
     print(
         f"mjsat benchmarks ({size_of(r)}), {m['date']}, "
@@ -169,13 +172,10 @@ def print_report(r: dict) -> None:
             f"  {name:<22} {harness.fmt(e['value']):>10}   {sign} "
             f"{harness.fmt(e['limit']):>8}   {mark}   {e['what']}"
         )
-    for module in MODULES.values():
-        try:
-            lines = module.report(r)
-        except KeyError:  # not run (--only)
-            continue
-        print()
-        print("\n".join(lines))
+    for name, module in MODULES.items():
+        if only is None or name in only:
+            print()
+            print("\n".join(module.report(r)))
 
 
 def main(argv=None) -> int:
@@ -207,7 +207,7 @@ def main(argv=None) -> int:
     if args.json:
         print(text)
     else:
-        print_report(result)
+        print_report(result, only)
     return 0
 
 

@@ -5,7 +5,8 @@
     python benchmarks/smoke.py --selftest
 
 Every script here with a ``__main__`` block is run in a subprocess with
-``--smoke`` (or its own ``SMOKE_ARGS``), from the checkout's root, with this
+``--smoke`` (or its own ``SMOKE_ARGS``; ``{out}`` in them: the JSON is read
+from that file rather than stdout), from the checkout's root, with this
 interpreter and environment.  Each declares, as literals read without
 importing it, ``KEYS`` (the dotted paths of the keys it documents; ``*``
 stands for every item of a list or dict) and, where some may be ``null``,
@@ -41,6 +42,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -260,18 +262,29 @@ def parse_output(stdout: str) -> tuple[Any, list[str]]:
 
 def run_script(script: Script, timeout: float) -> tuple[Any, list[str], float]:
     """Run ``script`` at its smoke size: (parsed output, problems, wall s)."""
-    cmd = [sys.executable, script.path, *script.smoke_args]
-    t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return None, [f"did not finish in {timeout:g} s"], time.perf_counter() - t0
-    wall = time.perf_counter() - t0
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["(no stderr)"])[-1]
-        return None, [f"exit status {proc.returncode}: {last}"], wall
-    result, problems = parse_output(proc.stdout)
-    return result, problems, wall
+    with tempfile.TemporaryDirectory() as folder:
+        out = os.path.join(folder, "out.json")
+        args = [a.replace("{out}", out) for a in script.smoke_args]
+        cmd = [sys.executable, script.path, *args]
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None, [f"did not finish in {timeout:g} s"], time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            last = (proc.stderr.strip().splitlines() or ["(no stderr)"])[-1]
+            return None, [f"exit status {proc.returncode}: {last}"], wall
+        if out not in args:
+            return (*parse_output(proc.stdout), wall)
+        if not proc.stdout.strip():
+            return None, ["printed no report"], wall
+        try:
+            with open(out, encoding="utf-8") as f:
+                text = f.read()
+        except OSError:
+            return None, [f"wrote no JSON to {' '.join(args)}"], wall
+        return (*parse_output(text), wall)
 
 
 # ------------------------------------------------------------ self-check
