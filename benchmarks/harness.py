@@ -16,11 +16,19 @@ absence allows it, or ``None``: always allowed).
 from __future__ import annotations
 
 import os
+import sys
 
 # One BLAS thread for the in-process timings: on a shared 2-core machine
 # OpenBLAS's second thread made a 100 × 123 by 123 × 123 product 12× slower
 # (1.1 ms against 93 µs) instead of faster.  The end-to-end subprocesses run
-# with the environment as it was (SUBPROCESS_ENV).  Set before numpy loads.
+# with the environment as it was (SUBPROCESS_ENV).  OpenBLAS reads the
+# setting once, when numpy loads: an import order that loads numpy first
+# (as an import sorter once made run.py do) would silently time with the
+# default threads, so it is an error.
+if "numpy" in sys.modules:
+    raise RuntimeError(
+        "benchmarks/harness.py must be imported before numpy (it sets the BLAS threads)"
+    )
 SUBPROCESS_ENV = dict(os.environ)
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
@@ -33,7 +41,6 @@ import math
 import platform
 import statistics
 import subprocess
-import sys
 import time
 from collections.abc import Callable
 from typing import Any

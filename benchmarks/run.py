@@ -24,6 +24,9 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
+import harness  # first: it sets the BLAS threads before numpy loads
+
+# isort: split
 import argparse
 import time
 
@@ -31,7 +34,6 @@ import bench_batch
 import bench_deepc
 import bench_episodes
 import bench_plants
-import harness  # (each bench module imports it first: it sets the BLAS threads)
 
 KEYS = (
     "targets.*.value",
