@@ -18,17 +18,17 @@ from typing import Any
 import numpy as np
 
 from mjsat import metrics
-from mjsat.control import build_controller
+from mjsat.control import build_controller, deepc_config
 from mjsat.control.base import Controller
 from mjsat.control.deepc import DeePC
-from mjsat.datacollect import deepc_data, excitation_report
+from mjsat.datacollect import data_params, deepc_data, excitation_report
 from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
-from mjsat.plants import make_plant
+from mjsat.plants import check_plant, make_plant
 from mjsat.plants.base import Plant
 from mjsat.scenarios import make_scenario, process_noise, sensor_noise
 from mjsat.sensors import NoisySensors
-from mjsat.spec import RunSpec, steps_for
+from mjsat.spec import DeePCConfig, RunSpec, steps_for
 from mjsat.trajectory import Trajectory
 
 
@@ -151,6 +151,24 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         )
     diagnostics["wall_time"] = time.perf_counter() - t0
     return RunResult(spec, traj, metrics.summary(traj), diagnostics)
+
+
+def check(spec: RunSpec) -> None:
+    """ParameterError for a spec that :func:`run` would refuse before it
+    simulates, found without running it (cheap: no data collection, no
+    plant built but where a MuJoCo step must be checked against the model):
+    the scenario and actuator limit, the controller's config against them,
+    and the parameters of the plant run and of the plant DeePC's data come
+    from (:func:`mjsat.plants.check_plant`)."""
+    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
+    plants = {scenario.plant_params}
+    if isinstance(spec.config, DeePCConfig):
+        deepc_config(spec.config, scenario.torque_limit)
+        plants.add(data_params(spec)[0])
+    else:
+        build_controller(spec.config, scenario.assumed_params, None, scenario.torque_limit)
+    for params in plants:
+        check_plant(spec.plant, params)
 
 
 def _record(spec: RunSpec, scenario) -> dict[str, Any]:

@@ -47,6 +47,7 @@ saved expanded, as MuJoCo saves it (bodies ``beam_<i>``, a ``<flex>`` with
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -191,6 +192,23 @@ def _check_stable(model: mujoco.MjModel, params: Params, timestep: float) -> Non
             f"segments={params.segments} (explicit Euler needs < {limit:.3g} s); "
             f"use a smaller mujoco_timestep, 'auto', or fewer segments"
         )
+
+
+def check_params(params: Params) -> None:
+    """ParameterError for ``params`` that :func:`build_model` would refuse:
+    too many segments, or an explicit ``mujoco_timestep`` that does not
+    divide the control period or is too large for the model's stiffest
+    mode.  Only that last check compiles the model (about 0.15 s; once per
+    distinct ``params`` in a process); ``"auto"`` is valid by construction."""
+    _check_representable(params)
+    if params.mujoco_timestep != AUTO:
+        substeps(params)
+        _check_compiled(params)
+
+
+@functools.lru_cache(maxsize=4096)
+def _check_compiled(params: Params) -> None:
+    build_model(params)
 
 
 def _check_representable(params: Params) -> None:

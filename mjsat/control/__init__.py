@@ -61,12 +61,19 @@ def build_controller(
     if isinstance(config, DeePCConfig):
         if data is None:
             raise ParameterError("DeePC needs its data (a Dataset) to be built")
-        if torque_limit is not None and config.torque_bounds is None:
-            if config.solver == "linear":
-                raise ParameterError(
-                    f"DeePC solver='linear' cannot respect torque_limit={torque_limit!r} "
-                    "(it solves without bounds); use 'auto' or 'osqp'"
-                )
-            config = config.replace(torque_bounds=(-torque_limit, torque_limit))
-        return DeePC.build(data, assumed.control_dt, config)
+        return DeePC.build(data, assumed.control_dt, deepc_config(config, torque_limit))
     raise ParameterError(f"{config!r} is not a controller config")
+
+
+def deepc_config(config: DeePCConfig, torque_limit: float | None) -> DeePCConfig:
+    """``config`` with the actuator's limit ``torque_limit`` [N·m] as its
+    input bounds unless it sets its own; ParameterError where its solver
+    cannot respect them."""
+    if torque_limit is None or config.torque_bounds is not None:
+        return config
+    if config.solver == "linear":
+        raise ParameterError(
+            f"DeePC solver='linear' cannot respect torque_limit={torque_limit!r} "
+            "(it solves without bounds); use 'auto' or 'osqp'"
+        )
+    return config.replace(torque_bounds=(-torque_limit, torque_limit))

@@ -7,7 +7,21 @@ from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, Plant
 from mjsat.spec import PLANTS
 
-__all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "make_plant"]
+__all__ = ["PLANTS", "Disturbance", "Measurement", "Plant", "check_plant", "make_plant"]
+
+
+def check_plant(name: str, params: Params) -> None:
+    """ParameterError for what :func:`make_plant` would refuse, found
+    without building the plant where that can be avoided (the FE plant
+    refuses nothing that ``params`` allowed; MuJoCo: :func:`mjsat.mjcf.check_params`)."""
+    if name == "fe":
+        return
+    if name == "mujoco":
+        from mjsat import mjcf
+
+        mjcf.check_params(params)
+        return
+    raise choice_error("plant", name, PLANTS)
 
 
 def make_plant(name: str, params: Params | None = None, torque_limit: float | None = None) -> Plant:
