@@ -134,7 +134,7 @@ def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
         parents=[common],
         help="a study of many episodes",
         usage="mjsat sweep SPEC.toml --out DIR [--engine local|ray] "
-        "[--workers N] [--address ADDR] [--json]\n"
+        "[--workers N] [--address ADDR] [--timeout S] [--json]\n"
         "       mjsat sweep summary|export|figures DIR [-o PATH] "
         "[--json]",
     )
@@ -153,8 +153,18 @@ def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
         default="local",
         help="local process pool (default) or Ray tasks",
     )
-    p.add_argument("--workers", type=_positive_int, help="worker processes (default: CPUs)")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        help="worker processes (default and most: the CPUs, and the episodes to run)",
+    )
     p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        metavar="S",
+        help="seconds one episode may run (default: [sweep] timeout of the file, else 600)",
+    )
     p.add_argument(
         "-o",
         "--output",

@@ -39,6 +39,11 @@ class SimulationError(MjsatError, RuntimeError):
     (DeePC's solver failures are not errors: they are handled and counted.)"""
 
 
+class SweepFailure(SimulationError):
+    """A sweep cannot go on at run time (its workers cannot start, a write
+    fails): exit status 1, as for a failed run."""
+
+
 def choice_error(what: str, value: object, choices: Iterable[object]) -> ParameterError:
     """The one error for a value outside its valid choices: it names the
     value, lists the choices and, for a near miss, suggests one

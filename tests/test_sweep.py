@@ -341,10 +341,16 @@ def test_diverged_and_failed_episodes_are_rows(tmp_path):
     assert diverged["metrics"] == {} and result["failed"] == 1
 
 
-def test_an_exception_in_an_episode_is_an_error_row_and_param_sets_base(tmp_path, capsys):
-    # a MuJoCo step that does not divide the control period fails when the model is built
-    text = '[base]\nplant = "mujoco"\nduration = 1.0\n[grid]\nmujoco_timestep = [0.005, 0.003]\n'
+def test_an_exception_in_an_episode_is_an_error_row_and_param_sets_base(
+    tmp_path, capsys, monkeypatch
+):
+    text = '[base]\nplant = "fe"\nduration = 1.0\n[grid]\nseed = [0, 1]\n'
     spec = write(tmp_path, text)
+    keys = [e.key for e in specfile.load(spec, {"J": 500.0}).episodes]
+    faults = tmp_path / "faults"
+    faults.mkdir()
+    (faults / keys[1]).write_text("raise")  # the episode raises in its worker
+    monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     argv = [
         "sweep",
         spec,
@@ -360,10 +366,10 @@ def test_an_exception_in_an_episode_is_an_error_row_and_param_sets_base(tmp_path
     fine, failed = json.loads(capsys.readouterr().out)["rows"]
     assert fine["status"] == "ok" and fine["spec"]["params"]["J"] == 500.0
     assert failed["status"] == "error"
-    assert failed["message"].startswith("ParameterError: mujoco_timestep=0.003 must divide")
+    assert failed["message"].startswith("RuntimeError: injected fault")
     # --param may not set a field the file sweeps
-    assert cli.main(argv[:-1] + ["mujoco_timestep=0.01"]) == 2
-    assert "mujoco_timestep" in capsys.readouterr().err
+    assert cli.main(argv[:-1] + ["seed=3"]) == 2
+    assert "seed" in capsys.readouterr().err
 
 
 def test_json_output_of_a_sweep(pairs, capsys):

@@ -1,7 +1,7 @@
 """``mjsat sweep``: the command line's entry into this package.
 
 ``mjsat sweep SPEC.toml --out DIR [--engine local|ray] [--workers N]
-[--address ADDR]`` runs a study; ``mjsat sweep summary DIR``, ``mjsat sweep
+[--address ADDR] [--timeout S]`` runs a study; ``mjsat sweep summary DIR``, ``mjsat sweep
 export DIR -o FILE.csv|FILE.parquet`` and ``mjsat sweep figures DIR [-o
 OUTDIR]`` read one.  The first argument is a sub-command's name or else the
 spec file.
@@ -15,11 +15,11 @@ from typing import Any
 
 from mjsat.errors import ParameterError
 from mjsat.params import Params
-from mjsat.sweep import driver, export, figures, summary
+from mjsat.sweep import driver, export, figures, specfile, summary
 
 READERS = ("summary", "export", "figures")
 #: Options of a sweep run, with their defaults (unused by the readers).
-RUN_OPTIONS = {"out": None, "engine": "local", "workers": None, "address": None}
+RUN_OPTIONS = {"out": None, "engine": "local", "workers": None, "address": None, "timeout": None}
 
 
 def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
@@ -40,6 +40,7 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
         raise ParameterError("--out DIR (the folder of the results store) is required")
     names = [text.partition("=")[0].strip() for text in args.param]
     overrides = {name: getattr(params, name) for name in names}
+    timeout = None if args.timeout is None else specfile.check_timeout("--timeout", args.timeout)
     try:
         return driver.run_sweep(
             args.target,
@@ -49,6 +50,8 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
             address=args.address,
             overrides=overrides,
             progress=not args.json,
+            timeout=timeout,
+            notify=_note,
         )
     except KeyboardInterrupt:
         print(
@@ -57,6 +60,10 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
             file=sys.stderr,
         )
         raise SystemExit(130) from None
+
+
+def _note(text: str) -> None:
+    print(f"mjsat sweep: note: {text}", file=sys.stderr, flush=True)
 
 
 def _read(args: argparse.Namespace) -> dict[str, Any]:

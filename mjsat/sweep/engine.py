@@ -3,9 +3,10 @@
 An engine takes (key, RunSpec JSON) tasks and yields each episode's row
 (:func:`mjsat.sweep.worker.run_episode`) as it completes, in any order.  It
 retries an episode whose worker process died (at most ``MAX_RETRIES``
-times; after that the episode is an ``error`` row, :func:`lost_row`) and
-gives every worker the same environment
-(:func:`mjsat.sweep.worker.worker_env`).
+times; after that the episode is an ``error`` row, :func:`lost_row`), stops
+an episode that runs longer than its timeout (``DEFAULT_TIMEOUT`` unless
+the sweep sets one; an ``error`` row, :func:`timeout_message`), and gives
+every worker the same environment (:func:`mjsat.sweep.worker.worker_env`).
 """
 
 from __future__ import annotations
@@ -18,8 +19,12 @@ from typing import Any, Protocol
 ENGINES = ("local", "ray")
 #: Times an episode is rerun after its worker process died.
 MAX_RETRIES = 3
-#: Tasks in flight per worker: enough that no worker waits for the driver.
-IN_FLIGHT_PER_WORKER = 2
+#: Seconds one episode may run before it is stopped (an ``error`` row): about
+#: 70 times a paper-length (150 s) MuJoCo DeePC run with noise, the slowest
+#: kind (8.7 s wall for ``mjsat run --plant mujoco --controller deepc
+#: --scenario noise`` on a loaded 2-core machine), so that only a hang or a
+#: far longer episode reaches it (set ``[sweep] timeout`` or ``--timeout``).
+DEFAULT_TIMEOUT = 600.0
 
 Task = tuple[str, str]
 
@@ -33,6 +38,14 @@ class Engine(Protocol):
     def run(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
         """The rows of ``tasks``, as they complete."""
         ...  # pragma: no cover
+
+
+def timeout_message(timeout: float | None) -> str:
+    """The message of an episode stopped at ``timeout`` seconds."""
+    return (
+        f"timed out: the episode ran longer than the sweep's timeout of {timeout:g} s "
+        "([sweep] timeout in the spec file, or --timeout)"
+    )
 
 
 def lost_row(key: str, message: str) -> dict[str, Any]:

@@ -7,16 +7,24 @@ One record per episode, in study order: ``key``, ``idx``, ``sample``,
 (``config.NAME``, ``data.NAME``) as the spec holds it; every metric; the
 diagnostics as ``diagnostics.NAME``; ``wall_time``, ``worker``, ``finished``
 and the whole spec as JSON (``spec``).
+
+The readers' output files (this table, :mod:`mjsat.sweep.figures`) are
+checked before the store is read (:func:`check_target`: the folder exists
+and takes a new file) and written whole or not at all
+(:func:`write_whole`: a temporary file beside the target, renamed onto it).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
+import tempfile
+from collections.abc import Callable
 from typing import Any
 
-from mjsat.errors import MissingExtraError, ParameterError
+from mjsat.errors import MissingExtraError, ParameterError, SweepFailure
 from mjsat.spec import canonical_json
 from mjsat.sweep.store import Store
 
@@ -41,7 +49,8 @@ def export(directory: str, path: str) -> dict[str, Any]:
     with Store(directory) as store:
         rows, meta = store.rows(), store.meta()
     records = records_of(rows, json.loads(meta.get("swept", "[]")))
-    (_write_parquet if fmt == "parquet" else _write_csv)(records, path)
+    write = _write_parquet if fmt == "parquet" else _write_csv
+    write_whole(path, lambda target: write(records, target))
     return {"path": path, "format": fmt, "rows": len(records)}
 
 
@@ -49,12 +58,51 @@ def _format(path: str) -> str:
     ext = os.path.splitext(path)[1].lower()
     if ext not in FORMATS:
         raise ParameterError(f"export file {path!r} must end in .csv or .parquet")
+    if FORMATS[ext] == "parquet":
+        _pyarrow()  # a missing extra fails before anything is read
+    check_target(path, "export file")
+    return FORMATS[ext]
+
+
+def check_target(path: str, what: str) -> None:
+    """ParameterError unless a file can be written at ``path``: its folder
+    exists, it is no folder, and a file can be made beside it (tried, as
+    permissions do not bind root and a read-only mount ignores them)."""
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
-        raise ParameterError(f"export file {path!r}: folder {folder!r} does not exist")
+        raise ParameterError(f"{what} {path!r}: folder {folder!r} does not exist")
     if os.path.isdir(path):
-        raise ParameterError(f"export file {path!r} is a directory")
-    return FORMATS[ext]
+        raise ParameterError(f"{what} {path!r} is a directory")
+    try:
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as exc:
+        raise ParameterError(
+            f"{what} {path!r} cannot be written: folder {folder!r}: {exc.strerror}"
+        ) from None
+
+
+def write_whole(path: str, write: Callable[[str], None]) -> str:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename
+    it onto ``path``: a write that fails (a full disk) leaves ``path`` as it
+    was and raises SweepFailure (exit status 1)."""
+    folder, name = os.path.split(os.path.abspath(path))
+    handle, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".part")
+    os.close(handle)
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())  # as open() would have made it, not mkstemp's 0600
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise SweepFailure(
+            f"writing {path!r} failed: {exc.strerror or exc}; nothing was written there"
+        ) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
 
 
 def records_of(rows: list[dict[str, Any]], swept: list[str]) -> list[dict[str, Any]]:
@@ -111,12 +159,24 @@ def _write_csv(records: list[dict[str, Any]], path: str) -> None:
         writer.writerows(records)
 
 
-def _write_parquet(records: list[dict[str, Any]], path: str) -> None:
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _pyarrow():
+    """(pyarrow, pyarrow.parquet), or a MissingExtraError with the install hint."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
         raise MissingExtraError(f"pyarrow is not installed; {INSTALL_HINT}") from None
+    return pa, pq
+
+
+def _write_parquet(records: list[dict[str, Any]], path: str) -> None:
+    pa, pq = _pyarrow()
     columns = _columns(records)
     table = pa.Table.from_pylist([{c: r.get(c) for c in columns} for r in records])
     pq.write_table(table, path)

@@ -19,7 +19,7 @@ import numpy as np
 
 from mjsat.errors import ParameterError
 from mjsat.figures import _figure, _matplotlib, save
-from mjsat.sweep.export import spec_value
+from mjsat.sweep.export import check_target, spec_value, write_whole
 from mjsat.sweep.store import Store
 
 MAX_LEVELS = 12
@@ -36,15 +36,35 @@ def make_figures(directory: str, out: str | None = None) -> dict[str, Any]:
     _matplotlib()
     out = out or directory
     if not os.path.isdir(out):
-        raise ParameterError(f"figures folder {out!r} does not exist")
+        what = "is a file, not a folder" if os.path.exists(out) else "does not exist"
+        raise ParameterError(f"figures folder {out!r} {what}")
+    check_target(os.path.join(out, "sweep_cost_cdf.png"), "figure")
     with Store(directory) as store:
         rows, meta = store.rows(), store.meta()
     swept = [n for n in json.loads(meta.get("swept", "[]")) if n not in NOT_PLOTTED]
-    files = [save(cost_cdf(rows), os.path.join(out, "sweep_cost_cdf.png"))]
+    files = [_write(cost_cdf(rows), os.path.join(out, "sweep_cost_cdf.png"))]
     for name in swept:
         slug = re.sub(r"[^A-Za-z0-9_]+", "_", name)
-        files.append(save(settle_rate(rows, name), os.path.join(out, f"sweep_settle_{slug}.png")))
+        files.append(_write(settle_rate(rows, name), os.path.join(out, f"sweep_settle_{slug}.png")))
     return {"files": files}
+
+
+def _write(fig, path: str) -> str:
+    """``fig`` as a PNG at ``path``, written whole or not at all."""
+
+    def write(tmp: str) -> None:
+        save(fig, tmp)
+
+    return write_whole(path, write)
+
+
+def _legend(ax) -> None:
+    """The legend, or a note where nothing was drawn (matplotlib warns of
+    an empty legend)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no finished runs", ha="center", va="center", transform=ax.transAxes)
 
 
 def _controllers(rows: list[dict[str, Any]]) -> list[str]:
@@ -74,7 +94,7 @@ def cost_cdf(rows: list[dict[str, Any]]):
     ax.set_ylabel("fraction of runs with a lower cost")
     ax.set_ylim(0.0, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend()
+    _legend(ax)
     return fig
 
 
@@ -105,7 +125,7 @@ def settle_rate(rows: list[dict[str, Any]], name: str):
     ax.set_title(f"Settle rate against {name} ({len(ran)} runs)")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend()
+    _legend(ax)
     return fig
 
 

@@ -8,9 +8,18 @@ driver's code) and disconnects at the end.  When Ray is already initialized
 in this process (a caller's cluster) it is used as it is and left running.
 
 Tasks are ``@ray.remote(max_retries=MAX_RETRIES)``: Ray reruns a task whose
-worker process died.  At most ``IN_FLIGHT_PER_WORKER`` tasks per worker are
-in flight (``ray.wait``), and each row is handed on as it returns.  Ray is
-imported only here, so that it stays an optional extra (``mjsat[ray]``).
+worker process died.  One task per worker is in flight (``ray.wait``), so a
+task starts when it is sent and its timeout counts from then: a task still
+running ``timeout`` seconds after it was sent is stopped (``ray.cancel(ref,
+force=True)`` kills its worker) and is an ``error`` row.  Each row is handed
+on as it returns.
+
+An address is probed (a TCP connection, ``CONNECT_TIMEOUT``) before
+``ray.init``, which would otherwise retry an address where no cluster
+answers for minutes.  A local cluster gets a reaper
+(:mod:`mjsat.sweep.reaper`) that kills what is left of it when the driver
+dies, even by SIGKILL.  Ray is imported only here, so that it stays an
+optional extra (``mjsat[ray]``).
 """
 
 from __future__ import annotations
@@ -19,17 +28,22 @@ import collections
 import contextlib
 import logging
 import os
+import socket
+import subprocess
 import sys
 import time
 from collections.abc import Iterable, Iterator
 from typing import Any
 
 import mjsat
-from mjsat.errors import MissingExtraError
-from mjsat.sweep.engine import IN_FLIGHT_PER_WORKER, MAX_RETRIES, Task, lost_row
+from mjsat.errors import MissingExtraError, ParameterError
+from mjsat.sweep import reaper
+from mjsat.sweep.engine import DEFAULT_TIMEOUT, MAX_RETRIES, Task, lost_row, timeout_message
 from mjsat.sweep.worker import run_episode, worker_env
 
 INSTALL_HINT = "install the ray extra: pip install 'mjsat[ray]'"
+#: Seconds to wait for a TCP connection to a cluster's address.
+CONNECT_TIMEOUT = 5.0
 
 
 def _ray():
@@ -48,27 +62,33 @@ class RayEngine:
     name = "ray"
 
     def __init__(
-        self, workers: int | None = None, address: str | None = None, max_retries: int = MAX_RETRIES
+        self,
+        workers: int | None = None,
+        address: str | None = None,
+        max_retries: int = MAX_RETRIES,
+        timeout: float | None = DEFAULT_TIMEOUT,
     ) -> None:
         self.ray = _ray()
         self.address = address
         self.workers = workers or 0
         self.max_retries = max_retries
+        self.timeout = timeout
         #: Seconds ray.init took (0 when Ray was already initialized).
         self.startup = 0.0
 
     def run(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
         """The rows of ``tasks`` as they complete (see the module docstring)."""
         ray = self.ray
-        started = self._connect()
         # Ray's driver prints its workers' failures ("(raylet) A worker
         # died ...") to sys.stdout, which belongs to --json: send them to stderr.
         with contextlib.redirect_stdout(sys.stderr):
+            guard = self._connect()
             try:
                 yield from self._tasks(tasks)
             finally:
-                if started:
+                if guard is not None:
                     ray.shutdown()
+                    guard.communicate(timeout=10)  # closes its stdin: it reaps what is left
 
     def _tasks(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
         ray = self.ray
@@ -77,20 +97,28 @@ class RayEngine:
             runtime_env={"env_vars": worker_env()}
         )
         queue = collections.deque(tasks)
-        pending: dict[Any, Task] = {}
+        pending: dict[Any, tuple[Task, float]] = {}
         while queue or pending:
-            while queue and len(pending) < IN_FLIGHT_PER_WORKER * workers:
+            while queue and len(pending) < workers:
                 task = queue.popleft()
-                pending[remote.remote(*task)] = task
-            ready, _ = ray.wait(list(pending), num_returns=1)
+                deadline = time.monotonic() + self.timeout if self.timeout else float("inf")
+                pending[remote.remote(*task)] = (task, deadline)
+            first = min(deadline for _, deadline in pending.values())
+            wait = None if first == float("inf") else max(0.0, first - time.monotonic())
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=wait)
             for ref in ready:
-                yield self._row(ref, pending.pop(ref))
+                yield self._row(ref, pending.pop(ref)[0])
+            now = time.monotonic()
+            for ref in [r for r, (_, deadline) in pending.items() if deadline <= now]:
+                ray.cancel(ref, force=True)
+                yield lost_row(pending.pop(ref)[0][0], timeout_message(self.timeout))
 
-    def _connect(self) -> bool:
-        """Initialize Ray unless it is; True if this call did."""
+    def _connect(self) -> subprocess.Popen | None:
+        """Initialize Ray unless it is; the reaper of the local cluster this
+        call started, if it did."""
         ray = self.ray
         if ray.is_initialized():
-            return False
+            return None
         quiet = {
             "include_dashboard": False,
             "log_to_driver": False,
@@ -99,15 +127,23 @@ class RayEngine:
         }
         clock = time.perf_counter()
         if self.address:
+            probe(self.address)
             ray.init(
                 address=self.address,
                 runtime_env={"py_modules": [os.path.dirname(mjsat.__file__)]},
                 **quiet,
             )
-        else:
-            ray.init(address="local", num_cpus=self.workers or os.cpu_count() or 1, **quiet)
+            self.startup = time.perf_counter() - clock
+            return None
+        before = {pid for pid, _ in reaper.children().get(os.getpid(), [])}
+        ray.init(address="local", num_cpus=self.workers or os.cpu_count() or 1, **quiet)
         self.startup = time.perf_counter() - clock
-        return True
+        started = [pid for pid, _ in reaper.children().get(os.getpid(), []) if pid not in before]
+        return subprocess.Popen(
+            [sys.executable, reaper.__file__, *map(str, started)],
+            stdin=subprocess.PIPE,
+            start_new_session=True,  # apart from the terminal's Ctrl-C
+        )
 
     def _row(self, ref: Any, task: Task) -> dict[str, Any]:
         """The row of a finished task; an ``error`` row if Ray could not
@@ -118,3 +154,20 @@ class RayEngine:
         except ray.exceptions.RayError as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
             return lost_row(task[0], f"{type(exc).__name__}: {first}")
+
+
+def probe(address: str) -> None:
+    """ParameterError unless a TCP connection to ``address`` (``HOST:PORT``
+    or ``ray://HOST:PORT``; other forms, such as ``auto``, are left to Ray)
+    opens within ``CONNECT_TIMEOUT`` seconds."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), CONNECT_TIMEOUT).close()
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ParameterError(
+            f"--address {address!r}: no Ray cluster answers there ({reason}); "
+            "start one with 'ray start --head' or leave --address out for a local one"
+        ) from None

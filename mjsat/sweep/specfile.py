@@ -2,7 +2,7 @@
 
 A spec file has up to four tables::
 
-    [sweep]            # optional: name = "..."
+    [sweep]            # optional: name = "...", timeout = 600.0 (s per episode)
     [base]             # fields every episode shares, as make_spec takes them
     [grid]             # lists of values: the episodes are their Cartesian product
     [random]           # ranges [lo, hi] sampled by a seeded Latin hypercube
@@ -13,7 +13,8 @@ samples outermost, the grid in the table's order, its last key fastest).
 Each is a :class:`mjsat.spec.RunSpec` with its key, and keeps the index of
 the random sample it came from (its "plant sample", for pairing runs of
 several controllers on the same plant).  Every table, key and value is
-checked and every RunSpec is built before anything runs: a bad file raises a
+checked and every RunSpec is built and checked (:func:`check_spec`: what
+``mjsat run`` would refuse) before anything runs: a bad file raises a
 :class:`ParameterError` naming the key.  Episodes that are the same run (the
 same key, e.g. a Lyapunov run in a grid over DeePC's ``data.samples``) are
 run once; the first keeps its place.
@@ -25,21 +26,26 @@ import dataclasses
 import hashlib
 import itertools
 import math
+import sys
 import tomllib
 from collections.abc import Mapping
 from typing import Any
+
+from tqdm import tqdm
 
 from mjsat.errors import ParameterError, choice_error
 from mjsat.spec import PARAM_FIELDS, RunSpec, canonical_json, make_spec
 
 TABLES = ("sweep", "base", "grid", "random")
-SWEEP_KEYS = ("name",)
+SWEEP_KEYS = ("name", "timeout")
 #: Keys of [random] that are not ranges.
 RANDOM_SETTINGS = ("samples", "seed")
 #: Sub-tables whose keys are written ``config.NAME`` etc.
 SUB_TABLES = ("config", "data", "params")
 #: Refuse studies larger than this (a typo such as samples = 1e9).
 MAX_EPISODES = 200_000
+#: Seconds of building episodes before the progress bar shows.
+PROGRESS_DELAY = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,6 +81,8 @@ class Study:
         grid: The [grid] lists, by flat name.
         ranges: The [random] ranges (lo, hi), by flat name.
         episodes: The distinct runs, in study order.
+        timeout: ``[sweep] timeout``: seconds one episode may run (None: the
+            engine's default).  Not part of :attr:`hash`.
     """
 
     name: str
@@ -83,6 +91,7 @@ class Study:
     grid: dict[str, list]
     ranges: dict[str, tuple[float, float]]
     episodes: tuple[Episode, ...]
+    timeout: float | None = None
 
     @property
     def hash(self) -> str:
@@ -97,9 +106,11 @@ class Study:
         return tuple(self.ranges) + tuple(self.grid)
 
 
-def load(path: str, overrides: Mapping[str, Any] | None = None) -> Study:
+def load(path: str, overrides: Mapping[str, Any] | None = None, progress: bool = False) -> Study:
     """The study in the TOML file ``path``; ``overrides`` are fields set on
-    top of [base] (the command line's ``--param``)."""
+    top of [base] (the command line's ``--param``); ``progress`` shows a
+    progress bar on stderr while the episodes are built (when it is a
+    terminal and that takes more than a second)."""
     try:
         with open(path, "rb") as handle:
             raw = handle.read()
@@ -112,7 +123,7 @@ def load(path: str, overrides: Mapping[str, Any] | None = None) -> Study:
         raise ParameterError(f"sweep spec {path!r} is not valid TOML: {exc}") from None
     stem = path.replace("\\", "/").rsplit("/", 1)[-1].removesuffix(".toml")
     try:
-        return parse(data, text=text, default_name=stem, overrides=overrides)
+        return parse(data, text=text, default_name=stem, overrides=overrides, progress=progress)
     except ParameterError as exc:
         raise ParameterError(f"sweep spec {path!r}: {exc}") from None
 
@@ -122,6 +133,7 @@ def parse(
     text: str = "",
     default_name: str = "sweep",
     overrides: Mapping[str, Any] | None = None,
+    progress: bool = False,
 ) -> Study:
     """The study of a decoded spec file ``data`` (see :func:`load`)."""
     for name, value in data.items():
@@ -129,7 +141,7 @@ def parse(
             raise choice_error("table", name, TABLES)
         if not isinstance(value, dict):
             raise ParameterError(f"{name} must be a table [{name}], not {value!r}")
-    name = _sweep_name(data.get("sweep", {}), default_name)
+    name, timeout = _sweep_table(data.get("sweep", {}), default_name)
     base = _flatten(data.get("base", {}), "base")
     for key, value in (overrides or {}).items():
         base[_check_field("--param", key)] = value
@@ -138,18 +150,41 @@ def parse(
     _check_disjoint(base, grid, ranges)
     points = _points(grid, ranges, samples, seed)
     return Study(
-        name=name, text=text, base=base, grid=grid, ranges=ranges, episodes=_episodes(base, points)
+        name=name,
+        text=text,
+        base=base,
+        grid=grid,
+        ranges=ranges,
+        episodes=_episodes(base, points, progress),
+        timeout=timeout,
     )
 
 
-def _sweep_name(table: Mapping[str, Any], default: str) -> str:
+def _sweep_table(table: Mapping[str, Any], default: str) -> tuple[str, float | None]:
+    """(name, timeout) of [sweep]."""
     for key in table:
         if key not in SWEEP_KEYS:
             raise choice_error("[sweep] key", key, SWEEP_KEYS)
     name = table.get("name", default)
     if not isinstance(name, str) or not name.strip():
         raise ParameterError(f"[sweep] name={name!r} must be a non-empty string")
-    return name
+    timeout = table.get("timeout")
+    if timeout is not None:
+        timeout = check_timeout("[sweep] timeout", timeout)
+    return name, timeout
+
+
+def check_timeout(where: str, value: Any) -> float:
+    """``value`` as a timeout in seconds (a finite number > 0), else a
+    ParameterError naming it."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or not value > 0
+    ):
+        raise ParameterError(f"{where}={value!r} must be a number of seconds > 0")
+    return float(value)
 
 
 def _flatten(table: Mapping[str, Any], where: str, prefix: str = "") -> dict[str, Any]:
@@ -258,19 +293,41 @@ def latin_hypercube(
 
 
 def _episodes(
-    base: Mapping[str, Any], points: list[tuple[int, dict[str, Any]]]
+    base: Mapping[str, Any], points: list[tuple[int, dict[str, Any]]], progress: bool = False
 ) -> tuple[Episode, ...]:
     """The distinct runs of ``points`` on top of ``base``: every RunSpec is
-    built here, so a bad value fails before anything runs."""
+    built and checked (:func:`check_spec`) here, so a bad value fails before
+    anything runs."""
     episodes: dict[str, Episode] = {}
-    for sample, point in points:
-        try:
-            spec = make_spec(**{**base, **point})
-        except ParameterError as exc:
-            where = ", ".join(f"{k}={v!r}" for k, v in point.items())
-            raise ParameterError(
-                f"episode ({where}): {exc}" if where else f"[base] {exc}"
-            ) from None
-        if spec.key not in episodes:
-            episodes[spec.key] = Episode(len(episodes), sample, point, spec)
+    bar = tqdm(
+        points,
+        desc="building episodes",
+        unit="episode",
+        file=sys.stderr,
+        disable=not (progress and sys.stderr.isatty()),
+        delay=PROGRESS_DELAY,
+        dynamic_ncols=True,
+    )
+    with bar:
+        for sample, point in bar:
+            try:
+                spec = make_spec(**{**base, **point})
+                if spec.key not in episodes:
+                    check_spec(spec)
+            except ParameterError as exc:
+                where = ", ".join(f"{k}={v!r}" for k, v in point.items())
+                raise ParameterError(
+                    f"episode ({where}): {exc}" if where else f"[base] {exc}"
+                ) from None
+            if spec.key not in episodes:
+                episodes[spec.key] = Episode(len(episodes), sample, point, spec)
     return tuple(episodes.values())
+
+
+def check_spec(spec: RunSpec) -> None:
+    """The one check every episode of a study passes before anything runs:
+    a ParameterError for what ``mjsat run`` would refuse
+    (:func:`mjsat.experiment.check`)."""
+    from mjsat import experiment  # here: it imports the simulators; readers never need it
+
+    experiment.check(spec)

@@ -39,16 +39,21 @@ BOOTSTRAP_SEED = 0
 
 def summary(directory: str) -> dict[str, Any]:
     """The summary of the sweep stored in folder ``directory``: ``sweep``,
-    ``store``, ``episodes``, ``controllers`` (per controller: ``episodes``,
-    ``ok``, ``diverged``, ``error``, ``settled``, ``settle_rate``,
-    ``cost_median``, ``cost_ci``, ``cost_n``) and ``deepc_vs_lyapunov``
-    (``pairs``, ``wins``, ``win_rate``, ``win_rate_ci``)."""
+    ``store``, ``episodes`` (rows of the study stored), ``planned`` (the
+    study's episodes), ``ignored`` (rows that are no episode of the study,
+    left out), ``controllers`` (per controller: ``episodes``, ``ok``,
+    ``diverged``, ``error``, ``settled``, ``settle_rate``, ``cost_median``,
+    ``cost_ci``, ``cost_n``) and ``deepc_vs_lyapunov`` (``pairs``, ``wins``,
+    ``win_rate``, ``win_rate_ci``)."""
     with Store(directory) as store:
-        rows, meta = store.rows(), store.meta()
+        rows, meta, ignored = store.rows(), store.meta(), store.foreign()
+    planned = meta.get("episodes", "")
     return {
         "sweep": meta.get("name"),
         "store": store.path,
         "episodes": len(rows),
+        "planned": int(planned) if planned.isdigit() else None,
+        "ignored": ignored,
         **summarize(rows),
     }
 
@@ -148,8 +153,10 @@ def win_rate(rows: Iterable[dict[str, Any]], challenger: str, baseline: str) -> 
 
 def format_summary(result: dict[str, Any]) -> str:
     """The summary as a few lines of text."""
+    planned = result.get("planned")
+    of = f" of {planned}" if planned is not None and planned != result["episodes"] else ""
     lines = [
-        f"sweep {result['sweep']}: {result['episodes']} episodes ({result['store']})",
+        f"sweep {result['sweep']}: {result['episodes']}{of} episodes ({result['store']})",
         (
             f"{'controller':<10} {'runs':>5} {'ok':>5} {'div':>4} {'err':>4} "
             f"{'settle':>7} {'cost median':>12}  95% interval"
@@ -173,4 +180,6 @@ def format_summary(result: dict[str, Any]) -> str:
         )
     else:
         lines.append(f"{w['challenger']} vs {w['baseline']}: no paired runs")
+    if result.get("ignored"):
+        lines.append(f"ignored {result['ignored']} row(s) that are no episode of the study")
     return "\n".join(lines)

@@ -5,7 +5,9 @@ the trajectory, so a study of thousands of episodes stays small) and the
 driver writes it.  A diverged run (:class:`mjsat.errors.SimulationError`) is
 a ``diverged`` row and any other exception an ``error`` row with its
 message; only a worker process that dies loses its episode (the engines
-retry it).
+retry it).  Warnings raised while an episode runs (numpy's RuntimeWarning,
+scipy's LinAlgWarning on an ill-conditioned plant) go into its row's
+diagnostics (``warnings``), not to the driver's terminal.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 import os
 import socket
 import time
+import warnings
 from typing import Any
 
 from mjsat import experiment
@@ -26,10 +29,15 @@ from mjsat.spec import RunSpec
 THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 #: Fault injection for the tests: a folder; a worker given an episode whose
-#: key names a file there exits at once (os._exit), as a worker killed
-#: mid-episode would.  It deletes the file first, so the retry runs, unless
-#: the file says ``always``.
+#: key names a file there does what the file says: ``once`` (it deletes the
+#: file, then exits at once, as a worker killed mid-episode would; the retry
+#: runs), ``always`` (it exits, every time), ``hang`` (it sleeps, for good),
+#: ``raise`` (the episode raises RuntimeError) or ``warn`` (it warns, a
+#: RuntimeWarning, then runs).
 FAULT_ENV = "MJSAT_SWEEP_FAULT_DIR"
+FAULTS = ("once", "always", "hang", "raise", "warn")
+#: Distinct warnings kept in a row, and characters of each.
+MAX_WARNINGS, WARNING_CHARS = 10, 200
 
 STATUSES = ("ok", "diverged", "error")
 
@@ -46,22 +54,27 @@ def run_episode(key: str, spec_json: str) -> dict[str, Any]:
     """Run the episode ``spec_json`` (RunSpec JSON whose key is ``key``);
     returns its row: ``key``, ``status``, ``message``, ``metrics``,
     ``diagnostics``, ``wall_time`` [s] and ``worker`` (host:pid)."""
-    _inject_fault(key)
     start = time.perf_counter()
     metrics: dict[str, Any] = {}
     diagnostics: dict[str, Any] = {}
     status, message = "ok", None
-    try:
-        spec = RunSpec.from_json(spec_json)
-        if spec.key != key:
-            raise RuntimeError(
-                f"spec key {spec.key} != {key}: driver and worker run different versions of mjsat"
-            )
-        metrics, diagnostics = execute(spec)
-    except SimulationError as exc:
-        status, message = "diverged", str(exc)
-    except Exception as exc:  # noqa: BLE001 - any failure is the episode's row
-        status, message = "error", f"{type(exc).__name__}: {exc}"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            _inject_fault(key)
+            spec = RunSpec.from_json(spec_json)
+            if spec.key != key:
+                raise RuntimeError(
+                    f"spec key {spec.key} != {key}: driver and worker run different versions "
+                    "of mjsat"
+                )
+            metrics, diagnostics = execute(spec)
+        except SimulationError as exc:
+            status, message = "diverged", str(exc)
+        except Exception as exc:  # noqa: BLE001 - any failure is the episode's row
+            status, message = "error", f"{type(exc).__name__}: {exc}"
+    if caught:
+        diagnostics["warnings"] = _warning_lines(caught)
     return {
         "key": key,
         "status": status,
@@ -71,6 +84,14 @@ def run_episode(key: str, spec_json: str) -> dict[str, Any]:
         "wall_time": time.perf_counter() - start,
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
+
+
+def _warning_lines(caught: list[warnings.WarningMessage]) -> list[str]:
+    """The distinct warnings of ``caught`` as "Category: message" lines."""
+    lines = dict.fromkeys(
+        f"{w.category.__name__}: {' '.join(str(w.message).split())}"[:WARNING_CHARS] for w in caught
+    )
+    return list(lines)[:MAX_WARNINGS]
 
 
 def execute(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -101,9 +122,17 @@ def _inject_fault(key: str) -> None:
     path = os.path.join(folder, key)
     try:
         with open(path) as handle:
-            always = handle.read().strip() == "always"
-        if not always:
-            os.unlink(path)
+            fault = handle.read().strip()
     except FileNotFoundError:
         return
+    if fault == "raise":
+        raise RuntimeError(f"injected fault ({FAULT_ENV})")
+    if fault == "warn":
+        warnings.warn(f"injected warning ({FAULT_ENV})", RuntimeWarning, stacklevel=2)
+        return
+    if fault == "hang":
+        while True:
+            time.sleep(60.0)
+    if fault == "once":
+        os.unlink(path)
     os._exit(1)
