@@ -433,28 +433,24 @@ def test_a_file_that_is_no_store_is_refused(tmp_path, capsys):
 
 # -- item 13: two drivers at once ------------------------------------------------------
 def test_two_drivers_started_together_both_succeed_with_right_counts(tmp_path):
-    spec = write(tmp_path, TINY)
-    for attempt in range(2):
-        out = str(tmp_path / f"out{attempt}")
-        argv = mjsat("sweep", spec, "--out", out, "--workers", "1", "--json")
-        procs = [
-            subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            for _ in range(2)
-        ]
-        results = []
-        for proc in procs:
-            stdout, stderr = proc.communicate(timeout=120)
-            assert proc.returncode == 0, stderr
-            results.append(json.loads(stdout))
-        for r in results:
-            assert r["ran"] + r["reused"] == r["episodes"] == 2 and r["failed"] == 0
-        with sqlite3.connect(os.path.join(out, "results.sqlite")) as conn:
-            assert conn.execute(
-                "SELECT COUNT(DISTINCT key), COUNT(*) FROM episodes"
-            ).fetchone() == (
-                2,
-                2,
-            )
+    # the race itself (both find the folder fresh) is hammered below, in threads
+    spec, out = write(tmp_path, TINY), str(tmp_path / "out")
+    argv = mjsat("sweep", spec, "--out", out, "--workers", "1", "--json")
+    procs = [
+        subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    for proc in procs:
+        stdout, stderr = proc.communicate(timeout=120)
+        assert proc.returncode == 0, stderr
+        r = json.loads(stdout)
+        # ran: what this driver ran (rows the other stored first are not written twice)
+        assert r["ran"] + r["reused"] == r["episodes"] == 2 and r["failed"] == 0
+    with sqlite3.connect(os.path.join(out, "results.sqlite")) as conn:
+        assert conn.execute("SELECT COUNT(DISTINCT key), COUNT(*) FROM episodes").fetchone() == (
+            2,
+            2,
+        )
 
 
 def test_many_stores_opened_and_bound_at_once_on_a_fresh_folder(tmp_path):

@@ -164,8 +164,9 @@ def _run(
         desc=f"sweep ({engine.name})",
     )
     ran = failed = 0
+    rows = engine.run((e.key, e.spec.to_json()) for e in todo)
     try:
-        for row in engine.run((e.key, e.spec.to_json()) for e in todo):
+        for row in rows:
             store.insert(by_key[row["key"]], row)
             ran += 1
             failed += row["status"] in FAILED
@@ -173,6 +174,10 @@ def _run(
             bar.update(1)
     finally:
         bar.close()
+        # stop the engine now (its workers), also when Ctrl-C came while a row was stored
+        close = getattr(rows, "close", None)
+        if close is not None:
+            close()
     return ran
 
 

@@ -108,15 +108,15 @@ class LocalEngine:
             try:
                 pool.extend(self._start() for _ in range(min(self.workers, len(queue))))
                 while any(w.task for w in pool) or queue:
-                    for w in pool:
-                        if w.ready and w.task is None and queue:
-                            w.send(queue.popleft(), self.timeout)
                     self._wait(pool)
                     for i, w in enumerate(pool):
                         row, gone = self._poll(w, queue, deaths)
                         if gone:  # died, or killed at its timeout
                             w.kill()
-                            pool[i] = self._start()
+                            pool[i] = w = self._start()
+                        if w.ready and w.task is None and queue:
+                            # its next episode before the row is stored: no worker waits
+                            w.send(queue.popleft(), self.timeout)
                         if row is not None:
                             yield row
             finally:

@@ -8,7 +8,8 @@ driver's code) and disconnects at the end.  When Ray is already initialized
 in this process (a caller's cluster) it is used as it is and left running.
 
 Tasks are ``@ray.remote(max_retries=MAX_RETRIES)``: Ray reruns a task whose
-worker process died.  One task per worker is in flight (``ray.wait``), so a
+worker process died.  The workers are started and warmed (the episode code
+imported) first; then one task per worker is in flight (``ray.wait``), so a
 task starts when it is sent and its timeout counts from then: a task still
 running ``timeout`` seconds after it was sent is stopped (``ray.cancel(ref,
 force=True)`` kills its worker) and is an ``error`` row.  Each row is handed
@@ -44,6 +45,8 @@ from mjsat.sweep.worker import run_episode, worker_env
 INSTALL_HINT = "install the ray extra: pip install 'mjsat[ray]'"
 #: Seconds to wait for a TCP connection to a cluster's address.
 CONNECT_TIMEOUT = 5.0
+#: Seconds to wait for the workers to start before the first episode.
+WARM_UP_TIMEOUT = 120.0
 
 
 def _ray():
@@ -97,6 +100,7 @@ class RayEngine:
             runtime_env={"env_vars": worker_env()}
         )
         queue = collections.deque(tasks)
+        self._warm_up(workers)
         pending: dict[Any, tuple[Task, float]] = {}
         while queue or pending:
             while queue and len(pending) < workers:
@@ -112,6 +116,17 @@ class RayEngine:
             for ref in [r for r, (_, deadline) in pending.items() if deadline <= now]:
                 ray.cancel(ref, force=True)
                 yield lost_row(pending.pop(ref)[0][0], timeout_message(self.timeout))
+
+    def _warm_up(self, workers: int) -> None:
+        """Start ``workers`` workers and import the episode code in each (one
+        task each, untimed), so that the timeout of an episode, counted from
+        when it is sent, does not count a worker's start-up (seconds on a
+        busy machine).  A worker started later, to replace one that died,
+        counts its own."""
+        ray = self.ray
+        warm = ray.remote(_warm).options(runtime_env={"env_vars": worker_env()})
+        refs = [warm.remote() for _ in range(workers)]
+        ray.wait(refs, num_returns=len(refs), timeout=WARM_UP_TIMEOUT)
 
     def _connect(self) -> subprocess.Popen | None:
         """Initialize Ray unless it is; the reaper of the local cluster this
@@ -135,9 +150,12 @@ class RayEngine:
             )
             self.startup = time.perf_counter() - clock
             return None
-        before = {pid for pid, _ in reaper.children().get(os.getpid(), [])}
+        watch = os.path.isdir("/proc")  # the reaper reads /proc (Linux)
+        before = {pid for pid, _ in reaper.children().get(os.getpid(), [])} if watch else set()
         ray.init(address="local", num_cpus=self.workers or os.cpu_count() or 1, **quiet)
         self.startup = time.perf_counter() - clock
+        if not watch:  # pragma: no cover
+            return None
         started = [pid for pid, _ in reaper.children().get(os.getpid(), []) if pid not in before]
         return subprocess.Popen(
             [sys.executable, reaper.__file__, *map(str, started)],
@@ -154,6 +172,13 @@ class RayEngine:
         except ray.exceptions.RayError as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
             return lost_row(task[0], f"{type(exc).__name__}: {first}")
+
+
+def _warm() -> int:
+    """A task that only loads the episode code into its worker."""
+    import mjsat.sweep.worker  # noqa: F401 - imported for its side effect
+
+    return os.getpid()
 
 
 def probe(address: str) -> None:
