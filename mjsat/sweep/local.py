@@ -61,10 +61,15 @@ class _Worker:
         self.task: Task | None = None
         self.deadline = float("inf")
 
-    def send(self, task: Task, timeout: float | None) -> None:
+    def send(self, task: Task, timeout: float | None) -> bool:
+        """Give it ``task``; False if it has just died (the task is not its)."""
+        try:
+            self.conn.send(task)
+        except OSError:  # a broken pipe: its death is seen at the next poll
+            return False
         self.task = task
         self.deadline = time.monotonic() + timeout if timeout else float("inf")
-        self.conn.send(task)
+        return True
 
     def take(self) -> Task | None:
         """The task it was on (now no longer)."""
@@ -114,9 +119,9 @@ class LocalEngine:
                         if gone:  # died, or killed at its timeout
                             w.kill()
                             pool[i] = w = self._start()
-                        if w.ready and w.task is None and queue:
-                            # its next episode before the row is stored: no worker waits
-                            w.send(queue.popleft(), self.timeout)
+                        # its next episode before the row is stored: no worker waits
+                        if w.ready and w.task is None and queue and w.send(queue[0], self.timeout):
+                            queue.popleft()
                         if row is not None:
                             yield row
             finally:

@@ -91,7 +91,7 @@ class RayEngine:
             finally:
                 if guard is not None:
                     ray.shutdown()
-                    guard.communicate(timeout=10)  # closes its stdin: it reaps what is left
+                    _stop(guard)
 
     def _tasks(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
         ray = self.ray
@@ -172,6 +172,16 @@ class RayEngine:
         except ray.exceptions.RayError as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
             return lost_row(task[0], f"{type(exc).__name__}: {first}")
+
+
+def _stop(guard: subprocess.Popen) -> None:
+    """Close the reaper's stdin (it kills what is left of the cluster and
+    exits) and reap it."""
+    try:
+        guard.communicate(timeout=10)
+    except subprocess.TimeoutExpired:  # pragma: no cover - it only reads /proc and kills
+        guard.kill()
+        guard.wait()
 
 
 def _warm() -> int:
