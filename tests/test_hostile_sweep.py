@@ -520,6 +520,28 @@ def test_a_write_that_fails_midway_is_exit_1_and_leaves_nothing(copy_of, tmp_pat
     assert os.listdir(tmp_path) == ["copy"]  # neither the file nor a part of it
 
 
+def test_a_store_that_cannot_grow_stops_the_sweep_with_exit_1_and_keeps_its_rows(tmp_path):
+    spec, out = write(tmp_path, BUSY), tmp_path / "out"
+
+    def small_files():  # files of at most 96 KiB: the store fills up after a few rows
+        resource.setrlimit(resource.RLIMIT_FSIZE, (98304, 98304))
+
+    proc = subprocess.run(
+        mjsat("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        preexec_fn=small_files,
+    )
+    assert proc.returncode == 1 and one_line(proc.stderr), proc.stderr
+    assert "could not be read or written" in proc.stderr and proc.stdout == ""
+    kept = count_rows(out / "results.sqlite")
+    assert 1 <= kept < 40
+    resumed = driver.run_sweep(spec, str(out), workers=2, progress=False)
+    assert (resumed["reused"], resumed["ran"], resumed["failed"]) == (kept, 40 - kept, 0)
+
+
 # -- item 16: no warnings on stderr ----------------------------------------------------
 def test_figures_of_an_all_failed_store_and_worker_warnings_stay_off_stderr(tmp_path, monkeypatch):
     spec = write(tmp_path, TINY)

@@ -156,6 +156,11 @@ class Store:
             )
         if isinstance(exc, sqlite3.OperationalError) and "unable to open" in text:
             return ParameterError(f"{self.path!r} cannot be opened: {text}")
+        if isinstance(exc, sqlite3.OperationalError) and ("full" in text or "I/O" in text):
+            return SweepFailure(
+                f"{self.path!r} could not be read or written ({text}); the rows stored so far "
+                "are kept: make room and run the same command again"
+            )
         return ParameterError(
             f"{self.path!r} is not a usable sweep store ({text}): move it away and run the "
             "sweep again to recompute it, or salvage its rows first with "
