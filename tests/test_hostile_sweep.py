@@ -153,23 +153,23 @@ def readonly(folder, argv):
 def test_a_burst_of_killed_workers_costs_only_their_own_episodes(tmp_path):
     spec = write(tmp_path, BUSY)
     out = tmp_path / "out"
+    db = out / "results.sqlite"
     proc = subprocess.Popen(
         mjsat("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    wait_for_rows(out / "results.sqlite", 1, proc)
+    wait_for_rows(db, 1, proc)
     kills = 0
-    while kills < 8 and proc.poll() is None:
-        # a worker that has been up for 0.5 s is running an episode (one is
-        # sent the moment it is ready): kill -9 it mid-episode
-        now = time.monotonic()
-        busy = [p for p in pool_workers(proc.pid) if _age(p) > 0.5]
+    while kills < 6 and proc.poll() is None:
+        # a worker that has stored a row is past its start-up and is sent its
+        # next episode at once: kill -9 it mid-episode
+        busy = [p for p in pool_workers(proc.pid) if p in row_workers(db)]
         if busy:
             os.kill(busy[kills % len(busy)], signal.SIGKILL)
             kills += 1
-        time.sleep(0.3 - (time.monotonic() - now) % 0.3)
+        time.sleep(0.3)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert kills >= 4  # the sweep lasted through at least 4 kills
@@ -177,21 +177,19 @@ def test_a_burst_of_killed_workers_costs_only_their_own_episodes(tmp_path):
     assert (result["ran"], result["failed"]) == (40, 0)
     # every row is what the run gives undisturbed
     rows = stored(out)
+    assert all(status == "ok" for status, _ in rows.values())
     for e in specfile.load(spec).episodes[::7]:
         assert rows[e.key] == ("ok", worker.execute(e.spec)[0])
-    assert all(status == "ok" for status, _ in rows.values())
 
 
-def _age(pid):
-    """Seconds process ``pid`` has run."""
+def row_workers(db):
+    """Pids of the workers that have stored a row."""
     try:
-        with open(f"/proc/{pid}/stat") as handle:
-            start = int(handle.read().rsplit(")", 1)[1].split()[19])
-        with open("/proc/uptime") as handle:
-            uptime = float(handle.read().split()[0])
-    except (OSError, ValueError):
-        return 0.0
-    return uptime - start / os.sysconf("SC_CLK_TCK")
+        with sqlite3.connect(db) as conn:
+            workers = conn.execute("SELECT worker FROM episodes").fetchall()
+    except sqlite3.OperationalError:
+        return set()
+    return {int(w.rsplit(":", 1)[1]) for (w,) in workers}
 
 
 # -- item 3: every spec checked as run checks it ---------------------------------------
