@@ -6,11 +6,32 @@ controllers of Wang et al., "Data-Enabled Predictive Control for Flexible
 Spacecraft" (PD, a Lyapunov boundary law, DeePC with SVD reduction).
 """
 
-from importlib.metadata import PackageNotFoundError, version
+import sys
 
-from mjsat.errors import DataError, MjsatError, ParameterError, SimulationError
-from mjsat.params import Params
-from mjsat.registration import register_when_gymnasium_loads
+
+def _exit_on_early_interrupt() -> None:
+    """Ctrl-C while the ``mjsat`` command loads: exit 130 with one line, as
+    mjsat.cli.main reports it once it runs (and installs its own handler)."""
+    import os
+    import signal
+
+    def interrupted(signum, frame):  # pragma: no cover - timing-dependent
+        os.write(2, b"mjsat: interrupted\n")
+        os._exit(130)
+
+    signal.signal(signal.SIGINT, interrupted)
+
+
+# Only for the command (``python -m mjsat`` sets argv[0] to "-m" while it imports the
+# package; the console script is named mjsat), never for ``import mjsat`` in a program.
+if sys.argv[:1] == ["-m"] or sys.argv[0].rsplit("/", 1)[-1] in ("mjsat", "mjsat.exe"):
+    _exit_on_early_interrupt()
+
+from importlib.metadata import PackageNotFoundError, version  # noqa: E402
+
+from mjsat.errors import DataError, MjsatError, ParameterError, SimulationError  # noqa: E402
+from mjsat.params import Params  # noqa: E402
+from mjsat.registration import register_when_gymnasium_loads  # noqa: E402
 
 register_when_gymnasium_loads()
 

@@ -2,6 +2,10 @@
 
 import sys
 
-from mjsat.cli import main
+try:
+    from mjsat.cli import main
+except KeyboardInterrupt:  # Ctrl-C while the command line loads: one line, as later
+    sys.stderr.write("mjsat: interrupted\n")
+    sys.exit(130)
 
 sys.exit(main())

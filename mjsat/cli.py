@@ -9,25 +9,42 @@ recover) exits with status 1 and one line saying when and why.
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import math
 import os
+import re
+import signal
 import sys
+import threading
+import time
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
 from mjsat import __version__
 from mjsat.errors import MjsatError, ParameterError, SimulationError
-from mjsat.params import Params
+from mjsat.params import MAX_ECHO, Params, shown
 from mjsat.spec import (
     DATA_SOURCES,
     DEFAULT_PRESET,
     PAPER_SCENARIOS,
+    PLANTS,
     PRESETS,
     SCENARIOS,
     RunSpec,
+    layer_specs,
     make_spec,
+    read_spec_file,
 )
+
+#: Exit status of a command stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
+INTERRUPTED = 130
+#: How long after a Ctrl-C the process may take to stop on its own before it is ended [s]:
+#: a KeyboardInterrupt cannot arrive while numpy or MuJoCo is inside one long C call.
+INTERRUPT_GRACE = 0.5
+#: Longest error message printed [characters] (beside the cut of each echoed value).
+MAX_MESSAGE = 1000
 
 # Each command imports what it needs inside its function: rerun (1.1 s to
 # import here), dm_control (1.3 s) and mujoco (0.3 s) load only for the
@@ -80,8 +97,10 @@ def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
         metavar="F.json",
         action="append",
         default=[],
-        help="a run spec file (mjsat run --json's 'spec'); flags given "
-        "override its fields; repeatable, later files override earlier",
+        help="a run spec file (mjsat run --json's 'spec', whole or in part); "
+        "repeatable: each file overrides the fields it names (in config, data and "
+        "params too), a new controller or preset starts from that preset's config; "
+        "flags given override the files",
     )
     p.add_argument("--plant", help="fe or mujoco (default fe)")
     p.add_argument("--controller", help="none, pd, lyapunov or deepc (default none)")
@@ -108,7 +127,9 @@ def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
         help="DeePC's data: collected on the plant it controls (own, the "
         "default) or on the nominal plant",
     )
-    p.add_argument("--save", metavar="F.npz", help="save the trajectory")
+    p.add_argument(
+        "--save", metavar="F.npz", help="save the trajectory to exactly this path (mjsat score)"
+    )
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
 
@@ -225,6 +246,10 @@ def check_writable(path: str, what: str) -> str:
 
     Checked before a run starts, so a long run never ends in a failed write.
     """
+    if not path:
+        raise ParameterError(f"{what} path is empty")
+    if "\0" in path:
+        raise ParameterError(f"{what} path {shown(path)} contains a NUL character")
     folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
         raise ParameterError(f"{what} path {path!r} is a directory")
@@ -257,6 +282,9 @@ class Progress:
 
 
 def _cmd_modes(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat import budget
+
+    budget.check_modes(args.plant, args.count, params)
     if args.plant == "analytic":
         from mjsat.modal import frequencies
 
@@ -279,12 +307,11 @@ def _print_modes(result: dict[str, Any]) -> None:
 
 
 def run_spec(args: argparse.Namespace) -> RunSpec:
-    """The RunSpec of ``mjsat run``: the ``--spec`` files in order, then the
-    flags given (a new --controller or --preset starts from that preset's
-    config), then ``--param`` on the spec's parameters."""
-    spec = RunSpec()
-    for path in args.spec:
-        spec = RunSpec.from_json(_read_text(path, "--spec"))
+    """The RunSpec of ``mjsat run``: the default spec, each ``--spec`` file
+    layered on it in order (:func:`mjsat.spec.layer_specs`), then the flags
+    given (a new --controller or --preset starts from that preset's config),
+    then ``--param`` on the spec's parameters."""
+    spec = layer_specs([read_spec_file(path, "--spec") for path in args.spec])
     flags = {
         name: getattr(args, name)
         for name in (
@@ -307,27 +334,19 @@ def run_spec(args: argparse.Namespace) -> RunSpec:
     return make_spec(spec, **flags)
 
 
-def _read_text(path: str, what: str) -> str:
-    """The text of ``path``, or a ParameterError naming it."""
-    try:
-        with open(path, encoding="utf-8") as handle:
-            return handle.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{what} {path!r} cannot be read: {exc}") from None
-
-
 def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import experiment
+    from mjsat import budget, experiment
 
     spec = run_spec(args)
-    if args.save:
+    budget.check_budget(spec)
+    if args.save is not None:
         check_writable(args.save, "--save")
-    if args.rerun:
+    if args.rerun is not None:
         check_writable(args.rerun, "--rerun")
     result = experiment.run(spec, progress=Progress(f"{spec.plant}/{spec.controller}"))
-    if args.save:
+    if args.save is not None:
         result.trajectory.save(args.save)
-    if args.rerun:
+    if args.rerun is not None:
         from mjsat import record
 
         record.record_run(result.trajectory, args.rerun)
@@ -347,17 +366,18 @@ def _cmd_score(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import metrics
     from mjsat.trajectory import Trajectory
 
-    if args.rerun:
+    if args.rerun is not None:
         check_writable(args.rerun, "--rerun")
     traj = Trajectory.load(args.trajectory)
-    if args.rerun:
+    if args.rerun is not None:
         from mjsat import record
 
         record.record_run(traj, args.rerun)
     settings = traj.settings
-    return {
-        key: settings.get(key) for key in ("plant", "controller", "scenario")
-    } | metrics.summary(traj)
+    labels = {key: settings.get(key) for key in ("plant", "controller", "scenario")}
+    # What produced the run, as written in the file: shown only when it is a plain name.
+    labels = {k: v if isinstance(v, str) and len(v) <= 100 else None for k, v in labels.items()}
+    return labels | metrics.summary(traj)
 
 
 def _print_mapping(result: dict[str, Any]) -> None:
@@ -372,10 +392,11 @@ def _print_mapping(result: dict[str, Any]) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import validate
+    from mjsat import budget, validate
 
-    if args.rerun:
+    if args.rerun is not None:
         check_writable(args.rerun, "--rerun")
+    budget.check_params(params, duration=validate.SLEW_DURATION)
     return validate.validate(params, rerun=args.rerun)
 
 
@@ -386,13 +407,19 @@ def _print_validate(result: dict[str, Any]) -> None:
 
 
 def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import table
+    from mjsat import budget, table
 
     plants = [p.strip() for p in args.plants.split(",") if p.strip()]
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
-    if args.rerun:
+    if args.rerun is not None:
         check_writable(args.rerun, "--rerun")
     base = make_spec(params=params, seed=args.seed, preset=args.preset)
+    for plant in plants:
+        for scenario in scenarios:
+            if plant in PLANTS and scenario in SCENARIOS:  # else table names the bad one
+                budget.check_budget(
+                    make_spec(base, plant=plant, scenario=scenario, controller="deepc")
+                )
     return table.table(plants, base, scenarios, rerun=args.rerun, progress=Progress("table"))
 
 
@@ -403,25 +430,31 @@ def _print_table(result: dict[str, Any]) -> None:
 
 
 def _cmd_mjcf(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import mjcf
+    from mjsat import budget, mjcf
 
-    if args.output:
+    if args.output is not None:
         check_writable(args.output, "-o")
+    budget.check_params(params, ("mujoco",))
     return {"path": mjcf.write_mjcf(params, args.output)}
 
 
 def _cmd_figures(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import figures
+    from mjsat import budget, figures
 
+    if os.path.exists(args.directory) and not os.path.isdir(args.directory):
+        raise ParameterError(f"figures folder {shown(args.directory)} is a file, not a folder")
     if not os.path.isdir(args.directory):
-        raise ParameterError(f"figures folder {args.directory!r} does not exist")
+        raise ParameterError(f"figures folder {shown(args.directory)} does not exist")
     check_writable(os.path.join(args.directory, "x.png"), "figures")
+    budget.check_params(params, duration=150.0, controller="deepc")
     return {"files": figures.make_figures(args.directory, params=params)}
 
 
 def _cmd_linearize(args: argparse.Namespace, params: Params) -> dict[str, Any]:
-    from mjsat import linearize, modal
+    from mjsat import budget, linearize, modal
 
+    if args.plant in PLANTS:  # else linearize names the bad one
+        budget.check_params(params, (args.plant,))
     model = linearize.linearize(args.plant, params)
     omega = model.frequencies()[:4]
     return model.to_dict() | {
@@ -476,31 +509,194 @@ COMMANDS = {
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status.
+
+    ``argv`` None is the real command line (``sys.argv``): then Ctrl-C is also
+    watched for while a long C call holds the interpreter (:func:`_watch_interrupts`).
+    """
+    if argv is None:
+        _watch_interrupts()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        _write_stderr("mjsat: interrupted\n")
+        if argv is None:
+            # CPython remembers a KeyboardInterrupt that crossed some C code (an import of
+            # numpy's) and then ends the process by SIGINT whatever main returns: end here.
+            _exit(INTERRUPTED)
+        return INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    """:func:`main` inside its Ctrl-C handling."""
     # mjsat's matrices are small (at most 80 × 3961); on a loaded machine extra
     # OpenBLAS threads only contend (an FE DeePC run took 2.1–2.6 s instead of
     # 0.8 s, benchmarks/README.md).  numpy is not imported yet; set to override.
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
+    _tolerate_encoding(sys.stdout)
     args = build_parser().parse_args(argv)
     command, show = COMMANDS[args.command]
+    prefix = f"mjsat {args.command}"
+    with warnings.catch_warnings():
+        # A warning is one line, as an error is (numpy's and matplotlib's take two).
+        warnings.showwarning = lambda message, category, *rest, **kw: _write_stderr(
+            f"{prefix}: warning: {category.__name__}: {_cut(str(message))}\n"
+        )
+        try:
+            params = Params.from_strings(args.param)
+            result = command(args, params)
+        except MjsatError as exc:
+            _write_stderr(f"{prefix}: error: {_cut(str(exc))}\n")
+            return 1 if isinstance(exc, SimulationError) else 2
+        except OSError as exc:  # a failed read or write the checks before could not foresee
+            _write_stderr(f"{prefix}: error: {_cut(str(exc))}\n")
+            return 1
+        except MemoryError:
+            _write_stderr(f"{prefix}: error: out of memory (mjsat.budget sets the limits)\n")
+            return 1
+        except Exception as exc:
+            if os.environ.get("MJSAT_DEBUG"):
+                raise
+            _write_stderr(
+                f"{prefix}: internal error: {type(exc).__name__}: {_cut(str(exc))} "
+                "(a bug in mjsat: MJSAT_DEBUG=1 shows the traceback)\n"
+            )
+            return 1
+    return _write_result(prefix, result, args.json, show)
+
+
+def _write_result(prefix: str, result: dict[str, Any], as_json: bool, show) -> int:
+    """Print ``result`` (as JSON or by ``show``): 0, or 1 when stdout cannot take it."""
     try:
-        params = Params.from_strings(args.param)
-        result = command(args, params)
-    except MjsatError as exc:
-        message = " ".join(str(exc).split())
-        print(f"mjsat {args.command}: error: {message}", file=sys.stderr)
-        return 1 if isinstance(exc, SimulationError) else 2
-    try:
-        if args.json:
+        if sys.stdout is None:  # started with stdout closed
+            raise OSError("stdout is closed")
+        if as_json:
             json.dump(result, sys.stdout, allow_nan=False)
             sys.stdout.write("\n")
         else:
             show(result)
         sys.stdout.flush()
     except BrokenPipeError:  # e.g. piped into `head`: the reader has gone
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _silence_stdout()
+    except (OSError, ValueError) as exc:  # ValueError: stdout was closed
+        _silence_stdout()
+        _write_stderr(f"{prefix}: error: cannot write the output: {_cut(str(exc))}\n")
+        return 1
     return 0
+
+
+def _silence_stdout() -> None:
+    """Point file descriptor 1 at /dev/null, so that the interpreter's last flush at exit
+    cannot fail again (and print what it could not write)."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+    except OSError:
+        pass
+
+
+def _tolerate_encoding(stream: Any) -> None:
+    """Let ``stream`` replace what its encoding cannot show ("N·m" under
+    PYTHONIOENCODING=ascii) instead of failing."""
+    encoding = getattr(stream, "encoding", None)
+    if not encoding or not hasattr(stream, "reconfigure"):
+        return
+    try:
+        "N·m² ω θ".encode(encoding)
+    except (UnicodeEncodeError, LookupError):
+        stream.reconfigure(errors="replace")
+
+
+def _write_stderr(text: str) -> None:
+    """``text`` on stderr, whatever its encoding and state."""
+    try:
+        sys.stderr.write(text)
+        sys.stderr.flush()
+    except (OSError, ValueError, AttributeError, UnicodeError):
+        pass
+
+
+def _cut(message: str) -> str:
+    """One line, each word of it at most MAX_ECHO characters, the whole at most
+    MAX_MESSAGE: a message that echoes a 100 MB value stays readable."""
+    text = " ".join(message.split())
+    text = re.sub(
+        rf"\S{{{MAX_ECHO + 1},}}",
+        lambda m: f"{m.group()[:MAX_ECHO]}...({len(m.group())} chars)",
+        text,
+    )
+    return text if len(text) <= MAX_MESSAGE else f"{text[:MAX_MESSAGE]}..."
+
+
+_watching = False
+
+
+def _watch_interrupts() -> None:
+    """Make one Ctrl-C stop the program within a second, as exit 130 with one line.
+
+    SIGINT raises KeyboardInterrupt, which :func:`main` reports.  A signal's Python
+    handler runs only between bytecodes, so a thread watches the signal's wakeup file
+    descriptor too: if the handler has not run within INTERRUPT_GRACE (the main thread is
+    inside one long C call), or on a second Ctrl-C, the process ends at once.
+    """
+    global _watching
+    if _watching or threading.current_thread() is not threading.main_thread():
+        return
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    try:
+        signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    except ValueError:  # not the main thread of the main interpreter
+        os.close(read_fd)
+        os.close(write_fd)
+        return
+    _watching = True
+    counts = {"received": 0, "handled": 0}
+
+    def handler(signum: int, frame: Any) -> None:
+        counts["handled"] += 1
+        if counts["handled"] > 1:
+            _end_now()
+        raise KeyboardInterrupt
+
+    def watch() -> None:
+        while True:
+            try:
+                data = os.read(read_fd, 64)
+            except OSError:
+                return
+            if not data:
+                return
+            if signal.SIGINT in data:
+                counts["received"] += data.count(signal.SIGINT)
+                time.sleep(INTERRUPT_GRACE)
+                if counts["handled"] < min(counts["received"], 2):
+                    _end_now()
+
+    signal.signal(signal.SIGINT, handler)
+    threading.Thread(target=watch, name="mjsat-interrupt", daemon=True).start()
+
+
+def _exit(status: int) -> None:
+    """Exit with ``status`` now, after the exit handlers and a flush of stdout."""
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    try:
+        if run_exit_handlers is not None:
+            run_exit_handlers()
+        if sys.stdout is not None:
+            sys.stdout.flush()
+    except Exception:  # exiting anyway: a failing handler must not turn into a traceback
+        pass
+    finally:
+        os._exit(status)
+
+
+def _end_now() -> None:
+    """End the process at once: exit 130, one line on stderr."""
+    try:
+        os.write(2, b"mjsat: interrupted\n")
+    finally:
+        os._exit(INTERRUPTED)
 
 
 if __name__ == "__main__":  # pragma: no cover

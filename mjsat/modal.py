@@ -36,9 +36,10 @@ def characteristic(b: float, mu: float) -> float:
         mu: Inertia ratio J / (ρ L³) [-].
     """
     g = mu * b**3
-    return float(
-        (g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b)) / (1.0 + g)
-    )
+    with np.errstate(over="ignore"):  # cosh b overflows past b ≈ 710: sech b is then 0
+        return float(
+            (g * (np.cos(b) + 1.0 / np.cosh(b)) + np.sin(b) - np.cos(b) * np.tanh(b)) / (1.0 + g)
+        )
 
 
 def wavenumbers(params: Params, count: int = 4) -> np.ndarray:

@@ -19,6 +19,25 @@ from mjsat.errors import ParameterError
 MUJOCO_MODELS = ("links", "flexcomp")
 #: ``mujoco_timestep`` value asking for the step to be derived from the model.
 AUTO = "auto"
+#: Longest echo of a value in an error message [characters].
+MAX_ECHO = 200
+
+#: The accepted range (lowest, highest, unit) of every numeric parameter.  Generous around the
+#: physics (the paper's values are 120, 400, 20, 5, 20, 0.05): J reaches 1e±12 so that the
+#: analytic limits (pinned-free and clamped-free beam) stay reachable; what a value costs to
+#: simulate is bounded apart from its range, by :mod:`mjsat.budget`.  Beyond these ranges the
+#: numerics overflow (``EI=1e308``) long before a run could mean anything.
+RANGES: dict[str, tuple[float, float, str]] = {
+    "EI": (1e-3, 1e10, "N·m²"),
+    "J": (1e-12, 1e12, "kg·m²"),
+    "rho": (1e-3, 1e5, "kg/m"),
+    "L": (1e-2, 1e3, "m"),
+    "segments": (1, 2000, "-"),
+    "control_dt": (1e-4, 10.0, "s"),
+    "fe_substeps": (1, 100_000, "-"),
+    "rho_inf": (0.0, 1.0, "-"),
+    "mujoco_timestep": (1e-7, 1.0, "s"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +71,9 @@ class Params:
         mujoco_model: Which MuJoCo appendage model to build: ``links`` (rigid
             finite elements joined by elastic hinges) or ``flexcomp`` (a
             MuJoCo 1D flexcomp rod with ``<elasticity>``).
+
+    Every numeric parameter must lie in its range of :data:`RANGES` (checked here, the error
+    names the value, its range and unit).
     """
 
     EI: float = 120.0
@@ -70,22 +92,25 @@ class Params:
             _check_positive_float(name, getattr(self, name))
             # One spelling per value: 80 and 80.0 must hash (and compare) alike.
             object.__setattr__(self, name, float(getattr(self, name)))
+            check_range(name, getattr(self, name))
         if self.mujoco_timestep != AUTO:
             _check_timestep(self.mujoco_timestep)
             object.__setattr__(self, "mujoco_timestep", float(self.mujoco_timestep))
+            check_range("mujoco_timestep", float(self.mujoco_timestep))
         for name in ("segments", "fe_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(f"{name}={value!r} must be an integer")
+                raise ParameterError(f"{name}={shown(value)} must be an integer")
             if value < 1:
                 raise ParameterError(f"{name}={value!r} must be >= 1")
+            check_range(name, value)
         value = self.rho_inf
         _check_float("rho_inf", value)
         if not 0.0 <= value <= 1.0:
             raise ParameterError(f"rho_inf={value!r} must lie in [0, 1]")
         if self.mujoco_model not in MUJOCO_MODELS:
             raise ParameterError(
-                f"mujoco_model={self.mujoco_model!r} is not one of {', '.join(MUJOCO_MODELS)}"
+                f"mujoco_model={shown(self.mujoco_model)} is not one of {', '.join(MUJOCO_MODELS)}"
             )
 
     # ------------------------------------------------------------------
@@ -115,7 +140,7 @@ class Params:
             name, sep, text = item.partition("=")
             name, text = name.strip(), text.strip()
             if not sep or not name or not text:
-                raise ParameterError(f"--param {item!r} is not of the form NAME=VALUE")
+                raise ParameterError(f"--param {shown(item)} is not of the form NAME=VALUE")
             changes[name] = _parse_value(name, text)
         return (base or cls()).replace(**changes)
 
@@ -139,7 +164,7 @@ def field_names() -> tuple[str, ...]:
 
 
 def _unknown_message(name: str) -> str:
-    return f"unknown parameter {name!r}; valid names: {', '.join(field_names())}"
+    return f"unknown parameter {shown(name)}; valid names: {', '.join(field_names())}"
 
 
 def _parse_value(name: str, text: str) -> Any:
@@ -153,24 +178,47 @@ def _parse_value(name: str, text: str) -> Any:
         try:
             return int(text)
         except ValueError:
-            raise ParameterError(f"{name}={text!r} must be an integer") from None
+            raise ParameterError(f"{name}={shown(text)} must be an integer") from None
     try:
         return float(text)
     except ValueError:
         expected = f"a number > 0 or {AUTO!r}" if kind == "float | str" else "a number"
-        raise ParameterError(f"{name}={text!r} must be {expected}") from None
+        raise ParameterError(f"{name}={shown(text)} must be {expected}") from None
+
+
+def check_range(name: str, value: float) -> None:
+    """A ParameterError naming ``value``, its unit and its range unless it lies in
+    ``RANGES[name]``."""
+    lo, hi, unit = RANGES[name]
+    if not lo <= value <= hi:
+        units = "" if unit == "-" else f" {unit}"
+        raise ParameterError(
+            f"{name}={value!r} is outside its accepted range [{lo:g}, {hi:g}]{units} "
+            "(mjsat.params.RANGES)"
+        )
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` cut to :data:`MAX_ECHO` characters, for error messages that echo input."""
+    try:
+        text = repr(value)
+    except RecursionError:  # a value nested deeper than repr goes
+        text = f"<{type(value).__name__} nested too deeply to show>"
+    if len(text) <= MAX_ECHO:
+        return text
+    return f"{text[:MAX_ECHO]}... ({len(text)} characters)"
 
 
 def _check_float(name: str, value: Any) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name}={value!r} must be a number")
+        raise ParameterError(f"{name}={shown(value)} must be a number")
     if not math.isfinite(value):
         raise ParameterError(f"{name}={value!r} must be finite")
 
 
 def _check_timestep(value: Any) -> None:
     if isinstance(value, str):
-        raise ParameterError(f"mujoco_timestep={value!r} must be a number > 0 or {AUTO!r}")
+        raise ParameterError(f"mujoco_timestep={shown(value)} must be a number > 0 or {AUTO!r}")
     _check_positive_float("mujoco_timestep", value)
 
 

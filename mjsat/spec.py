@@ -24,7 +24,7 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from mjsat.errors import ParameterError, check_choice, choice_error
-from mjsat.params import Params, field_names
+from mjsat.params import Params, field_names, shown
 
 #: Version of the hashed payload; bump it when a field's meaning changes.
 SCHEMA = 1
@@ -46,6 +46,10 @@ START_CHOICES = ("paper", "rest")
 
 #: Longest run in control steps (the beam points alone take 0.5 GB there).
 MAX_STEPS = 1_000_000
+#: Largest spec file read [B] (a run spec is about 1 kB; ``/dev/zero`` must not fill memory).
+MAX_SPEC_BYTES = 2**20
+#: Deepest nesting of a spec file's JSON (a run spec nests 3 deep).
+MAX_SPEC_DEPTH = 32
 
 
 # -- value checks ------------------------------------------------------------
@@ -54,7 +58,7 @@ def _number(
 ) -> float:
     """``value`` as a finite float (0.0 for −0.0), or a ParameterError."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{owner}{name}={value!r} must be a finite number")
+        raise ParameterError(f"{owner}{name}={shown(value)} must be a finite number")
     if positive and not value > 0:
         raise ParameterError(f"{owner}{name}={value!r} must be > 0")
     if nonnegative and not value >= 0:
@@ -67,14 +71,14 @@ def _integer(owner: str, name: str, value: Any, minimum: int) -> int:
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ParameterError(f"{owner}{name}={value!r} must be an integer >= {minimum}")
+        raise ParameterError(f"{owner}{name}={shown(value)} must be an integer >= {minimum}")
     return int(value)
 
 
 def _pair(owner: str, name: str, value: Any) -> tuple[float, float]:
     """``value`` as a pair (lo, hi) of finite floats with lo <= hi."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-        raise ParameterError(f"{owner}{name}={value!r} must be a pair [lo, hi]")
+        raise ParameterError(f"{owner}{name}={shown(value)} must be a pair [lo, hi]")
     lo, hi = (_number(owner, name, v) for v in value)
     if not lo <= hi:
         raise ParameterError(f"{owner}{name}={value!r} must satisfy lo <= hi")
@@ -106,7 +110,7 @@ class _Config:
     def from_dict(cls, data: Mapping[str, Any]):
         """The config from :meth:`to_dict` output; unknown fields raise."""
         if not isinstance(data, Mapping):
-            raise ParameterError(f"{cls.KIND} must be a table of fields, not {data!r}")
+            raise ParameterError(f"{cls.KIND} must be a table of fields, not {shown(data)}")
         unknown_fields(cls.KIND, data, tuple(f.name for f in dataclasses.fields(cls)))
         return cls(**data)
 
@@ -373,16 +377,17 @@ class RunSpec(_Config):
             set_(self, "config", kind.from_dict(self.config))
         elif type(self.config) is not kind:
             raise ParameterError(
-                f"config {self.config!r} is not a {kind.__name__} (controller {self.controller!r})"
+                f"config {shown(self.config)} is not a {kind.__name__} "
+                f"(controller {self.controller!r})"
             )
         if isinstance(self.data, Mapping):
             set_(self, "data", DataSpec.from_dict(self.data))
         elif not isinstance(self.data, DataSpec):
-            raise ParameterError(f"data {self.data!r} must be a DataSpec or a table of fields")
+            raise ParameterError(f"data {shown(self.data)} must be a DataSpec or a table of fields")
         if isinstance(self.params, Mapping):
             set_(self, "params", Params.from_dict(self.params))
         elif not isinstance(self.params, Params):
-            raise ParameterError(f"params {self.params!r} must be a Params or a table")
+            raise ParameterError(f"params {shown(self.params)} must be a Params or a table")
         set_(self, "reference", _number("", "reference", self.reference))
         set_(self, "impulse", _number("", "impulse", self.impulse))
         set_(self, "duration", _number("", "duration", self.duration, positive=True))
@@ -410,7 +415,7 @@ class RunSpec(_Config):
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
         """The spec from :meth:`to_dict` output; unknown fields raise."""
         if not isinstance(data, Mapping):
-            raise ParameterError(f"a run spec must be a table of fields, not {data!r}")
+            raise ParameterError(f"a run spec must be a table of fields, not {shown(data)}")
         unknown_fields(cls.KIND, data, tuple(f.name for f in dataclasses.fields(cls)))
         return cls(**data)
 
@@ -461,7 +466,7 @@ def steps_for(duration: float, control_dt: float) -> int:
         or not math.isfinite(duration)
         or duration <= 0
     ):
-        raise ParameterError(f"duration={duration!r} must be a finite number > 0 (seconds)")
+        raise ParameterError(f"duration={shown(duration)} must be a finite number > 0 (seconds)")
     steps = max(1, int(round(duration / control_dt)))
     if steps > MAX_STEPS:
         raise ParameterError(
@@ -546,3 +551,66 @@ def _as_dict(value: Any) -> dict[str, Any]:
     if isinstance(value, Mapping):
         return dict(value)
     return value.to_dict()
+
+
+# -- spec files ----------------------------------------------------------------------
+def read_spec_file(path: str, what: str = "--spec") -> dict[str, Any]:
+    """The JSON object in the file ``path`` (a run spec, whole or in part).
+
+    Reads at most :data:`MAX_SPEC_BYTES` and accepts at most :data:`MAX_SPEC_DEPTH` levels of
+    nesting; every failure is a ParameterError naming ``what`` and the file.
+    """
+    where = f"{what} {shown(path)}"
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_SPEC_BYTES + 1)
+    except OSError as exc:
+        raise ParameterError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_SPEC_BYTES:
+        raise ParameterError(f"{where} is larger than {MAX_SPEC_BYTES} bytes: not a run spec")
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{where} is not UTF-8 text ({exc.reason})") from None
+    except json.JSONDecodeError as exc:
+        raise ParameterError(f"{where} is not valid JSON: {exc}") from None
+    except RecursionError:
+        raise ParameterError(f"{where} nests deeper than {MAX_SPEC_DEPTH} levels") from None
+    if _depth(data) > MAX_SPEC_DEPTH:
+        raise ParameterError(f"{where} nests deeper than {MAX_SPEC_DEPTH} levels")
+    if not isinstance(data, dict):
+        raise ParameterError(
+            f"{where} must hold a JSON object of run spec fields, not {shown(data)}"
+        )
+    return data
+
+
+def _depth(data: Any) -> int:
+    """Nesting depth of JSON ``data`` (a scalar is 0), without recursion."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        value, level = stack.pop()
+        deepest = max(deepest, level)
+        if level > MAX_SPEC_DEPTH:
+            break
+        if isinstance(value, dict):
+            stack.extend((v, level + 1) for v in value.values())
+        elif isinstance(value, list):
+            stack.extend((v, level + 1) for v in value)
+    return deepest
+
+
+def layer_specs(layers: list[Mapping[str, Any]], base: RunSpec | None = None) -> RunSpec:
+    """``base`` (default: the default spec) with each layer's fields applied in turn.
+
+    A layer is a table of RunSpec fields, whole or in part (a spec file): it overrides the
+    fields it names and keeps the others, and in ``config``, ``data`` and ``params`` the
+    entries it names; a new ``controller`` or ``preset`` starts from that preset's config,
+    as :func:`make_spec` does.
+    """
+    spec = base or RunSpec()
+    own = tuple(f.name for f in dataclasses.fields(RunSpec))
+    for layer in layers:
+        unknown_fields(RunSpec.KIND, layer, own)
+        spec = make_spec(spec, **layer)
+    return spec

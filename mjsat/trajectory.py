@@ -11,11 +11,13 @@ from typing import Any
 import numpy as np
 
 from mjsat.errors import DataError
-from mjsat.params import Params
+from mjsat.params import Params, shown
 from mjsat.plants.base import MEASUREMENT_FIELDS
 
 FORMAT = "mjsat-trajectory/1"
 ARRAYS = MEASUREMENT_FIELDS + ("torque", "reference", "beam_points")
+#: Largest unpacked trajectory file read [B] (a run of mjsat.spec.MAX_STEPS is about 0.6 GB).
+MAX_BYTES = 2**30
 
 
 @dataclasses.dataclass
@@ -49,51 +51,85 @@ class Trajectory:
         return int(self.time.shape[0])
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the arrays, the parameters and the settings to ``path``."""
+        """Write the arrays, the parameters and the settings to exactly ``path``
+        (a compressed ``.npz`` archive, whatever the name ends with)."""
         arrays = {name: np.asarray(getattr(self, name)) for name in ARRAYS}
-        np.savez_compressed(
-            path,
-            allow_pickle=True,  # numpy's default, given so that ``arrays`` cannot fill it
-            **arrays,
-            format=np.array(FORMAT),
-            params=np.array(self.params.to_json()),
-            settings=np.array(json.dumps(self.settings, sort_keys=True)),
-        )
+        with open(path, "wb") as handle:  # a file object: numpy adds no ".npz" to its name
+            np.savez_compressed(
+                handle,
+                allow_pickle=True,  # numpy's default, given so that ``arrays`` cannot fill it
+                **arrays,
+                format=np.array(FORMAT),
+                params=np.array(self.params.to_json()),
+                settings=np.array(json.dumps(self.settings, sort_keys=True)),
+            )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
-        """Read a trajectory written by :meth:`save`; a foreign or corrupted
-        file raises :class:`DataError` naming the path."""
+        """Read a trajectory written by :meth:`save`; a foreign, corrupted or
+        hand-edited file raises :class:`DataError` naming the path."""
+        name = shown(os.fspath(path))
         try:
-            foreign = DataError(
-                f"{os.fspath(path)!r} is not an mjsat trajectory (expected format {FORMAT})"
-            )
-            data = np.load(path, allow_pickle=False)
-            if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
-                raise foreign
-            with data:
-                if "format" not in data or str(data["format"]) != FORMAT:
-                    raise foreign
-                missing = [name for name in ARRAYS if name not in data]
-                if missing:
-                    raise DataError(f"{os.fspath(path)!r} lacks the arrays {missing}")
-                arrays = {name: data[name] for name in ARRAYS}
-                params = Params.from_dict(json.loads(str(data["params"])))
-                settings = json.loads(str(data["settings"]))
+            if not zipfile.is_zipfile(path):
+                if not os.path.exists(path):
+                    raise DataError(f"trajectory file {name} does not exist")
+                raise DataError(f"{name} is not an mjsat trajectory (not a .npz archive)")
+            with np.load(path, allow_pickle=False) as data:
+                _check_members(data, name)
+                arrays = {key: data[key] for key in ARRAYS}
+                params = Params.from_dict(_json_object(data["params"], "params", name))
+                settings = _json_object(data["settings"], "settings", name)
         except DataError:
             raise
-        except FileNotFoundError:
-            raise DataError(f"trajectory file {os.fspath(path)!r} does not exist") from None
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
-            raise DataError(
-                f"{os.fspath(path)!r} is not a readable mjsat trajectory: {exc}"
-            ) from None
-        lengths = {name: arrays[name].shape[0] if arrays[name].ndim else None for name in ARRAYS}
-        if len(set(lengths.values())) != 1 or None in lengths.values():
-            raise DataError(f"{os.fspath(path)!r} has arrays of unequal length {lengths}")
-        if lengths["time"] == 0:
-            raise DataError(f"{os.fspath(path)!r} holds an empty trajectory")
-        for name in ARRAYS:
-            if not np.all(np.isfinite(arrays[name])):
-                raise DataError(f"{os.fspath(path)!r}: array {name!r} is not finite")
-        return cls(**arrays, params=params, settings=settings)
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
+            raise DataError(f"{name} is not a readable mjsat trajectory: {exc}") from None
+        return cls(**_checked_arrays(arrays, name), params=params, settings=settings)
+
+
+def _check_members(data: np.lib.npyio.NpzFile, name: str) -> None:
+    """DataErrors unless ``data`` is an mjsat trajectory of a size that can be read."""
+    if "format" not in data or data["format"].shape != () or str(data["format"]) != FORMAT:
+        raise DataError(f"{name} is not an mjsat trajectory (expected format {FORMAT})")
+    missing = [key for key in (*ARRAYS, "params", "settings") if key not in data]
+    if missing:
+        raise DataError(f"{name} lacks the arrays {missing}")
+    archive = data.zip
+    size = sum(info.file_size for info in archive.infolist()) if archive is not None else 0
+    if size > MAX_BYTES:
+        raise DataError(f"{name} unpacks to {size} bytes, more than a trajectory's {MAX_BYTES}")
+
+
+def _json_object(value: np.ndarray, key: str, name: str) -> dict[str, Any]:
+    """The JSON object stored as the string scalar ``value``, or a DataError."""
+    if value.shape != () or value.dtype.kind != "U":
+        raise DataError(f"{name}: {key!r} is not a JSON string")
+    try:
+        obj = json.loads(str(value))
+    except (json.JSONDecodeError, RecursionError):
+        raise DataError(f"{name}: {key!r} is not valid JSON") from None
+    if not isinstance(obj, dict):
+        raise DataError(f"{name}: {key!r} must be a JSON object, not {shown(obj)}")
+    return obj
+
+
+def _checked_arrays(arrays: dict[str, np.ndarray], name: str) -> dict[str, np.ndarray]:
+    """The arrays as float64, or a DataError unless each is real, finite and of the shape
+    a trajectory has: (K,) columns and (K, n, 3) beam points for one K >= 1."""
+    out = {}
+    for key, value in arrays.items():
+        if value.dtype.kind not in "fiu":
+            raise DataError(f"{name}: array {key!r} holds {value.dtype} values, not numbers")
+        ndim = 3 if key == "beam_points" else 1
+        if value.ndim != ndim or (ndim == 3 and value.shape[2] != 3):
+            expected = "(K, n, 3)" if ndim == 3 else "(K,)"
+            raise DataError(f"{name}: array {key!r} has shape {value.shape}, not {expected}")
+        out[key] = value.astype(float)
+    lengths = {key: value.shape[0] for key, value in out.items()}
+    if len(set(lengths.values())) != 1:
+        raise DataError(f"{name} has arrays of unequal length {lengths}")
+    if lengths["time"] == 0:
+        raise DataError(f"{name} holds an empty trajectory")
+    for key, value in out.items():
+        if not np.all(np.isfinite(value)):
+            raise DataError(f"{name}: array {key!r} is not finite")
+    return out
