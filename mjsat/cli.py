@@ -590,8 +590,9 @@ def _silence_stdout() -> None:
     """Point file descriptor 1 at /dev/null, so that the interpreter's last flush at exit
     cannot fail again (and print what it could not write)."""
     try:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
-    except OSError:
+        if sys.stdout is None or sys.stdout.fileno() == 1:  # not a stream a caller passed in
+            os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+    except (OSError, ValueError):
         pass
 
 

@@ -198,6 +198,18 @@ def _check_representable(params: Params) -> None:
         raise ParameterError(
             f"segments={params.segments!r} exceeds the MuJoCo models' limit of {MAX_SEGMENTS}"
         )
+    # MuJoCo refuses a moving body whose mass or inertia is below mjMINVAL: the smallest
+    # here is a link's inertia about its own axis, 1e-3 ρℓ³/12, or a flexcomp point's
+    # 1e-6 · ρℓ/2 (kept 10 times above it).
+    l = params.element_length
+    smallest = 1e-3 * params.rho * l**3 / 12.0
+    if params.mujoco_model == "flexcomp":
+        smallest = 1e-6 * params.rho * l / 2.0
+    if smallest < 10 * mujoco.mjMINVAL:
+        raise ParameterError(
+            f"the {params.mujoco_model} model's links are too light for MuJoCo (rho={params.rho!r}"
+            f" kg/m, segment length {l:.3g} m): raise rho or L, or lower segments"
+        )
 
 
 # ----------------------------------------------------------------------

@@ -36,7 +36,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "control_dt": (1e-4, 10.0, "s"),
     "fe_substeps": (1, 100_000, "-"),
     "rho_inf": (0.0, 1.0, "-"),
-    "mujoco_timestep": (1e-7, 1.0, "s"),
+    "mujoco_timestep": (1e-12, 1.0, "s"),
 }
 
 
@@ -89,7 +89,7 @@ class Params:
 
     def __post_init__(self) -> None:
         for name in ("EI", "J", "rho", "L", "control_dt"):
-            _check_positive_float(name, getattr(self, name))
+            _check_float(name, getattr(self, name))
             # One spelling per value: 80 and 80.0 must hash (and compare) alike.
             object.__setattr__(self, name, float(getattr(self, name)))
             check_range(name, getattr(self, name))
