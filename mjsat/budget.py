@@ -207,6 +207,14 @@ def _data_cost(
     if config.sample_period == "auto":
         # N samples over the first mode's period, which is at most the clamped-free beam's.
         omega_1 = CLAMPED_FREE_BETA**2 * math.sqrt(p.EI / (p.rho * p.L**4))
+        if omega_1 * dt > math.pi:
+            # Then the pulse response aliases the mode and the period it measures (up to
+            # 8 pulse durations) has nothing to do with the plant: no estimate holds.
+            raise ParameterError(
+                f"DeePC sample_period='auto' cannot measure a first mode above the control "
+                f"rate's Nyquist limit (it is at least {omega_1:.3g} rad/s, control_dt="
+                f"{dt!r} s): give config.sample_period"
+            )
         hold = max(1, round(2 * math.pi / omega_1 / (AUTO_HORIZON * dt)))
         pulse = data.pulse_duration / dt
     else:
@@ -214,14 +222,18 @@ def _data_cost(
         pulse = 0.0
     periods = data.samples * hold
     if spec.plant == "fe":
-        seconds = (data.samples + pulse) * (plant_step + STEP_SECONDS)
+        # One period map per sample, after the hold's torque and load columns.
+        seconds = (data.samples + pulse + 2 * hold) * (plant_step + STEP_SECONDS)
+        columns_bytes = 2 * hold * 3 * (2 * p.segments + 1) * 8
     else:
         seconds = data.samples * STEP_SECONDS + (periods + pulse) * plant_step
+        columns_bytes = 0
     depth = config.t_ini + config.horizon
     rows, columns = 2 * depth, max(1, data.samples - depth + 1)
     seconds += HANKEL_SVD_SECONDS * rows**2 * columns
     memory = (
         plant_bytes
+        + columns_bytes
         + (periods + pulse) * 8 * 8
         + HANKEL_BYTES_PER_ENTRY * rows * columns
         + 8 * 4 * rows**2

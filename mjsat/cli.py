@@ -538,11 +538,9 @@ def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     command, show = COMMANDS[args.command]
     prefix = f"mjsat {args.command}"
-    with warnings.catch_warnings():
-        # A warning is one line, as an error is (numpy's and matplotlib's take two).
-        warnings.showwarning = lambda message, category, *rest, **kw: _write_stderr(
-            f"{prefix}: warning: {category.__name__}: {_cut(str(message))}\n"
-        )
+    # Warnings are gathered, not printed as they come (numpy's take two lines, and a
+    # diverging loop emits a dozen): an error stands alone; a success shows the first.
+    with warnings.catch_warnings(record=True) as caught:
         try:
             params = Params.from_strings(args.param)
             result = command(args, params)
@@ -563,6 +561,12 @@ def _main(argv: Sequence[str] | None) -> int:
                 "(a bug in mjsat: MJSAT_DEBUG=1 shows the traceback)\n"
             )
             return 1
+    if caught:
+        first = caught[0]
+        more = f" (and {len(caught) - 1} more warnings)" if len(caught) > 1 else ""
+        _write_stderr(
+            f"{prefix}: warning: {first.category.__name__}: {_cut(str(first.message))}{more}\n"
+        )
     return _write_result(prefix, result, args.json, show)
 
 
