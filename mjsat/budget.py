@@ -133,6 +133,26 @@ def check_modes(plant: str, count: int, params: Params) -> None:
         check_params(params, (plant,))
 
 
+def check_linearize(plant: str, params: Params) -> None:
+    """A ParameterError unless ``mjsat linearize --plant plant`` fits the limits: the plant's
+    build, the period map composed from its integrator steps (MuJoCo: one product of the
+    2·(segments + 1) square transition per physics step) and the eigenvalues of one step
+    (about 10 n³ flops)."""
+    check_params(params, (plant,))
+    if plant == "fe":
+        size = 3 * (2 * params.segments + 1)
+        seconds = 10 * FE_BUILD_SECONDS * size**3
+    else:
+        size = 2 * (params.segments + 1)
+        seconds = FE_BUILD_SECONDS * size**3 * (2 * mujoco_substeps(params) + 10)
+    limit, _ = limits()
+    if seconds > limit:
+        raise ParameterError(
+            f"linearizing the {plant} plant with segments={params.segments} would take about "
+            f"{_seconds(seconds)}; the limit is {_seconds(limit)} (MJSAT_MAX_SECONDS)"
+        )
+
+
 def check_params(
     params: Params,
     plants: tuple[str, ...] = ("fe", "mujoco"),

@@ -454,7 +454,7 @@ def _cmd_linearize(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     from mjsat import budget, linearize, modal
 
     if args.plant in PLANTS:  # else linearize names the bad one
-        budget.check_params(params, (args.plant,))
+        budget.check_linearize(args.plant, params)
     model = linearize.linearize(args.plant, params)
     omega = model.frequencies()[:4]
     return model.to_dict() | {

@@ -46,6 +46,10 @@ START_CHOICES = ("paper", "rest")
 
 #: Longest run in control steps (the beam points alone take 0.5 GB there).
 MAX_STEPS = 1_000_000
+#: Largest |reference| [rad]: a tip angle beyond it is the closed loop's divergence limit.
+MAX_REFERENCE = 1e3
+#: Largest |impulse| [N·m] (1e9 N·m over 0.05 s spins the paper's craft at 4e4 rad/s).
+MAX_IMPULSE = 1e9
 #: Largest spec file read [B] (a run spec is about 1 kB; ``/dev/zero`` must not fill memory).
 MAX_SPEC_BYTES = 2**20
 #: Deepest nesting of a spec file's JSON (a run spec nests 3 deep).
@@ -390,6 +394,13 @@ class RunSpec(_Config):
             raise ParameterError(f"params {shown(self.params)} must be a Params or a table")
         set_(self, "reference", _number("", "reference", self.reference))
         set_(self, "impulse", _number("", "impulse", self.impulse))
+        bounds = (("reference", MAX_REFERENCE, "rad"), ("impulse", MAX_IMPULSE, "N·m"))
+        for name, limit, unit in bounds:
+            if abs(getattr(self, name)) > limit:
+                raise ParameterError(
+                    f"{name}={getattr(self, name)!r} is outside its accepted range "
+                    f"[{-limit:g}, {limit:g}] {unit}"
+                )
         set_(self, "duration", _number("", "duration", self.duration, positive=True))
         set_(self, "seed", _integer("", "seed", self.seed, 0))
         if self.torque_limit is not None:

@@ -70,9 +70,11 @@ class Trajectory:
         hand-edited file raises :class:`DataError` naming the path."""
         name = shown(os.fspath(path))
         try:
+            if not os.path.exists(path):
+                raise DataError(f"trajectory file {name} does not exist")
+            if not os.path.isfile(path):  # /dev/zero, a FIFO: zipfile would read without end
+                raise DataError(f"{name} is not a regular file")
             if not zipfile.is_zipfile(path):
-                if not os.path.exists(path):
-                    raise DataError(f"trajectory file {name} does not exist")
                 raise DataError(f"{name} is not an mjsat trajectory (not a .npz archive)")
             with np.load(path, allow_pickle=False) as data:
                 _check_members(data, name)

@@ -223,6 +223,25 @@ def test_extreme_parameters_name_their_range(plant, item):
     assert f"{name}=" in err and f"[{lo:g}, {hi:g}]" in err and unit in err
 
 
+@pytest.mark.parametrize(
+    "flag,value,unit", [("--reference", "1e308", "rad"), ("--impulse", "-1e12", "N·m")]
+)
+def test_extreme_reference_and_impulse_name_their_range(flag, value, unit):
+    status, _, err = run_main("run", "--duration", "1", f"{flag}={value}", "--json")
+    assert status == 2
+    assert_one_line(err)
+    assert "outside its accepted range" in err and unit in err
+
+
+def test_linearize_is_budgeted(monkeypatch):
+    # 300 links at the auto step: 2173 products of 602 x 602 matrices (137 s measured).
+    monkeypatch.setenv("MJSAT_MAX_SECONDS", "60")
+    status, _, err = run_main("linearize", "--plant", "mujoco", "--param", "segments=300")
+    assert status == 2
+    assert_one_line(err)
+    assert "linearizing the mujoco plant" in err
+
+
 def test_existing_parameter_sets_lie_in_the_ranges():
     from tests.support import OTHER_PARAMS
 
@@ -288,6 +307,14 @@ def test_score_refuses_hand_edited_trajectories(tmp_path, saved, change, message
     assert status == 2
     assert_one_line(err)
     assert message in err
+
+
+def test_score_refuses_a_device():
+    start = time.perf_counter()
+    status, _, err = run_main("score", "/dev/zero")
+    assert status == 2 and time.perf_counter() - start < 2
+    assert_one_line(err)
+    assert "not a regular file" in err
 
 
 def test_score_refuses_a_text_file_named_npz(tmp_path):
