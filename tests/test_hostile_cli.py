@@ -463,6 +463,7 @@ def test_any_command_line_exits_cleanly(tmp_path, monkeypatch, good_trajectory, 
     # Each example is bounded by the budget itself: at most 2 s and 1 GB estimated.
     monkeypatch.setenv("MJSAT_MAX_SECONDS", "2")
     monkeypatch.setenv("MJSAT_MAX_MEMORY_MB", "1024")
+    monkeypatch.chdir(tmp_path)  # `mjsat mjcf` without -o writes assets/ under the cwd
     args, spec = case
     spec_path = tmp_path / "spec.json"
     spec_path.write_text(json.dumps(spec, allow_nan=True))
