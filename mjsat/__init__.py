@@ -22,9 +22,21 @@ def _exit_on_early_interrupt() -> None:
     signal.signal(signal.SIGINT, interrupted)
 
 
-# Only for the command (``python -m mjsat`` sets argv[0] to "-m" while it imports the
-# package; the console script is named mjsat), never for ``import mjsat`` in a program.
-if sys.argv[:1] == ["-m"] or sys.argv[0].rsplit("/", 1)[-1] in ("mjsat", "mjsat.exe"):
+def _is_the_command() -> bool:
+    """Whether this process is the ``mjsat`` command starting: ``python -m mjsat`` (argv[0]
+    is "-m" while the package loads) or the console script run as __main__ (not a spawned
+    worker, which is given the parent's argv), never ``import mjsat`` in a program."""
+    argv0 = (getattr(sys, "argv", None) or [""])[0]
+    if argv0 == "-m":
+        return True
+    main = sys.modules.get("__main__")
+    return (
+        argv0.rsplit("/", 1)[-1] in ("mjsat", "mjsat.exe")
+        and getattr(main, "__file__", None) == argv0
+    )
+
+
+if _is_the_command():
     _exit_on_early_interrupt()
 
 from importlib.metadata import PackageNotFoundError, version  # noqa: E402

@@ -395,6 +395,20 @@ def test_ctrl_c_stops_a_run_within_a_second(args):
     assert err == "mjsat: interrupted\n" and out == ""
 
 
+@pytest.mark.parametrize(
+    "argv0,handler", [("-m", "interrupted"), ("/bin/other", "default_int_handler")]
+)
+def test_ctrl_c_while_the_command_loads_is_handled_only_for_the_command(argv0, handler):
+    # "-m" is argv[0] while `python -m mjsat` imports the package; a program that imports
+    # mjsat keeps Python's own Ctrl-C.
+    code = (
+        f"import signal, sys; sys.argv[0] = {argv0!r}; import mjsat; "
+        "print(signal.getsignal(signal.SIGINT).__name__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == handler, out.stderr
+
+
 # -- any input ------------------------------------------------------------------------------
 WORDS = st.sampled_from(
     ["0", "1", "-1", "2.5", "1e308", "-1e308", "nan", "inf", "", " ", "x" * 300, "é·m²",
