@@ -580,13 +580,13 @@ def read_spec_file(path: str, what: str = "--spec") -> dict[str, Any]:
     if len(raw) > MAX_SPEC_BYTES:
         raise ParameterError(f"{where} is larger than {MAX_SPEC_BYTES} bytes: not a run spec")
     try:
-        data = json.loads(raw.decode("utf-8"))
+        data = json.loads(raw.decode("utf-8-sig"))  # a byte-order mark is harmless
     except UnicodeDecodeError as exc:
         raise ParameterError(f"{where} is not UTF-8 text ({exc.reason})") from None
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"{where} is not valid JSON: {exc}") from None
     except RecursionError:
         raise ParameterError(f"{where} nests deeper than {MAX_SPEC_DEPTH} levels") from None
+    except ValueError as exc:  # JSONDecodeError, or an integer of more than 4300 digits
+        raise ParameterError(f"{where} is not valid JSON: {exc}") from None
     if _depth(data) > MAX_SPEC_DEPTH:
         raise ParameterError(f"{where} nests deeper than {MAX_SPEC_DEPTH} levels")
     if not isinstance(data, dict):

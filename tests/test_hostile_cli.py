@@ -202,9 +202,10 @@ def test_deeply_nested_spec_is_refused(tmp_path):
     assert "nests deeper" in err
 
 
-def test_json_errors_name_the_file(tmp_path):
+@pytest.mark.parametrize("text", ['{"plant":', '{"seed": 1' + "0" * 5000 + "}"])
+def test_json_errors_name_the_file(tmp_path, text):
     path = tmp_path / "broken.json"
-    path.write_text('{"plant":')
+    path.write_text(text)
     status, _, err = run_main("run", "--spec", str(path))
     assert status == 2
     assert_one_line(err)
