@@ -177,13 +177,13 @@ def estimate(spec: RunSpec) -> Estimate:
     """The time and memory of ``spec`` (module docstring; no plant is built)."""
     scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
     steps = spec.steps
-    plant_build, plant_step, plant_bytes = _plant_cost(spec.plant, scenario.plant_params)
+    plant_build, plant_step, plant_bytes = plant_cost(spec.plant, scenario.plant_params)
     parts = {"plant": plant_build, "steps": steps * (STEP_SECONDS + plant_step)}
     memory = BASE_BYTES + plant_bytes + steps * STEP_BYTES
     if spec.controller == "deepc":
         # The data come from the plant (source "own") or from the nominal plant.
         p = scenario.plant_params if spec.data.source == "own" else spec.params
-        build, step, size = _plant_cost(spec.plant, p)
+        build, step, size = plant_cost(spec.plant, p)
         data_seconds, data_bytes, hold, rows = _data_cost(spec, p, step, size)
         data_seconds += build
         parts["data"] = data_seconds
@@ -192,7 +192,7 @@ def estimate(spec: RunSpec) -> Estimate:
     return Estimate(sum(parts.values()), memory, parts)
 
 
-def _plant_cost(plant: str, p: Params) -> tuple[float, float, float]:
+def plant_cost(plant: str, p: Params) -> tuple[float, float, float]:
     """(build [s], one control step [s], memory [B]) of ``plant`` with ``p``."""
     if plant == "fe":
         size = 3 * (2 * p.segments + 1)

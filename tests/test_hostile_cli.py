@@ -158,6 +158,24 @@ def test_budget_predicts_mujocos_automatic_step(params):
     assert budget.mujoco_substeps(params) == mjcf.substeps(params)
 
 
+def test_budget_bounds_the_fe_build_memory():
+    # numpy reports its buffers to tracemalloc: the peak while the FE plant of 200 segments
+    # is built (its 1203 x 1203 period map and the step's temporaries) against the estimate.
+    import tracemalloc
+
+    from mjsat.plants.fe import FEPlant
+
+    params = Params(segments=200)
+    tracemalloc.start()
+    try:
+        FEPlant(params)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    _, _, estimate = budget.plant_cost("fe", params)
+    assert peak <= estimate <= 3 * peak
+
+
 def test_every_study_and_preset_fits_the_budget():
     for path in sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "studies", "*"))):
         with open(path, "rb") as handle:
