@@ -160,7 +160,7 @@ def check_params(
     controller: str = "none",
 ) -> None:
     """The limits on the runs of a command that builds plants from ``--param`` without a
-    spec (``validate``, ``table``, ``figures``, ``linearize``): a run of ``controller`` for
+    spec (``validate``, ``figures``, ``mjcf``, ``linearize``): a run of ``controller`` for
     ``duration`` [s] (default one control period: the plant's build) on each of ``plants``
     stands for them."""
     for plant in plants:
