@@ -41,8 +41,9 @@ from mjsat.spec import (
 #: Exit status of a command stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
 INTERRUPTED = 130
 #: How long after a Ctrl-C the process may take to stop on its own before it is ended [s]:
-#: a KeyboardInterrupt cannot arrive while numpy or MuJoCo is inside one long C call.
-INTERRUPT_GRACE = 0.5
+#: a KeyboardInterrupt cannot arrive while numpy or MuJoCo is inside one long C call, and
+#: the orderly stop can wait on threads still running (a table's runs).
+INTERRUPT_DEADLINE = 0.8
 #: Longest error message printed [characters] (beside the cut of each echoed value).
 MAX_MESSAGE = 1000
 
@@ -519,6 +520,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _main(argv)
     except KeyboardInterrupt:
+        _interrupt["reported"] = True
         _write_stderr("mjsat: interrupted\n")
         if argv is None:
             # CPython remembers a KeyboardInterrupt that crossed some C code (an import of
@@ -633,19 +635,19 @@ def _cut(message: str) -> str:
     return text if len(text) <= MAX_MESSAGE else f"{text[:MAX_MESSAGE]}..."
 
 
-_watching = False
+_interrupt = {"watching": False, "reported": False}
 
 
 def _watch_interrupts() -> None:
     """Make one Ctrl-C stop the program within a second, as exit 130 with one line.
 
-    SIGINT raises KeyboardInterrupt, which :func:`main` reports.  A signal's Python
-    handler runs only between bytecodes, so a thread watches the signal's wakeup file
-    descriptor too: if the handler has not run within INTERRUPT_GRACE (the main thread is
-    inside one long C call), or on a second Ctrl-C, the process ends at once.
+    SIGINT raises KeyboardInterrupt, so that what is under way can close in order, and
+    :func:`main` reports it.  A thread watches the signal's wakeup file descriptor too (a
+    signal's Python handler runs only between bytecodes, never inside one long C call of
+    numpy or MuJoCo, and the orderly path can wait on threads): INTERRUPT_DEADLINE after
+    the Ctrl-C, or at a second one, the process ends whatever it is doing.
     """
-    global _watching
-    if _watching or threading.current_thread() is not threading.main_thread():
+    if _interrupt["watching"] or threading.current_thread() is not threading.main_thread():
         return
     read_fd, write_fd = os.pipe()
     os.set_blocking(write_fd, False)
@@ -655,12 +657,12 @@ def _watch_interrupts() -> None:
         os.close(read_fd)
         os.close(write_fd)
         return
-    _watching = True
-    counts = {"received": 0, "handled": 0}
+    _interrupt["watching"] = True
+    handled = [0]
 
     def handler(signum: int, frame: Any) -> None:
-        counts["handled"] += 1
-        if counts["handled"] > 1:
+        handled[0] += 1
+        if handled[0] > 1:
             _end_now()
         raise KeyboardInterrupt
 
@@ -673,10 +675,8 @@ def _watch_interrupts() -> None:
             if not data:
                 return
             if signal.SIGINT in data:
-                counts["received"] += data.count(signal.SIGINT)
-                time.sleep(INTERRUPT_GRACE)
-                if counts["handled"] < min(counts["received"], 2):
-                    _end_now()
+                time.sleep(INTERRUPT_DEADLINE)
+                _end_now()
 
     signal.signal(signal.SIGINT, handler)
     threading.Thread(target=watch, name="mjsat-interrupt", daemon=True).start()
@@ -697,9 +697,10 @@ def _exit(status: int) -> None:
 
 
 def _end_now() -> None:
-    """End the process at once: exit 130, one line on stderr."""
+    """End the process at once: exit 130, one line on stderr (unless main wrote it)."""
     try:
-        os.write(2, b"mjsat: interrupted\n")
+        if not _interrupt["reported"]:
+            os.write(2, b"mjsat: interrupted\n")
     finally:
         os._exit(INTERRUPTED)
 

@@ -396,10 +396,11 @@ def test_figures_on_a_file_says_it_is_a_file(tmp_path):
     [
         ["run", "--duration", "40000"],  # in the Python loop
         ["run", "--duration", "0.05", "--param", "segments=500"],  # inside BLAS for seconds
+        ["table"],  # runs on threads, which an orderly stop would wait for
     ],
-    ids=["loop", "blas"],
+    ids=["loop", "blas", "threads"],
 )
-def test_ctrl_c_stops_a_run_within_a_second(args):
+def test_ctrl_c_stops_a_command_within_a_second(args):
     process = subprocess.Popen(
         [sys.executable, "-m", "mjsat", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
