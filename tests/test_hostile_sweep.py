@@ -211,6 +211,19 @@ def test_a_value_run_refuses_stops_the_study_before_anything_runs(tmp_path, caps
     assert not out.exists()
 
 
+def test_a_study_beyond_the_run_budget_stops_before_anything_runs(tmp_path, capsys):
+    # The same budget as run's (mjsat.budget): a 150 s FE episode of 1500 segments is
+    # estimated at about 12 min and 2.9 GB, past the 10 min limit, and refused with it.
+    text = "[base]\nduration = 150.0\n[grid]\nsegments = [20, 1500]\n"
+    out = tmp_path / "out"
+    assert cli.main(["sweep", write(tmp_path, text), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "segments=1500" in err and "MJSAT_MAX_SECONDS" in err and one_line(err)
+    assert not out.exists()
+    assert cli.main(["run", "--param", "segments=1500"]) == 2
+    assert "MJSAT_MAX_SECONDS" in capsys.readouterr().err
+
+
 # -- item 5: the summary counts the study's own rows -----------------------------------
 def test_a_row_added_by_hand_is_ignored_and_reported(copy_of, capsys):
     db = copy_of / "results.sqlite"

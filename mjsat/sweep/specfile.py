@@ -327,7 +327,9 @@ def _episodes(
 def check_spec(spec: RunSpec) -> None:
     """The one check every episode of a study passes before anything runs:
     a ParameterError for what ``mjsat run`` would refuse
-    (:func:`mjsat.experiment.check`)."""
-    from mjsat import experiment  # here: it imports the simulators; readers never need it
+    (:func:`mjsat.experiment.check`, and the run's time and memory budget,
+    :func:`mjsat.budget.check_budget`)."""
+    from mjsat import budget, experiment  # here: they import the simulators; readers never do
 
     experiment.check(spec)
+    budget.check_budget(spec)
