@@ -36,7 +36,7 @@ from mjsat.plants.base import Disturbance
 from mjsat.plants.fe import FEPlant
 from mjsat.registration import GYM_IDS, MAX_EPISODE_STEPS
 from mjsat.scenarios import process_noise
-from mjsat.suite import flexsat, gym_env
+from mjsat.suite import flexsat, gym_env, tasks
 from tests.support import OTHER_PARAMS
 
 TASKS = list(GYM_IDS)
@@ -117,7 +117,7 @@ def test_gymnasium_env_checker_passes_without_warnings(task, backend):
 @pytest.mark.parametrize("params", [Params()] + OTHER_PARAMS)
 def test_spaces_are_the_documented_bounds(params):
     env = make("track", params=params).unwrapped
-    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float64)
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float32)
     space = env.observation_space
     assert space.dtype == np.float64 and space.shape == (len(flexsat.OBSERVATIONS),)
     l = params.L / params.segments
@@ -373,7 +373,7 @@ def test_vector_env_equals_64_single_envs_over_several_episodes(task):
 def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch):
     """With sensor-noise stretches of 5 observations (a 0.2 s default
     duration), rows cross several stretches and autoresets: still equal."""
-    monkeypatch.setattr(flexsat, "DEFAULT_TIME_LIMIT", 0.2)
+    monkeypatch.setattr(tasks, "DEFAULT_TIME_LIMIT", 0.2)
     vector, sync = make_pair("slew_sensor_noise", 8, max_episode_steps=9)
     assert vector.unwrapped._sensor_stretches.shape[1] == 5
     actions = np.random.default_rng(8).uniform(-1, 1, (25, 8, 1))

@@ -12,52 +12,31 @@ observations, reward) are documented in :mod:`mjsat.suite.flexsat`.  The
 same tasks are Gymnasium environments (:mod:`mjsat.suite.gym_env`, batched
 on the FE plant in :mod:`mjsat.suite.gym_vector`; ids in
 :mod:`mjsat.registration`).
+
+Importing this package imports neither dm_control nor MuJoCo: :func:`load`
+does, and the Gymnasium environments never do unless a MuJoCo frame is
+rendered.  mjsat never sets ``MUJOCO_GL``; to render MuJoCo frames without a
+display, set ``MUJOCO_GL=egl`` (or ``osmesa``) before starting Python.
 """
 
 from __future__ import annotations
 
-import ctypes.util
 import inspect
-import os
 
+from mjsat.errors import ParameterError, choice_error
+from mjsat.suite import tasks
 
-def _default_gl_backend() -> None:
-    """Without a display, pick an offscreen OpenGL backend for dm_control
-    before it is imported (it would try GLFW first and warn), or none: the
-    physics needs no renderer.  An explicit MUJOCO_GL always wins."""
-    if "MUJOCO_GL" in os.environ or os.environ.get("DISPLAY"):
-        return
-    for backend, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
-        if ctypes.util.find_library(library):
-            os.environ["MUJOCO_GL"] = backend
-            return
-    os.environ["MUJOCO_GL"] = "disable"
+_DOMAINS = (tasks.DOMAIN,)
 
-
-_default_gl_backend()
-
-from mjsat.errors import ParameterError, choice_error  # noqa: E402  (after the backend choice)
-from mjsat.suite import flexsat  # noqa: E402
-
-_DOMAINS = {flexsat.DOMAIN: flexsat}
-
-PLANTS = flexsat.PLANTS
-
-
-def _get_tasks(tag: str | None) -> tuple[tuple[str, str], ...]:
-    result: list[tuple[str, str]] = []
-    for name in sorted(_DOMAINS):
-        tasks = _DOMAINS[name].SUITE if tag is None else _DOMAINS[name].SUITE.tagged(tag)
-        result.extend((name, task) for task in tasks.keys())
-    return tuple(result)
-
+PLANTS = tasks.PLANTS
 
 #: Every (domain, task) pair.
-ALL_TASKS = _get_tasks(None)
-#: The pairs tagged "benchmarking" (actions in [−1, 1], rewards in [0, 1]).
-BENCHMARKING = _get_tasks("benchmarking")
+ALL_TASKS = tuple((tasks.DOMAIN, name) for name in tasks.TASKS)
+#: The pairs tagged "benchmarking" (actions in [−1, 1], rewards in [0, 1]):
+#: every flexsat task (tests/test_suite.py checks them against ``SUITE``).
+BENCHMARKING = ALL_TASKS
 #: Domain name → its task names.
-TASKS_BY_DOMAIN = {name: tuple(module.SUITE.keys()) for name, module in _DOMAINS.items()}
+TASKS_BY_DOMAIN = {tasks.DOMAIN: tasks.TASKS}
 
 
 def load(
@@ -83,7 +62,8 @@ def load(
     """
     if domain_name not in _DOMAINS:
         raise choice_error("domain", domain_name, sorted(_DOMAINS))
-    domain = _DOMAINS[domain_name]
+    from mjsat.suite import flexsat as domain  # dm_control: only for the suite itself
+
     if task_name not in domain.SUITE:
         raise choice_error(f"task of domain {domain_name!r}", task_name, domain.SUITE.keys())
     factory = domain.SUITE[task_name]

@@ -12,13 +12,29 @@ the FE plant) implement it, so the task logic is written once:
 - ``show_reference(angle)``: draw the reference tip angle [rad] in rendered
   frames (a no-op where nothing is rendered).
 
+:func:`gl_error` is the one message for a MuJoCo frame that cannot be
+rendered (it names MUJOCO_GL).
+
 :class:`Accessors` adds dm_control's named accessors on top of
 ``measurement()``.
 """
 
 from __future__ import annotations
 
+import os
+
+from mjsat.errors import SimulationError
 from mjsat.plants.base import Measurement
+
+
+def gl_error(error: BaseException) -> SimulationError:
+    """The error for a MuJoCo frame this machine could not render: it names
+    MUJOCO_GL, which mjsat never sets (dm_control reads it at import)."""
+    return SimulationError(
+        f"no OpenGL backend could render a MuJoCo frame "
+        f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', 'unset')}): set MUJOCO_GL=egl (GPU or "
+        f"Mesa EGL) or MUJOCO_GL=osmesa (software) before starting Python ({error})"
+    )
 
 
 class Accessors:

@@ -1,9 +1,11 @@
-"""The flexsat tasks on the FE plant: a ``control.Physics`` around ``FEPlant``.
+"""The FE plant behind the flexsat backend interface, without dm_control.
 
-``control.Environment(FEPhysics(params), task)`` is a ``dm_env.Environment``
-whose specs are those of the MuJoCo-backed one (the task defines them), so
-an agent or a controller runs on both simulators unchanged.  Select it with
-``mjsat.suite.load(..., environment_kwargs={"plant": "fe"})``.
+:class:`FEBackend` holds an :class:`~mjsat.plants.fe.FEPlant` and implements
+the interface of :mod:`mjsat.suite.backend`; the Gymnasium environment
+drives it directly, and the dm_control suite's ``FEPhysics``
+(:mod:`mjsat.suite.flexsat`) adds ``control.Physics`` on top, so that
+``mjsat.suite.load(..., environment_kwargs={"plant": "fe"})`` has the specs of
+the MuJoCo-backed environment.
 
 One physics step here is one control period of the FE plant (``timestep()``
 is ``params.control_dt``), with the torque and disturbance held over it.
@@ -12,7 +14,6 @@ is ``params.control_dt``), with the torque and disturbance held over it.
 from __future__ import annotations
 
 import numpy as np
-from dm_control.rl import control
 
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque
@@ -20,9 +21,9 @@ from mjsat.plants.fe import FEPlant
 from mjsat.suite.backend import Accessors
 
 
-class FEPhysics(Accessors, control.Physics):
+class FEBackend(Accessors):
     """The FE plant behind the flexsat backend interface (see
-    :mod:`mjsat.suite.backend`) and dm_control's ``control.Physics``."""
+    :mod:`mjsat.suite.backend`)."""
 
     def __init__(self, params: Params | None = None) -> None:
         self.plant = FEPlant(params or Params())
@@ -34,7 +35,6 @@ class FEPhysics(Accessors, control.Physics):
         """The plant's parameters."""
         return self.plant.params
 
-    # -- control.Physics ---------------------------------------------------
     def step(self, n_sub_steps: int = 1) -> None:
         """Advance ``n_sub_steps`` control periods with the held torque."""
         for _ in range(n_sub_steps):
@@ -57,15 +57,6 @@ class FEPhysics(Accessors, control.Physics):
     def after_reset(self) -> None:
         """Nothing to recompute: the FE state is complete after a reset."""
 
-    def set_control(self, control_input) -> None:
-        """Set the hub torque [N·m] (as MuJoCo's ``ctrl`` of ``hub_torque``)."""
-        self._torque = check_torque(np.asarray(control_input, dtype=float).reshape(-1)[0])
-
-    def control(self) -> np.ndarray:
-        """The held hub torque [N·m] as a (1,) array."""
-        return np.array([self._torque])
-
-    # -- the flexsat backend interface --------------------------------------
     def measurement(self) -> Measurement:
         """The FE plant's measurement of the current state."""
         return self.plant.measure()

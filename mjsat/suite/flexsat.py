@@ -2,8 +2,9 @@
 
 Modelled on ``dm_control/suite/cartpole.py``: a :class:`Physics` with named
 accessors built on the generated MuJoCo model (:mod:`mjsat.mjcf`), tasks
-(:class:`Slew`, :class:`Stabilize`, :class:`Track`), factories registered in
-``SUITE``, each returning a ``control.Environment``.  The same tasks run on
+(:class:`Slew`, :class:`Stabilize`, :class:`Track`: the task core of
+:mod:`mjsat.suite.tasks` as dm_control ``base.Task`` objects), factories
+registered in ``SUITE``, each returning a ``control.Environment``.  The same tasks run on
 the FE plant (:mod:`mjsat.suite.fe_env`) when ``environment_kwargs`` holds
 ``plant="fe"``: the task logic only talks to the physics through the small
 backend interface of :mod:`mjsat.suite.backend`, which both physics classes
@@ -59,93 +60,70 @@ Conventions, the same in every task:
   or a Generator); the MuJoCo and FE environments draw the same numbers.
 - The ``reference`` observation is constant within an episode (so
   dm_control's "no constant observation" check does not apply to it).
+- Rendering (``physics.render``) needs an OpenGL backend, chosen by
+  dm_control from ``MUJOCO_GL`` (mjsat never sets it): without a display set
+  ``MUJOCO_GL=egl`` (GPU or Mesa) or ``MUJOCO_GL=osmesa`` (software) before
+  starting Python; a frame that cannot be rendered raises a
+  :class:`~mjsat.errors.SimulationError` saying so.
 """
 
 from __future__ import annotations
 
-import collections
 import copy
 import math
+import warnings
 from typing import Any
 
 import mujoco as mj
 import numpy as np
-from dm_control import mujoco
-from dm_control.mujoco import wrapper
-from dm_control.rl import control
-from dm_control.suite import base
-from dm_control.utils import containers, rewards
 from dm_env import specs
 
-from mjsat import metrics, mjcf
-from mjsat.errors import ParameterError, check_choice, choice_error
+with warnings.catch_warnings():
+    # Without MUJOCO_GL and without a display, dm_control's import probes GLFW,
+    # which warns that DISPLAY is missing; the physics needs no renderer, and
+    # render() below says what to set when a frame is asked for.
+    warnings.filterwarnings("ignore", message=r".*DISPLAY")
+    from dm_control import mujoco
+    from dm_control.mujoco import wrapper
+    from dm_control.rl import control
+    from dm_control.suite import base
+    from dm_control.utils import containers
+
+from mjsat import mjcf
+from mjsat.errors import ParameterError, choice_error
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque
 from mjsat.plants.mujoco import MujocoPlant, beam_points, measurement
-from mjsat.scenarios import SENSED, make_scenario, process_noise, sensor_noise
-from mjsat.sensors import sensed
-from mjsat.suite.backend import Accessors
-from mjsat.suite.fe_env import FEPhysics
+from mjsat.suite import tasks
+from mjsat.suite.backend import Accessors, gl_error
+from mjsat.suite.fe_env import FEBackend
 
-DOMAIN = "flexsat"
-PLANTS = ("mujoco", "fe")
-
-#: Episode length of every task [s].
-DEFAULT_TIME_LIMIT = 150.0
-#: Torque at action ±1 [N·m] (how it was chosen: the module docstring).
-MAX_TORQUE = 10.0
-#: Tip-angle error at which the reward reaches 0 with zero torque [rad].
-ERROR_MARGIN = 0.2
-#: Stage cost at which the reward reaches 0, Q · ERROR_MARGIN² [-].
-COST_MARGIN = metrics.COST_Q * ERROR_MARGIN**2
-
-#: The paper's tracking step: the tip angle goes from 0 to this [rad].
-SLEW_REFERENCE = 0.1
-#: Stabilize: initial tip deflection and tip rate are uniform in ±these
-#: ([m], [m/s]); the held angle is the initial hub angle, 0.
-STABILIZE_TIP_DEFLECTION = 0.25
-STABILIZE_TIP_RATE = 0.15
-#: Track: |reference| is uniform in this range [rad], its sign is random.
-TRACK_REFERENCE_RANGE = (0.05, 0.15)
-
-#: The task names, as in ``SUITE``.
-TASKS = ("slew", "slew_heavy", "slew_noisy", "slew_sensor_noise", "stabilize", "track")
-
-OBSERVATIONS = (
-    "tip_angle",
-    "hub_angle",
-    "hub_rate",
-    "tip_deflection",
-    "root_curvature",
-    "root_curvature_rate",
-    "reference",
+# The task core's names, so that the domain module offers them as before.
+from mjsat.suite.tasks import (  # noqa: F401  (re-exported)
+    COST_MARGIN,
+    DEFAULT_TIME_LIMIT,
+    DOMAIN,
+    ERROR_MARGIN,
+    MAX_TORQUE,
+    OBSERVATIONS,
+    PLANTS,
+    SLEW_REFERENCE,
+    STABILIZE_TIP_DEFLECTION,
+    STABILIZE_TIP_RATE,
+    TASKS,
+    TRACK_REFERENCE_RANGE,
+    ScenarioNoise,
+    ScenarioSensors,
+    SensorErrors,
+    _action_value,
+    _check_time_limit,
+    _random_state,
+    reward_from_cost,
+    rewards_from_costs,
+    stage_cost,
 )
 
 SUITE = containers.TaggedTasks()
-
-
-# -- the reward ---------------------------------------------------------------
-def stage_cost(error, torque):
-    """The paper's stage cost Q e² + R τ² for tip-angle error e [rad] and
-    torque τ [N·m] (floats, or arrays elementwise)."""
-    return metrics.COST_Q * error**2 + metrics.COST_R * torque**2
-
-
-def reward_from_cost(cost: float) -> float:
-    """1 − cost / COST_MARGIN, clipped at 0, via ``rewards.tolerance``."""
-    return float(rewards_from_costs(cost))
-
-
-def rewards_from_costs(costs):
-    """:func:`reward_from_cost` of a stage cost or an array of them, by the
-    same arithmetic (the vector environment's rewards)."""
-    return rewards.tolerance(
-        np.sqrt(costs),
-        bounds=(0.0, 0.0),
-        margin=math.sqrt(COST_MARGIN),
-        sigmoid="quadratic",
-        value_at_margin=0.0,
-    )
 
 
 # -- the physics --------------------------------------------------------------
@@ -224,333 +202,61 @@ class Physics(Accessors, mujoco.Physics):
         mocap = self.model.body_mocapid[self.model.name2id(mjcf.REFERENCE_BODY, "body")]
         self.data.mocap_quat[mocap] = [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
 
+    def render(self, *args, **kwargs) -> np.ndarray:
+        """dm_control's ``Physics.render``; a SimulationError naming
+        MUJOCO_GL when no OpenGL backend works here."""
+        try:
+            return super().render(*args, **kwargs)
+        except (ParameterError, ValueError):
+            raise  # bad camera or size: the caller's, not the machine's
+        except Exception as error:
+            raise gl_error(error) from error
+
+
+class FEPhysics(FEBackend, control.Physics):
+    """The FE plant (:class:`~mjsat.suite.fe_env.FEBackend`) as dm_control's
+    ``control.Physics``: ``control.Environment(FEPhysics(params), task)`` is
+    a ``dm_env.Environment`` with the specs of the MuJoCo-backed one."""
+
+    def set_control(self, control_input) -> None:
+        """Set the hub torque [N·m] (as MuJoCo's ``ctrl`` of ``hub_torque``)."""
+        self._torque = check_torque(np.asarray(control_input, dtype=float).reshape(-1)[0])
+
+    def control(self) -> np.ndarray:
+        """The held hub torque [N·m] as a (1,) array."""
+        return np.array([self._torque])
+
 
 # -- tasks --------------------------------------------------------------------
-def _random_state(random: Any) -> np.random.RandomState:
-    """A RandomState from a seed, None, a RandomState or a Generator (which
-    then shares its bit generator)."""
-    if isinstance(random, np.random.Generator):
-        return np.random.RandomState(random.bit_generator)
-    if isinstance(random, np.random.RandomState):
-        return random
-    if random is None or (isinstance(random, (int, np.integer)) and not isinstance(random, bool)):
-        return np.random.RandomState(random)
-    raise ParameterError(
-        f"random={random!r} must be None, an integer seed, a numpy RandomState or a numpy Generator"
-    )
+class Slew(tasks.Slew, base.Task):
+    """:class:`mjsat.suite.tasks.Slew` as a dm_control ``base.Task``."""
 
-
-def _action_value(action: Any) -> float:
-    """The single action entry as a float in [−1, 1] (clipped), or a
-    ParameterError for a wrong shape or a non-finite value."""
-    action = getattr(action, "continuous_actions", action)
-    value = np.asarray(action, dtype=float)
-    if value.size != 1:
-        raise ParameterError(
-            f"action {action!r} must hold exactly one value (the normalized hub torque)"
-        )
-    a = float(value.reshape(-1)[0])
-    if not math.isfinite(a):
-        raise ParameterError(f"action {action!r} must be finite")
-    return min(1.0, max(-1.0, a))
-
-
-class Slew(base.Task):
-    """Turn the tip angle from rest at 0 to ``reference`` [rad] and hold it.
-
-    Args:
-        reference: Tip-angle reference [rad] (the paper's 0.1).
-        noise: Optional process noise with ``start(random, params)`` returning
-            an iterator of :class:`Disturbance`, one per control step (see
-            :class:`ScenarioNoise`); None for none.
-        sensors: Optional measurement noise with ``start(random, params)``
-            returning the episode's errors, indexed by control step (see
-            :class:`ScenarioSensors`); None for exact observations.
-        max_torque: Torque at action ±1 [N·m].
-        random: Seed, RandomState or Generator: the only source of randomness.
-    """
-
-    def __init__(
-        self,
-        reference: float = SLEW_REFERENCE,
-        noise=None,
-        max_torque: float = MAX_TORQUE,
-        random: Any = None,
-        sensors=None,
-    ) -> None:
-        for name, value in (("reference", reference), ("max_torque", max_torque)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ParameterError(f"{name}={value!r} must be a finite number")
-        if max_torque <= 0:
-            raise ParameterError(f"max_torque={max_torque!r} must be > 0 (N·m)")
-        super().__init__(random=_random_state(random))
-        self._base_reference = float(reference)
-        self._reference = float(reference)
-        self._max_torque = float(max_torque)
-        self._noise = noise
-        self._sensors = sensors
-        self._sensor_errors = None
-        #: What a model-based controller is told the plant is (set by the
-        #: factory; the plant's own parameters unless the task says otherwise).
-        self.nominal_params: Params | None = None
-        self._disturbances = None
-        self._last_cost: float | None = None
-        self._torque = 0.0
-
-    @property
-    def reference(self) -> float:
-        """The tip-angle reference of the current episode [rad]."""
-        return self._reference
-
-    def set_random(self, random: Any) -> None:
-        """Draw every later random number from ``random`` (a seed, a
-        RandomState or a Generator, whose bit generator is then shared)."""
-        self._random = _random_state(random)
-
-    @property
-    def max_torque(self) -> float:
-        """Torque at action ±1 [N·m]."""
-        return self._max_torque
-
-    # Hooks for the other tasks.
-    def episode_reference(self) -> float:
-        """The reference [rad] for a new episode."""
-        return self._base_reference
-
-    def initial_state(self) -> dict[str, float]:
-        """Keyword arguments of ``reset_state`` for a new episode."""
-        return {}
+    def __init__(self, *args, **kwargs) -> None:
+        tasks.Slew.__init__(self, *args, **kwargs)
+        self._visualize_reward = False
 
     def initialize_episode(self, physics) -> None:
-        self._reference = self.episode_reference()
-        physics.reset_state(**self.initial_state())
-        physics.show_reference(self._reference)
-        self._disturbances = (
-            None if self._noise is None else self._noise.start(self.random, physics.params)
-        )
-        self._sensor_errors = (
-            None if self._sensors is None else self._sensors.start(self.random, physics.params)
-        )
-        self._last_cost = None
-        self._torque = 0.0
-        super().initialize_episode(physics)
+        tasks.Slew.initialize_episode(self, physics)
+        base.Task.initialize_episode(self, physics)
 
     def action_spec(self, physics) -> specs.BoundedArray:
         """One normalized hub torque in [−1, 1] (× ``max_torque`` N·m)."""
         return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="torque")
 
-    def before_step(self, action, physics) -> None:
-        self._torque = _action_value(action) * self._max_torque
-        error = physics.measurement().tip_angle - self._reference
-        self._last_cost = stage_cost(error, self._torque)
-        disturbance = None if self._disturbances is None else next(self._disturbances)
-        physics.apply(self._torque, disturbance)
 
-    @property
-    def noisy(self) -> bool:
-        """Whether process noise acts in this task."""
-        return self._noise is not None
-
-    @property
-    def noise(self) -> ScenarioNoise | None:
-        """The task's process noise, or None."""
-        return self._noise
-
-    @property
-    def sensed(self) -> bool:
-        """Whether the observations carry measurement noise."""
-        return self._sensors is not None
-
-    @property
-    def sensor_noise(self) -> ScenarioSensors | None:
-        """The task's measurement noise, or None."""
-        return self._sensors
-
-    @property
-    def torque(self) -> float:
-        """The torque [N·m] applied over the last step."""
-        return self._torque
-
-    @property
-    def last_cost(self) -> float | None:
-        """The stage cost c_k of the last step (None before the first)."""
-        return self._last_cost
-
-    def get_observation(self, physics) -> collections.OrderedDict:
-        """OBSERVATIONS as fresh (1,) float64 arrays (the environment infers
-        the observation spec from them, flat or not).
-
-        With sensor noise the measured signals carry the errors of control
-        step k = round(time / control_dt), so calling this again at the same
-        time gives the same values (before the first episode: no errors).
-        """
-        m = physics.measurement()
-        if self._sensor_errors is not None:
-            k = round(physics.time() / physics.params.control_dt)
-            m = sensed(m, self._sensor_errors[k])
-        values = {
-            "tip_angle": m.tip_angle,
-            "hub_angle": m.hub_angle,
-            "hub_rate": m.hub_rate,
-            "tip_deflection": m.tip_deflection,
-            "root_curvature": m.root_curvature,
-            "root_curvature_rate": m.root_curvature_rate,
-            "reference": self._reference,
-        }
-        return collections.OrderedDict(
-            (name, np.array([values[name]], dtype=np.float64)) for name in OBSERVATIONS
-        )
-
-    def get_reward(self, physics) -> float:
-        """Reward of the last step: its state's error and its torque."""
-        cost = self._last_cost
-        if cost is None:  # before any step (reward visualization at reset)
-            cost = stage_cost(physics.measurement().tip_angle - self._reference, 0.0)
-        return reward_from_cost(cost)
+class Stabilize(tasks.Stabilize, Slew):
+    """:class:`mjsat.suite.tasks.Stabilize` as a dm_control ``base.Task``."""
 
 
-class Stabilize(Slew):
-    """Start from a random vibration (tip deflection and tip rate uniform in
-    ±STABILIZE_TIP_DEFLECTION [m], ±STABILIZE_TIP_RATE [m/s], hub at rest at
-    0) and bring the appendage to rest with the tip at the held angle 0."""
-
-    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
-        super().__init__(reference=0.0, max_torque=max_torque, random=random)
-
-    def initial_state(self) -> dict[str, float]:
-        return {
-            "tip_deflection": self.random.uniform(
-                -STABILIZE_TIP_DEFLECTION, STABILIZE_TIP_DEFLECTION
-            ),
-            "tip_rate": self.random.uniform(-STABILIZE_TIP_RATE, STABILIZE_TIP_RATE),
-        }
+class Track(tasks.Track, Slew):
+    """:class:`mjsat.suite.tasks.Track` as a dm_control ``base.Task``."""
 
 
-class Track(Slew):
-    """Slew from rest to a reference drawn per episode: |r| uniform in
-    TRACK_REFERENCE_RANGE [rad], random sign."""
-
-    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
-        super().__init__(reference=SLEW_REFERENCE, max_torque=max_torque, random=random)
-
-    def episode_reference(self) -> float:
-        low, high = TRACK_REFERENCE_RANGE
-        magnitude = self.random.uniform(low, high)
-        return float(magnitude if self.random.rand() < 0.5 else -magnitude)
-
-
-class ScenarioNoise:
-    """Process noise of the study's ``noise`` scenario: the sequence
-    :func:`mjsat.scenarios.process_noise` gives (white Gaussian hub torque and
-    uniform beam load, held per control period; sizes documented there), one
-    :class:`Disturbance` per control step.
-
-    Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)), so the realization changes from episode to
-    episode and is fixed by the task's seed.
-
-    Args:
-        duration: Episode length [s] the sequence is generated for at once;
-            past it (an infinite time limit) further stretches of the same
-            length follow, each with a freshly drawn seed.
-    """
-
-    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
-        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
-
-    def start(self, random: np.random.RandomState, params: Params):
-        """An endless iterator of Disturbances for one episode."""
-        for stretch in self.stretches(random, params):
-            for hub_torque, beam_load in stretch:
-                yield Disturbance(float(hub_torque), float(beam_load))
-
-    def stretches(self, random: np.random.RandomState, params: Params):
-        """The same sequence as :meth:`start`, one (steps, 2) array (hub
-        torque [N·m], beam load [N/m]) per stretch.  Lazy, as ``start``: a
-        stretch's seed is drawn from ``random`` when it is first needed."""
-        steps = self.stretch_steps(params)
-        while True:
-            seed = int(random.randint(0, 2**31 - 1))
-            yield process_noise(steps, seed)
-
-    def stretch_steps(self, params: Params) -> int:
-        """Control steps of one stretch of noise (``duration`` long)."""
-        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
-
-
-class ScenarioSensors:
-    """Measurement noise of the study's ``sensor_noise`` scenario: the
-    errors :func:`mjsat.scenarios.sensor_noise` gives (white Gaussian, one
-    row per control step, sizes documented there), added to the measured
-    signals the task observes.
-
-    Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)) when its first observation is made.
-
-    Args:
-        duration: Episode length [s]; a stretch of errors covers its steps + 1
-            observations (the reset's and one per step).  Past it (an
-            infinite time limit) further stretches of the same length follow,
-            each with a freshly drawn seed.
-    """
-
-    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
-        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
-
-    def start(self, random: np.random.RandomState, params: Params) -> SensorErrors:
-        """The errors of one episode, by control step (drawn lazily)."""
-        return SensorErrors(self.stretches(random, params), self.stretch_rows(params))
-
-    def stretches(self, random: np.random.RandomState, params: Params):
-        """The episode's errors, one (rows, 6) array per stretch (columns in
-        the order of :data:`mjsat.scenarios.SENSED`); a stretch's seed is
-        drawn from ``random`` when it is first needed."""
-        rows = self.stretch_rows(params)
-        while True:
-            seed = int(random.randint(0, 2**31 - 1))
-            yield sensor_noise(rows, seed)
-
-    def stretch_rows(self, params: Params) -> int:
-        """Observations one stretch covers: ``duration``'s control steps + 1."""
-        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9))) + 1
-
-
-class SensorErrors:
-    """One episode's measurement errors: ``errors[k]`` is the (6,) row of
-    control step k (stretch k // rows, row k % rows); a stretch is drawn
-    when a step of it is first asked for.  Steps go forward only (the
-    current stretch is kept, earlier ones are dropped)."""
-
-    def __init__(self, stretches, rows: int) -> None:
-        self._stretches, self.rows = stretches, rows
-        self._index = -1
-        self._current: np.ndarray = np.empty((0, len(SENSED)))
-
-    def __getitem__(self, k: int) -> np.ndarray:
-        stretch = k // self.rows
-        if k < 0 or stretch < self._index:
-            raise ParameterError(
-                f"sensor errors of step {k} are gone (the episode is at "
-                f"stretch {self._index} of {self.rows} steps)"
-            )
-        while self._index < stretch:
-            self._current = next(self._stretches)
-            self._index += 1
-        return self._current[k % self.rows]
+#: The suite's task classes, for :func:`mjsat.suite.tasks.make_task`.
+KINDS: dict[str, type[tasks.Slew]] = {"slew": Slew, "stabilize": Stabilize, "track": Track}
 
 
 # -- factories ----------------------------------------------------------------
-def _check_time_limit(time_limit: Any) -> float:
-    if not (
-        isinstance(time_limit, (int, float))
-        and not isinstance(time_limit, bool)
-        and time_limit > 0
-        and not math.isnan(time_limit)
-    ):
-        raise ParameterError(f"time_limit={time_limit!r} must be a number > 0 (seconds)")
-    return float(time_limit)
-
-
 def make_physics(plant: str, params: Params):
     """The physics of ``plant`` (``mujoco`` or ``fe``) for ``params``."""
     if plant == "mujoco":
@@ -589,27 +295,10 @@ def make_task(
     random: Any = None,
     params: Params | None = None,
 ) -> tuple[Slew, Params, Params]:
-    """The task ``name`` (one of TASKS) without a physics.
-
-    Returns:
-        (task, plant_params, nominal_params): the task, the parameters of
-        the plant it runs on and those a model-based controller is told
-        (both ``params``, default the paper's, except for ``slew_heavy``).
-    """
-    check_choice("task", name, TASKS)
-    if params is not None and not isinstance(params, Params):
-        raise ParameterError(f"params={params!r} must be an mjsat Params")
-    params = params or Params()
-    if name == "slew_heavy":
-        scenario = make_scenario("uncertainty", params)
-        return Slew(random=random), scenario.plant_params, scenario.assumed_params
-    if name == "slew_noisy":
-        task = Slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
-    elif name == "slew_sensor_noise":
-        task = Slew(sensors=ScenarioSensors(_check_time_limit(time_limit)), random=random)
-    else:
-        task = {"slew": Slew, "stabilize": Stabilize, "track": Track}[name](random=random)
-    return task, params, params
+    """:func:`mjsat.suite.tasks.make_task` with the suite's task classes."""
+    task, plant_params, nominal = tasks.make_task(name, time_limit, random, params, KINDS)
+    assert isinstance(task, Slew)
+    return task, plant_params, nominal
 
 
 def _environment(name, time_limit, random, params, environment_kwargs):

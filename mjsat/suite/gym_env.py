@@ -8,14 +8,20 @@ obs, info = env.reset(seed=0)
 obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 ```
 
-:class:`FlexSatEnv` drives the dm_control environment of the task
-(:mod:`mjsat.suite.flexsat`, with no time limit of its own), so dynamics,
-actions and rewards are the suite's:
+:class:`FlexSatEnv` drives the task core (:mod:`mjsat.suite.tasks`) on
+the plant's backend (:mod:`mjsat.suite.fe_env`, :mod:`mjsat.suite.mujoco_env`)
+call for call as the dm_control suite's environment does
+(:mod:`mjsat.suite.flexsat`), so dynamics, actions and rewards are the
+suite's, bit for bit, without importing dm_control, and without any OpenGL
+library unless a MuJoCo frame is rendered:
 
-- Action: Box [−1, 1] of shape (1,), float64; hub torque a · 10 N·m,
-  clipped outside [−1, 1].
+- Action: Box [−1, 1] of shape (1,), float32 (as Gymnasium's MuJoCo
+  environments); float64 actions are accepted as well; hub torque
+  a · 10 N·m, clipped outside [−1, 1].  Any other shape is a
+  ParameterError (the message of :func:`check_actions`, as the vector env's).
+- Stepping before the first ``reset`` raises ``gymnasium.error.ResetNeeded``.
 - Observation: Box of shape (7,), float64, the suite's observations in the
-  order of ``flexsat.OBSERVATIONS`` (tip_angle, hub_angle, hub_rate,
+  order of ``tasks.OBSERVATIONS`` (tip_angle, hub_angle, hub_rate,
   tip_deflection, root_curvature, root_curvature_rate, reference), bounded
   by :func:`observation_bounds`.
 - Reward: the suite's, 1 − c_k / 40 clipped at 0 (c_k the paper's stage
@@ -31,7 +37,9 @@ actions and rewards are the suite's:
   generator's bit generator, so a seed fixes the episode, and episodes
   after a seeded reset continue its stream.
 - Rendering (``render_mode="rgb_array"``): the MuJoCo plant renders its
-  camera (``top`` or ``oblique``) offscreen (MUJOCO_GL=egl or osmesa); the FE
+  camera (``top`` or ``oblique``) through dm_control, offscreen: set
+  MUJOCO_GL=egl or osmesa (mjsat never sets it; without a working backend
+  the error says so); the FE
   plant has no MuJoCo model, and draws the same ``top`` view in NumPy
   (:mod:`mjsat.suite.render`), which needs no OpenGL.
 
@@ -64,27 +72,32 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.plants.mujoco import VELOCITY_LIMIT
-from mjsat.suite import flexsat, load
+from mjsat.suite import tasks
+from mjsat.suite.fe_env import FEBackend
 from mjsat.suite.render import check_size, top_view
 
 #: Tip- and hub-angle limit [rad] (closed-loop runs call this diverged).
 ANGLE_LIMIT = 1e3
-#: Hub-rate limit [rad/s] (the MuJoCo plant's joint-velocity criterion).
-RATE_LIMIT = VELOCITY_LIMIT
+#: Hub-rate limit [rad/s]: the MuJoCo plant's joint-velocity criterion,
+#: ``mjsat.plants.mujoco.VELOCITY_LIMIT`` (not imported: that module loads
+#: MuJoCo, which an FE environment does not need; tests/test_gym.py checks).
+RATE_LIMIT = 1e4
 #: Tip-deflection limit as a fraction of L [-].
 DEFLECTION_FRACTION = 0.5
 #: Bend of one element at the root-curvature limit [rad].
 ELEMENT_BEND = 1.0
 #: Reference limit [rad]: the largest |reference| of any task.
-REFERENCE_LIMIT = max(flexsat.SLEW_REFERENCE, flexsat.TRACK_REFERENCE_RANGE[1])
+REFERENCE_LIMIT = max(tasks.SLEW_REFERENCE, tasks.TRACK_REFERENCE_RANGE[1])
 #: Cameras by backend (the FE plant draws the top view only).
 CAMERAS = {"mujoco": ("top", "oblique"), "fe": ("top",)}
 #: Beam points drawn in an FE frame.
 RENDER_POINTS = 41
+#: dtype of the action space (observations stay float64).
+ACTION_DTYPE = np.float32
 
 
 def observation_bounds(params: Params) -> np.ndarray:
@@ -100,7 +113,7 @@ def observation_bounds(params: Params) -> np.ndarray:
         "root_curvature_rate": RATE_LIMIT / element,
         "reference": REFERENCE_LIMIT,
     }
-    return np.array([high[name] for name in flexsat.OBSERVATIONS], dtype=np.float64)
+    return np.array([high[name] for name in tasks.OBSERVATIONS], dtype=np.float64)
 
 
 def spaces_for(params: Params) -> tuple[spaces.Box, spaces.Box]:
@@ -108,8 +121,25 @@ def spaces_for(params: Params) -> tuple[spaces.Box, spaces.Box]:
     high = observation_bounds(params)
     return (
         spaces.Box(-high, high, dtype=np.float64),
-        spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64),
+        spaces.Box(-1.0, 1.0, shape=(1,), dtype=ACTION_DTYPE),
     )
+
+
+def check_actions(actions: Any, num_envs: int | None = None) -> np.ndarray:
+    """``actions`` as a float64 array of shape (num_envs,), or (1,) for one
+    environment (``num_envs`` None); a ParameterError with one message on
+    every backend for any other shape than (num_envs, 1) or (num_envs,)
+    (for one environment: (1,) or a scalar)."""
+    a = np.asarray(getattr(actions, "continuous_actions", actions), dtype=float)
+    n = 1 if num_envs is None else num_envs
+    allowed = [(), (1,)] if num_envs is None else [(n, 1), (n,)]
+    if a.shape not in allowed:
+        want = "(1,)" if num_envs is None else f"({n}, 1)"
+        raise ParameterError(
+            f"actions of shape {a.shape} must have shape {want}: one normalized hub torque "
+            f"per {'environment' if num_envs is None else 'sub-environment'}"
+        )
+    return a.reshape(n)
 
 
 def diverged(observation: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -134,12 +164,22 @@ def check_render(render_mode: str | None, backend: str, camera: str) -> None:
     check_choice(f"camera for backend {backend!r}", camera, CAMERAS[backend])
 
 
+def make_backend(backend: str, params: Params):
+    """The physics of ``backend`` (``fe`` or ``mujoco``) behind the flexsat
+    backend interface; MuJoCo is imported only for ``mujoco``."""
+    if backend == "fe":
+        return FEBackend(params)
+    from mjsat.suite.mujoco_env import MujocoBackend  # loads MuJoCo (no OpenGL)
+
+    return MujocoBackend(params)
+
+
 class FlexSatEnv(gymnasium.Env):
     """One flexsat task as a Gymnasium environment (module doc: spaces,
     reward, termination, seeding, rendering).
 
     Args:
-        task: One of ``flexsat.TASKS``.
+        task: One of ``tasks.TASKS``.
         backend: ``mujoco`` (default) or ``fe``.
         params: Nominal :class:`Params` of the task (default the paper's).
         render_mode: None or ``rgb_array``.
@@ -159,8 +199,8 @@ class FlexSatEnv(gymnasium.Env):
         height: int = 240,
         camera: str = "top",
     ) -> None:
-        check_choice("task", task, flexsat.TASKS)
-        check_choice("backend", backend, flexsat.PLANTS)
+        check_choice("task", task, tasks.TASKS)
+        check_choice("backend", backend, tasks.PLANTS)
         check_render(render_mode, backend, camera)
         self._size = check_size(width, height)
         self.task_name, self.backend, self.render_mode, self._camera = (
@@ -169,22 +209,15 @@ class FlexSatEnv(gymnasium.Env):
             render_mode,
             camera,
         )
-        self._env = load(
-            flexsat.DOMAIN,
-            task,
-            task_kwargs={"time_limit": math.inf, "params": params},
-            environment_kwargs={"plant": backend},
-        )
-        self.params = self._env.physics.params
+        self.task, plant_params, nominal = tasks.make_task(task, math.inf, None, params)
+        self.task.nominal_params = nominal
+        self.physics = make_backend(backend, plant_params)
+        self.params = self.physics.params
         self.observation_space, self.action_space = spaces_for(self.params)
         self._high = self.observation_space.high
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
         self._bound_random: np.random.Generator | None = None
-
-    @property
-    def dm_env(self):
-        """The dm_control environment this one drives."""
-        return self._env
+        self._needs_reset = True
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -192,23 +225,33 @@ class FlexSatEnv(gymnasium.Env):
         super().reset(seed=seed)
         check_options(options)
         if self._bound_random is not self.np_random:
-            self._env.task.set_random(self.np_random)
+            self.task.set_random(self.np_random)
             self._bound_random = self.np_random
-        return self._observation(self._env.reset().observation), {}
+        # control.Environment.reset: the physics' reset context around the task's.
+        self.physics.reset()
+        self.task.initialize_episode(self.physics)
+        self.physics.after_reset()
+        self._needs_reset = False
+        return self._observation(), {}
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
-        time_step = self._env.step(action)
-        obs = self._observation(time_step.observation)
+        if self._needs_reset:
+            raise ResetNeeded("FlexSatEnv.step called before reset")
+        check_actions(action)
+        # control.Environment.step: the task, one control period, the task.
+        self.task.before_step(action, self.physics)
+        self.physics.step()
+        reward = self.task.get_reward(self.physics)
+        obs = self._observation()
         terminated = bool(diverged(obs, self._high))
         if terminated:
             obs = np.clip(obs, -self._high, self._high)
-        task = self._env.task
         return (
             obs,
-            float(time_step.reward),
+            float(reward),
             terminated,
             False,
-            {"cost": float(task.last_cost), "torque": float(task.torque)},
+            {"cost": float(self.task.last_cost or 0.0), "torque": float(self.task.torque)},
         )
 
     def render(self) -> np.ndarray | None:
@@ -217,18 +260,17 @@ class FlexSatEnv(gymnasium.Env):
         if self.render_mode is None:
             return None
         width, height = self._size
-        physics = self._env.physics
         if self.backend == "mujoco":
-            return physics.render(height=height, width=width, camera_id=self._camera)
+            return self.physics.render(height, width, self._camera)
         return top_view(
-            physics.beam_points(RENDER_POINTS),
+            self.physics.beam_points(RENDER_POINTS),
             self.params.L,
             width,
             height,
-            reference=self._env.task.reference,
-            hub_angle=physics.hub_angle(),
+            reference=self.task.reference,
+            hub_angle=self.physics.hub_angle(),
         )
 
-    @staticmethod
-    def _observation(observation) -> np.ndarray:
-        return np.array([observation[name][0] for name in flexsat.OBSERVATIONS], dtype=np.float64)
+    def _observation(self) -> np.ndarray:
+        observation = self.task.get_observation(self.physics)
+        return np.array([observation[name][0] for name in tasks.OBSERVATIONS], dtype=np.float64)

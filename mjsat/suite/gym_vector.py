@@ -19,11 +19,26 @@ and a generator seeded as the single environment's, and draws the same
 numbers in the same order (reference, initial state, noise seeds; a
 sensor-noise seed at the observation that first needs its stretch).
 
-Autoreset: Gymnasium's default NEXT_STEP mode, as ``SyncVectorEnv``: the
-step after a row terminates or truncates resets that row (its action is
-ignored; reward 0, not terminated, not truncated, no info).  Truncation
-after ``max_episode_steps`` steps (``make_vec`` passes the registration's
-3000); ``reset(options={"reset_mask": mask})`` resets only the masked rows.
+Autoreset (``autoreset_mode=``, a ``gymnasium.vector.AutoresetMode`` or its
+value, declared in ``metadata["autoreset_mode"]``), each as ``SyncVectorEnv``
+does it:
+
+- ``next_step`` (the default): the step after a row terminates or truncates
+  resets that row (its action is ignored; reward 0, not terminated, not
+  truncated, no info);
+- ``same_step``: the step that ends a row's episode resets it at once and
+  returns the new episode's first observation; ``info["final_obs"]`` (an
+  object array, None in the other rows) and ``info["final_info"]`` hold the
+  last observation and info of the episode that ended;
+- ``disabled``: no row is reset by ``step``; stepping a row whose episode
+  has ended raises ``gymnasium.error.ResetNeeded`` until
+  ``reset(options={"reset_mask": mask})`` resets it.
+
+``reset(options={"reset_mask": mask})`` resets only the masked rows in every
+mode.  Truncation after ``max_episode_steps`` steps (``make_vec`` passes the
+registration's 3000).  Stepping before the first reset raises
+``gymnasium.error.ResetNeeded``; actions must have shape (num_envs, 1) or
+(num_envs,) (:func:`~mjsat.suite.gym_env.check_actions`, on both backends).
 
 Only the FE plant can be batched this way.  The ids' vector entry point is
 :func:`make_vector_env`: for ``backend="fe"`` this class; for ``mujoco``
@@ -39,6 +54,7 @@ import math
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -48,10 +64,11 @@ from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.scenarios import SENSED
-from mjsat.suite import flexsat
+from mjsat.suite import tasks as flexsat
 from mjsat.suite.gym_env import (
     RENDER_POINTS,
     FlexSatEnv,
+    check_actions,
     check_options,
     check_render,
     diverged,
@@ -78,8 +95,31 @@ def _check_steps(value: Any) -> int | None:
     return int(value)
 
 
+def check_autoreset_mode(value: Any) -> AutoresetMode:
+    """``value`` as an AutoresetMode, or a ParameterError listing the modes."""
+    if isinstance(value, AutoresetMode):
+        return value
+    check_choice("autoreset_mode", value, [mode.value for mode in AutoresetMode])
+    return AutoresetMode(value)
+
+
+class FlexSatSyncVectorEnv(SyncVectorEnv):
+    """``SyncVectorEnv`` of single flexsat environments (the MuJoCo
+    backend's vector env) that checks the actions' shape as the batched
+    FE env does, with the same message."""
+
+    def step(self, actions):
+        """SyncVectorEnv.step after :func:`check_actions`."""
+        a = check_actions(actions, self.num_envs)
+        return super().step(a.reshape(self.num_envs, 1))
+
+
 def make_vector_env(
-    num_envs: int = 1, backend: str = "mujoco", max_episode_steps: int | None = None, **kwargs: Any
+    num_envs: int = 1,
+    backend: str = "mujoco",
+    max_episode_steps: int | None = None,
+    autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+    **kwargs: Any,
 ) -> VectorEnv:
     """The vector entry point of the mjsat ids (``gymnasium.make_vec``).
 
@@ -90,12 +130,16 @@ def make_vector_env(
             cannot be batched as a matrix product), each under a TimeLimit
             of ``max_episode_steps``.
         max_episode_steps: Truncation length [steps]; None (or -1): never.
+        autoreset_mode: ``next_step`` (default), ``same_step`` or ``disabled``.
         **kwargs: The other arguments of either class (task, params,
             render_mode, width, height, camera).
     """
     check_choice("backend", backend, flexsat.PLANTS)
+    mode = check_autoreset_mode(autoreset_mode)
     if backend == "fe":
-        return FlexSatVectorEnv(num_envs, max_episode_steps=max_episode_steps, **kwargs)
+        return FlexSatVectorEnv(
+            num_envs, max_episode_steps=max_episode_steps, autoreset_mode=mode, **kwargs
+        )
     count = _check_count("num_envs", num_envs)
     steps = _check_steps(max_episode_steps)
 
@@ -103,7 +147,7 @@ def make_vector_env(
         env = FlexSatEnv(backend=backend, **kwargs)
         return env if steps is None else TimeLimit(env, steps)
 
-    return SyncVectorEnv([single] * count)
+    return FlexSatSyncVectorEnv([single] * count, autoreset_mode=mode)
 
 
 class FlexSatVectorEnv(VectorEnv):
@@ -115,6 +159,8 @@ class FlexSatVectorEnv(VectorEnv):
         params: Nominal :class:`Params` of the task (default the paper's).
         max_episode_steps: Steps after which a row is truncated; None (or
             -1) for never.
+        autoreset_mode: ``next_step`` (default), ``same_step`` or
+            ``disabled`` (module doc).
         render_mode: None or ``rgb_array``.
         width, height: Frame size [px].
         camera: ``top``.
@@ -136,8 +182,10 @@ class FlexSatVectorEnv(VectorEnv):
         width: int = 320,
         height: int = 240,
         camera: str = "top",
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
     ) -> None:
         check_render(render_mode, "fe", camera)
+        self.autoreset_mode = check_autoreset_mode(autoreset_mode)
         self.num_envs = _check_count("num_envs", num_envs)
         self.max_episode_steps = _check_steps(max_episode_steps)
         self.render_mode, self._size = render_mode, check_size(width, height)
@@ -148,7 +196,11 @@ class FlexSatVectorEnv(VectorEnv):
         self.single_observation_space, self.single_action_space = spaces_for(self.params)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
+        self.metadata = {
+            **self.metadata,
+            "render_fps": 1.0 / self.params.control_dt,
+            "autoreset_mode": self.autoreset_mode,
+        }
         self._high = self.single_observation_space.high
         self._max_torque = self._tasks[0].max_torque
         n = self.num_envs
@@ -157,7 +209,8 @@ class FlexSatVectorEnv(VectorEnv):
         self._tip = np.zeros(n)  # unclipped tip angle of each row's state [rad]
         self._obs = np.zeros((n, len(flexsat.OBSERVATIONS)))
         self._elapsed = np.zeros(n, dtype=np.int64)
-        self._autoreset = np.zeros(n, dtype=bool)
+        self._autoreset = np.zeros(n, dtype=bool)  # next_step: reset at the next step
+        self._ended = np.ones(n, dtype=bool)  # no episode under way: step needs a reset
         # Process noise: each row's current stretch (steps, 2) and position in it.
         noise = self._tasks[0].noise
         self._noisy = noise is not None
@@ -187,6 +240,7 @@ class FlexSatVectorEnv(VectorEnv):
         rows = np.flatnonzero(mask)
         self._reset_rows(rows, seeds)
         self._autoreset[rows] = False
+        self._ended[rows] = False
         return self._obs.copy(), {}
 
     def _seeds(self, seed) -> list[int | None]:
@@ -242,9 +296,11 @@ class FlexSatVectorEnv(VectorEnv):
 
     # -- step -----------------------------------------------------------
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        a = check_actions(actions, self.num_envs)
+        self._check_started()
         stepping = ~self._autoreset
         everyone = bool(stepping.all())
-        torque = self._torques(actions, None if everyone else stepping)
+        torque = self._torques(a, None if everyone else stepping)
         cost = flexsat.stage_cost(self._tip - self._reference, torque)
         rewards = flexsat.rewards_from_costs(cost)
         if not everyone:
@@ -266,25 +322,54 @@ class FlexSatVectorEnv(VectorEnv):
         self._obs = obs
         if not everyone:
             self._reset_rows(np.flatnonzero(~stepping), [None] * self.num_envs)
-        info = (
-            {}
-            if not stepping.any()
-            else {"cost": cost, "_cost": stepping, "torque": torque, "_torque": stepping.copy()}
-        )
-        self._autoreset = terminated | truncated
+        ended = terminated | truncated
+        info = self._step_info(stepping, cost, torque, ended)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._autoreset = ended
+        else:
+            self._ended |= ended
+            if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
+                self._reset_rows(np.flatnonzero(ended), [None] * self.num_envs)
+                self._ended[ended] = False
         return self._obs.copy(), rewards, terminated, truncated, info
 
-    def _torques(self, actions, stepping: np.ndarray | None) -> np.ndarray:
-        """Hub torques [N·m]: actions clipped to [−1, 1] and scaled, as the
-        task's ``before_step``; 0 in the rows not ``stepping`` (None: all
-        step)."""
-        a = np.asarray(actions, dtype=float)
-        if a.size != self.num_envs:
-            raise ParameterError(
-                f"actions of shape {a.shape} must hold one value per "
-                f"sub-environment ({self.num_envs}, 1)"
+    def _check_started(self) -> None:
+        """ResetNeeded if a row has no episode under way (never reset, or
+        ended under ``autoreset_mode="disabled"``)."""
+        if self._ended.any():
+            rows = np.flatnonzero(self._ended)
+            raise ResetNeeded(
+                f"sub-environments {rows[:5].tolist()} need a reset before step "
+                "(reset(), or reset(options={'reset_mask': mask}))"
             )
-        a = a.reshape(self.num_envs)
+
+    def _step_info(
+        self, stepping: np.ndarray, cost: np.ndarray, torque: np.ndarray, ended: np.ndarray
+    ) -> dict:
+        """The step's info as SyncVectorEnv batches the single envs' infos:
+        ``cost`` and ``torque`` of the rows that stepped; with same-step
+        autoreset, the rows that ended carry theirs (and their last
+        observation) in ``final_info`` (``final_obs``) instead."""
+        if self.autoreset_mode != AutoresetMode.SAME_STEP or not ended.any():
+            if not stepping.any():
+                return {}
+            return {"cost": cost, "_cost": stepping, "torque": torque, "_torque": stepping.copy()}
+        info: dict[str, Any] = {}
+        for i in np.flatnonzero(ended):
+            final = {"cost": float(cost[i]), "torque": float(torque[i])}
+            info = self._add_info(
+                info, {"final_obs": self._obs[i].copy(), "final_info": final}, int(i)
+            )
+        live = stepping & ~ended
+        if live.any():
+            info["cost"], info["_cost"] = np.where(live, cost, 0.0), live
+            info["torque"], info["_torque"] = np.where(live, torque, 0.0), live.copy()
+        return info
+
+    def _torques(self, a: np.ndarray, stepping: np.ndarray | None) -> np.ndarray:
+        """Hub torques [N·m]: the (num_envs,) actions ``a`` clipped to
+        [−1, 1] and scaled, as the task's ``before_step``; 0 in the rows not
+        ``stepping`` (None: all step)."""
         if stepping is not None:
             a = np.where(stepping, a, 0.0)
         bad = ~np.isfinite(a)
