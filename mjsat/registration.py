@@ -29,6 +29,10 @@ GYM_IDS = {
     "stabilize": "mjsat/FlexSat-Stabilize-v0",
     "track": "mjsat/FlexSat-Track-v0",
 }
+#: Gymnasium ids of the learning variants (``scaled=True``: observations and
+#: rewards on scales of order one, :mod:`mjsat.suite.gym_env`), by task; the
+#: ``-v0`` ids keep their meaning.
+SCALED_GYM_IDS = {"slew": "mjsat/FlexSat-SlewScaled-v0"}
 #: Episode length [control steps]: the suite's 150 s at the 0.05 s control period.
 MAX_EPISODE_STEPS = 3000
 ENTRY_POINT = "mjsat.suite.gym_env:FlexSatEnv"
@@ -36,18 +40,24 @@ VECTOR_ENTRY_POINT = "mjsat.suite.gym_vector:make_vector_env"
 
 
 def register_gym_envs() -> None:
-    """Register every id of :data:`GYM_IDS` not registered yet (imports
-    gymnasium)."""
+    """Register every id of :data:`GYM_IDS` and :data:`SCALED_GYM_IDS` not
+    registered yet (imports gymnasium)."""
     import gymnasium  # here, not at module level: see the module docstring
 
-    for task, env_id in GYM_IDS.items():
+    variants: list[tuple[str, dict[str, object]]] = [
+        (env_id, {"task": task}) for task, env_id in GYM_IDS.items()
+    ]
+    variants += [
+        (env_id, {"task": task, "scaled": True}) for task, env_id in SCALED_GYM_IDS.items()
+    ]
+    for env_id, kwargs in variants:
         if env_id not in gymnasium.registry:
             gymnasium.register(
                 id=env_id,
                 entry_point=ENTRY_POINT,
                 vector_entry_point=VECTOR_ENTRY_POINT,
                 max_episode_steps=MAX_EPISODE_STEPS,
-                kwargs={"task": task},
+                kwargs=kwargs,
             )
 
 

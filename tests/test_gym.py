@@ -34,7 +34,7 @@ from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
 from mjsat.plants.fe import FEPlant
-from mjsat.registration import GYM_IDS, MAX_EPISODE_STEPS
+from mjsat.registration import GYM_IDS, MAX_EPISODE_STEPS, SCALED_GYM_IDS
 from mjsat.scenarios import process_noise
 from mjsat.suite import flexsat, gym_env, tasks
 from tests.support import OTHER_PARAMS
@@ -101,7 +101,7 @@ def test_import_mjsat_registers_in_either_order_without_heavy_imports(first):
         cwd=os.path.dirname(os.path.dirname(mjsat.__file__)),
     )
     assert result.returncode == 0, result.stderr
-    assert result.stdout.strip().split(",") == sorted(GYM_IDS.values())
+    assert result.stdout.strip().split(",") == sorted([*GYM_IDS.values(), *SCALED_GYM_IDS.values()])
 
 
 # -- the single environment ----------------------------------------------------------
@@ -316,20 +316,45 @@ def test_bad_actions_and_options_are_rejected():
 
 
 # -- the vector environment ------------------------------------------------------------
-def make_pair(task, num_envs, **kwargs):
+def make_pair(task, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
     vector = gymnasium.make_vec(
         GYM_IDS[task],
         num_envs=num_envs,
         vectorization_mode="vector_entry_point",
         backend="fe",
+        autoreset_mode=autoreset_mode,
         **kwargs,
     )
     sync = gymnasium.make_vec(
-        GYM_IDS[task], num_envs=num_envs, vectorization_mode="sync", backend="fe", **kwargs
+        GYM_IDS[task],
+        num_envs=num_envs,
+        vectorization_mode="sync",
+        backend="fe",
+        vector_kwargs={"autoreset_mode": autoreset_mode},
+        **kwargs,
     )
     return vector, sync
 
 
+def assert_same_info(info, info_s, tol):
+    """Batched infos equal: arrays to ``tol``, dtypes exactly, nested
+    ``final_info`` dicts key by key, ``final_obs`` object arrays row by row."""
+    assert info.keys() == info_s.keys()
+    for key in info:
+        if isinstance(info[key], dict):
+            assert_same_info(info[key], info_s[key], tol)
+        elif key == "final_obs":
+            assert [x is None for x in info[key]] == [x is None for x in info_s[key]]
+            for x, y in zip(info[key], info_s[key], strict=True):
+                if x is not None:
+                    np.testing.assert_allclose(x, y, rtol=tol, atol=tol)
+        else:
+            assert info[key].dtype == info_s[key].dtype, key
+            np.testing.assert_allclose(info[key], info_s[key], rtol=tol, atol=tol)
+
+
+# The FE vector env's rows against single FE envs: the matrix product rounds
+# differently from the single plant's step, by ~1e-12 (module doc); 1e-9 leaves a margin.
 def assert_same_step(got, expected, tol=1e-9):
     obs, rewards, terminated, truncated, info = got
     obs_s, rewards_s, terminated_s, truncated_s, info_s = expected
@@ -337,37 +362,74 @@ def assert_same_step(got, expected, tol=1e-9):
     np.testing.assert_allclose(rewards, rewards_s, rtol=tol, atol=tol)
     np.testing.assert_array_equal(terminated, terminated_s)
     np.testing.assert_array_equal(truncated, truncated_s)
-    assert info.keys() == info_s.keys()
-    for key in info:
-        assert info[key].dtype == info_s[key].dtype, key
-        np.testing.assert_allclose(info[key], info_s[key], rtol=tol, atol=tol)
+    assert_same_info(info, info_s, tol)
 
 
 def run_pair(vector, sync, actions, seed):
     """Step both in lockstep; returns the numbers of terminations,
-    truncations and autoresets."""
+    truncations and autoresets (with autoreset disabled, the rows that
+    ended are reset by reset_mask before the next step, in both)."""
     obs_v, info_v = vector.reset(seed=seed)
     obs_s, info_s = sync.reset(seed=seed)
     np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
     assert info_v == info_s == {}
+    mode = vector.metadata["autoreset_mode"]
+    assert sync.metadata["autoreset_mode"] == mode
     counts = np.zeros(3, dtype=int)
     pending = np.zeros(vector.num_envs, dtype=bool)
     for a in actions:
+        if mode == AutoresetMode.DISABLED and pending.any():
+            options = {"reset_mask": pending.copy()}
+            obs_v, _ = vector.reset(options=dict(options))
+            obs_s, _ = sync.reset(options=dict(options))
+            np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
         got, expected = vector.step(a), sync.step(a)
         assert_same_step(got, expected)
+        if mode == AutoresetMode.SAME_STEP:
+            assert ("final_obs" in got[4]) == (got[2] | got[3]).any()
         counts += [got[2].sum(), got[3].sum(), pending.sum()]
         pending = got[2] | got[3]
     return tuple(counts)
 
 
+MODES = list(AutoresetMode)
+
+
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("task", TASKS)
-def test_vector_env_equals_64_single_envs_over_several_episodes(task):
+def test_vector_env_equals_64_single_envs_over_several_episodes(task, mode):
     """Same seed, same actions (some beyond ±1): the batched environment
     gives what SyncVectorEnv of 64 FlexSatEnvs gives, autoresets included,
-    over more than two episodes per row."""
-    vector, sync = make_pair(task, 64, max_episode_steps=9)
+    over more than two episodes per row, in every autoreset mode."""
+    vector, sync = make_pair(task, 64, max_episode_steps=9, autoreset_mode=mode)
     actions = np.random.default_rng(5).uniform(-1.3, 1.3, (25, 64, 1))
+    # next_step spends a step on each autoreset: 25 steps end 2 episodes per
+    # row; the other modes reset within the step (or between): 2 episodes too.
     assert run_pair(vector, sync, actions, seed=100) == (0, 2 * 64, 2 * 64)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_scaled_vector_env_equals_single_scaled_envs(mode):
+    """The scaled id batched equals its single environments, divergences and
+    autoresets included (the scaled reward beyond the clip too)."""
+    kwargs = {"backend": "fe", "max_episode_steps": 30, "params": DIVERGING}
+    vector = gymnasium.make_vec(
+        SCALED_GYM_IDS["slew"],
+        num_envs=16,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=mode,
+        **kwargs,
+    )
+    sync = gymnasium.make_vec(
+        SCALED_GYM_IDS["slew"],
+        num_envs=16,
+        vectorization_mode="sync",
+        vector_kwargs={"autoreset_mode": mode},
+        **kwargs,
+    )
+    actions = np.random.default_rng(12).uniform(-0.6, 0.6, (40, 16, 1))
+    terminated, truncated, _ = run_pair(vector, sync, actions, seed=2)
+    assert terminated > 0
 
 
 def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch):
@@ -498,3 +560,118 @@ def test_vector_env_rejects_non_finite_actions_of_stepping_rows():
     envs.reset(seed=0)
     with pytest.raises(ParameterError, match=r"sub-environments \[1\]"):
         envs.step(np.array([[0.0], [math.inf]]))
+
+
+# -- Gymnasium conventions ------------------------------------------------------------
+def test_float64_actions_are_accepted_and_give_the_same_torque():
+    """The action space is float32; a float64 action not representable in
+    float32 is used as given (torque = 10 N·m · a, to the last bit)."""
+    env = make("slew").unwrapped
+    assert env.action_space.dtype == np.float32
+    env.reset(seed=0)
+    a = 0.1  # not a float32 number
+    _, _, _, _, info = env.step(np.array([a], dtype=np.float64))
+    assert info["torque"] == a * flexsat.MAX_TORQUE
+
+
+def test_rate_limit_is_the_mujoco_plants_velocity_limit():
+    from mjsat.plants.mujoco import VELOCITY_LIMIT
+
+    assert gym_env.RATE_LIMIT == VELOCITY_LIMIT
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stepping_before_reset_raises_reset_needed(backend):
+    single = gym_env.FlexSatEnv("slew", backend)
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        single.step(np.zeros(1, dtype=np.float32))
+    vector = gymnasium.make_vec(
+        GYM_IDS["slew"], num_envs=2, vectorization_mode="vector_entry_point", backend=backend
+    )
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        vector.step(np.zeros((2, 1), dtype=np.float32))
+
+
+def test_disabled_autoreset_needs_a_reset_of_the_rows_that_ended():
+    envs = gymnasium.make_vec(
+        GYM_IDS["slew"],
+        num_envs=3,
+        vectorization_mode="vector_entry_point",
+        backend="fe",
+        max_episode_steps=2,
+        autoreset_mode="disabled",
+    )
+    assert envs.metadata["autoreset_mode"] is AutoresetMode.DISABLED
+    envs.reset(seed=0)
+    envs.step(np.zeros((3, 1)))
+    assert envs.step(np.zeros((3, 1)))[3].all()
+    with pytest.raises(gymnasium.error.ResetNeeded, match=r"\[0, 1, 2\]"):
+        envs.step(np.zeros((3, 1)))
+    envs.reset(options={"reset_mask": np.array([True, False, True])})
+    with pytest.raises(gymnasium.error.ResetNeeded, match=r"\[1\]"):
+        envs.step(np.zeros((3, 1)))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("shape", [(1, 3), (2, 1), (3, 2), (3, 1, 1)])
+def test_action_shapes_are_checked_with_one_message_on_both_backends(backend, shape):
+    envs = gymnasium.make_vec(
+        GYM_IDS["slew"], num_envs=3, vectorization_mode="vector_entry_point", backend=backend
+    )
+    envs.reset(seed=0)
+    with pytest.raises(ParameterError) as info:
+        envs.step(np.zeros(shape))
+    assert str(info.value) == (
+        f"actions of shape {shape} must have shape (3, 1): one normalized hub torque "
+        "per sub-environment"
+    )
+    envs.step(np.zeros(3))  # (num_envs,) is accepted too
+
+
+def test_single_env_rejects_actions_of_another_shape():
+    env = make("slew").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match=r"shape \(1, 1\) must have shape \(1,\)"):
+        env.step(np.zeros((1, 1)))
+
+
+def test_bad_autoreset_mode_is_rejected_naming_the_modes():
+    with pytest.raises(ParameterError) as info:
+        gymnasium.make_vec(
+            GYM_IDS["slew"],
+            num_envs=2,
+            vectorization_mode="vector_entry_point",
+            backend="fe",
+            autoreset_mode="later",
+        )
+    assert "'later'" in str(info.value) and "same_step" in str(info.value)
+
+
+# -- the learning variant (scaled) --------------------------------------------------------
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_scaled_env_is_the_v0_episode_on_scales_of_order_one(backend):
+    """the scaled id observes v0's observation / OBSERVATION_SCALE and is rewarded
+    −c/10 = 4 (r − 1) within the clip (to the rounding of one subtraction and
+    one product, < 1e-14 on rewards of order one), with v0's dynamics."""
+    v0, v1 = make("slew", backend), gymnasium.make(SCALED_GYM_IDS["slew"], backend=backend)
+    scale = np.array(tasks.OBSERVATION_SCALE)
+    obs0, _ = v0.reset(seed=1)
+    obs1, _ = v1.reset(seed=1)
+    np.testing.assert_array_equal(obs1, obs0 / scale)
+    assert v1.observation_space.high.tolist() == (v0.observation_space.high / scale).tolist()
+    for a in np.random.default_rng(2).uniform(-1, 1, 30):
+        obs0, r0, *_, info0 = v0.step(np.array([a], np.float32))
+        obs1, r1, *_, info1 = v1.step(np.array([a], np.float32))
+        np.testing.assert_array_equal(obs1, obs0 / scale)
+        assert info1 == info0
+        assert r1 == pytest.approx(tasks.REWARD_GAIN * (r0 - 1.0), abs=1e-14)
+        assert r1 == pytest.approx(-info0["cost"] / 10.0, rel=1e-14)
+
+
+def test_scaled_reward_falls_on_linearly_beyond_the_clip():
+    """Huber of √(c/C): continuous at c = C (−4), then −4 (2x − 1)."""
+    C = flexsat.COST_MARGIN
+    assert tasks.scaled_rewards(C) == -4.0
+    assert tasks.scaled_rewards(4 * C) == pytest.approx(-12.0, rel=1e-15)
+    costs = np.array([0.0, 10.0, C, 9 * C])
+    np.testing.assert_allclose(tasks.scaled_rewards(costs), [0.0, -1.0, -4.0, -20.0], rtol=1e-15)

@@ -26,6 +26,14 @@ library unless a MuJoCo frame is rendered:
   by :func:`observation_bounds`.
 - Reward: the suite's, 1 − c_k / 40 clipped at 0 (c_k the paper's stage
   cost); ``info`` holds ``cost`` (c_k) and ``torque`` [N·m] of the step.
+- ``scaled=True`` (the scaled ids, made for learning): the same episodes,
+  observed and rewarded on scales of order one: the observation divided by
+  ``tasks.OBSERVATION_SCALE`` (its box likewise) and the reward
+  ``tasks.scaled_rewards`` of c_k: −c_k / 10 = 4 (r − 1) where the suite's r
+  is not clipped, falling on linearly in the error beyond (a full episode
+  that stays within the clip has the suite's return 3000 + R / 4, R the
+  scaled return).  Termination, truncation, ``info`` and the dynamics are
+  those of ``-v0``.
 - Episodes: truncated after 3000 steps (150 s) by the registration's
   ``max_episode_steps`` (Gymnasium's TimeLimit); terminated when the run
   diverges, i.e. when an observation leaves the observation box (the limits
@@ -116,9 +124,12 @@ def observation_bounds(params: Params) -> np.ndarray:
     return np.array([high[name] for name in tasks.OBSERVATIONS], dtype=np.float64)
 
 
-def spaces_for(params: Params) -> tuple[spaces.Box, spaces.Box]:
-    """(observation space, action space) of one environment."""
+def spaces_for(params: Params, scaled: bool = False) -> tuple[spaces.Box, spaces.Box]:
+    """(observation space, action space) of one environment (``scaled``:
+    the scaled observation's box)."""
     high = observation_bounds(params)
+    if scaled:
+        high = tasks.scale_observation(high)
     return (
         spaces.Box(-high, high, dtype=np.float64),
         spaces.Box(-1.0, 1.0, shape=(1,), dtype=ACTION_DTYPE),
@@ -157,6 +168,13 @@ def check_options(options: dict | None) -> None:
         )
 
 
+def check_flag(name: str, value: Any) -> bool:
+    """``value`` if it is a bool, else a ParameterError naming it."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name}={value!r} must be True or False")
+    return bool(value)
+
+
 def check_render(render_mode: str | None, backend: str, camera: str) -> None:
     """A ParameterError for an unknown render mode or camera."""
     if render_mode is not None:
@@ -185,6 +203,7 @@ class FlexSatEnv(gymnasium.Env):
         render_mode: None or ``rgb_array``.
         width, height: Frame size [px].
         camera: ``top`` or (MuJoCo only) ``oblique``.
+        scaled: Observations and rewards on the scaled scales (module doc).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -198,8 +217,10 @@ class FlexSatEnv(gymnasium.Env):
         width: int = 320,
         height: int = 240,
         camera: str = "top",
+        scaled: bool = False,
     ) -> None:
         check_choice("task", task, tasks.TASKS)
+        self.scaled = check_flag("scaled", scaled)
         check_choice("backend", backend, tasks.PLANTS)
         check_render(render_mode, backend, camera)
         self._size = check_size(width, height)
@@ -213,8 +234,8 @@ class FlexSatEnv(gymnasium.Env):
         self.task.nominal_params = nominal
         self.physics = make_backend(backend, plant_params)
         self.params = self.physics.params
-        self.observation_space, self.action_space = spaces_for(self.params)
-        self._high = self.observation_space.high
+        self.observation_space, self.action_space = spaces_for(self.params, self.scaled)
+        self._high = observation_bounds(self.params)
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.control_dt}
         self._bound_random: np.random.Generator | None = None
         self._needs_reset = True
@@ -232,7 +253,7 @@ class FlexSatEnv(gymnasium.Env):
         self.task.initialize_episode(self.physics)
         self.physics.after_reset()
         self._needs_reset = False
-        return self._observation(), {}
+        return self._scaled(self._observation()), {}
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._needs_reset:
@@ -246,6 +267,9 @@ class FlexSatEnv(gymnasium.Env):
         terminated = bool(diverged(obs, self._high))
         if terminated:
             obs = np.clip(obs, -self._high, self._high)
+        if self.scaled:
+            obs = tasks.scale_observation(obs)
+            reward = tasks.scaled_rewards(self.task.last_cost)
         return (
             obs,
             float(reward),
@@ -270,6 +294,9 @@ class FlexSatEnv(gymnasium.Env):
             reference=self.task.reference,
             hub_angle=self.physics.hub_angle(),
         )
+
+    def _scaled(self, obs: np.ndarray) -> np.ndarray:
+        return tasks.scale_observation(obs) if self.scaled else obs
 
     def _observation(self) -> np.ndarray:
         observation = self.task.get_observation(self.physics)

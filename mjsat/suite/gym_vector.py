@@ -69,9 +69,11 @@ from mjsat.suite.gym_env import (
     RENDER_POINTS,
     FlexSatEnv,
     check_actions,
+    check_flag,
     check_options,
     check_render,
     diverged,
+    observation_bounds,
     spaces_for,
 )
 from mjsat.suite.render import check_size, top_view
@@ -96,11 +98,15 @@ def _check_steps(value: Any) -> int | None:
 
 
 def check_autoreset_mode(value: Any) -> AutoresetMode:
-    """``value`` as an AutoresetMode, or a ParameterError listing the modes."""
+    """``value`` as an AutoresetMode (given as one, as its value, e.g.
+    ``"SameStep"``, or as its lower-case name, ``"same_step"``), or a
+    ParameterError listing the modes."""
     if isinstance(value, AutoresetMode):
         return value
-    check_choice("autoreset_mode", value, [mode.value for mode in AutoresetMode])
-    return AutoresetMode(value)
+    modes = {mode.name.lower(): mode for mode in AutoresetMode}
+    modes.update({mode.value: mode for mode in AutoresetMode})
+    check_choice("autoreset_mode", value, list(modes))
+    return modes[value]
 
 
 class FlexSatSyncVectorEnv(SyncVectorEnv):
@@ -161,6 +167,8 @@ class FlexSatVectorEnv(VectorEnv):
             -1) for never.
         autoreset_mode: ``next_step`` (default), ``same_step`` or
             ``disabled`` (module doc).
+        scaled: Observations and rewards on the scaled scales
+            (:mod:`mjsat.suite.gym_env`).
         render_mode: None or ``rgb_array``.
         width, height: Frame size [px].
         camera: ``top``.
@@ -183,8 +191,10 @@ class FlexSatVectorEnv(VectorEnv):
         height: int = 240,
         camera: str = "top",
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        scaled: bool = False,
     ) -> None:
         check_render(render_mode, "fe", camera)
+        self.scaled = check_flag("scaled", scaled)
         self.autoreset_mode = check_autoreset_mode(autoreset_mode)
         self.num_envs = _check_count("num_envs", num_envs)
         self.max_episode_steps = _check_steps(max_episode_steps)
@@ -193,7 +203,9 @@ class FlexSatVectorEnv(VectorEnv):
         self._tasks = [t for t, _, _ in built]
         self.params = built[0][1]
         self._batch = FEBatch(self.params, self.num_envs)
-        self.single_observation_space, self.single_action_space = spaces_for(self.params)
+        self.single_observation_space, self.single_action_space = spaces_for(
+            self.params, self.scaled
+        )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {
@@ -201,7 +213,7 @@ class FlexSatVectorEnv(VectorEnv):
             "render_fps": 1.0 / self.params.control_dt,
             "autoreset_mode": self.autoreset_mode,
         }
-        self._high = self.single_observation_space.high
+        self._high = observation_bounds(self.params)
         self._max_torque = self._tasks[0].max_torque
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
@@ -241,7 +253,7 @@ class FlexSatVectorEnv(VectorEnv):
         self._reset_rows(rows, seeds)
         self._autoreset[rows] = False
         self._ended[rows] = False
-        return self._obs.copy(), {}
+        return self._output(self._obs), {}
 
     def _seeds(self, seed) -> list[int | None]:
         if seed is None:
@@ -331,7 +343,13 @@ class FlexSatVectorEnv(VectorEnv):
             if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
                 self._reset_rows(np.flatnonzero(ended), [None] * self.num_envs)
                 self._ended[ended] = False
-        return self._obs.copy(), rewards, terminated, truncated, info
+        if self.scaled:  # rows that did not step keep reward 0, as in SyncVectorEnv
+            rewards = np.where(stepping, flexsat.scaled_rewards(cost), 0.0)
+        return self._output(self._obs), rewards, terminated, truncated, info
+
+    def _output(self, obs: np.ndarray) -> np.ndarray:
+        """A copy of ``obs`` as returned: scaled for ``scaled``."""
+        return flexsat.scale_observation(obs) if self.scaled else obs.copy()
 
     def _check_started(self) -> None:
         """ResetNeeded if a row has no episode under way (never reset, or
@@ -358,7 +376,7 @@ class FlexSatVectorEnv(VectorEnv):
         for i in np.flatnonzero(ended):
             final = {"cost": float(cost[i]), "torque": float(torque[i])}
             info = self._add_info(
-                info, {"final_obs": self._obs[i].copy(), "final_info": final}, int(i)
+                info, {"final_obs": self._output(self._obs[i]), "final_info": final}, int(i)
             )
         live = stepping & ~ended
         if live.any():

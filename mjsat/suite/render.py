@@ -17,7 +17,6 @@ import math
 import numpy as np
 
 from mjsat.errors import ParameterError
-from mjsat.mjcf import FLOOR_DEPTH, FLOOR_SQUARE, REFERENCE_LENGTH
 
 #: Vertical field of view of the ``top`` camera [deg] (MuJoCo's default).
 FOVY = 45.0
@@ -69,6 +68,10 @@ def top_view(
     Returns:
         (height, width, 3) uint8 array.
     """
+    # The MJCF's scenery sizes; mjsat.mjcf imports MuJoCo, which an FE
+    # environment needs only once it draws a frame.
+    from mjsat.mjcf import REFERENCE_LENGTH
+
     width, height = check_size(width, height)
     py, px = np.mgrid[0:height, 0:width] + 0.5  # pixel centres [px]
     frame = _floor(px, py, length, width, height)
@@ -106,6 +109,8 @@ def _project(
 def _floor(px: np.ndarray, py: np.ndarray, length: float, width: int, height: int) -> np.ndarray:
     """The floor's squares (edges at multiples of FLOOR_SQUARE) behind every
     pixel, as a (height, width, 3) uint8 frame."""
+    from mjsat.mjcf import FLOOR_DEPTH, FLOOR_SQUARE  # as in top_view
+
     scale, _, _ = _project(np.zeros((0, 2)), -FLOOR_DEPTH, length, width, height)
     x = length / 2.0 + (px - width / 2.0) / scale
     y = (height / 2.0 - py) / scale

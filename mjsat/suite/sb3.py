@@ -5,7 +5,7 @@ import mjsat
 from stable_baselines3 import PPO
 from mjsat.suite.sb3 import make_sb3_vec_env
 
-env = make_sb3_vec_env("mjsat/FlexSat-Slew-v1", n_envs=64, seed=0)
+env = make_sb3_vec_env("mjsat/FlexSat-SlewScaled-v0", n_envs=64, seed=0)
 PPO("MlpPolicy", env).learn(100_000)
 ```
 

@@ -49,6 +49,24 @@ STABILIZE_TIP_RATE = 0.15
 #: Track: |reference| is uniform in this range [rad], its sign is random.
 TRACK_REFERENCE_RANGE = (0.05, 0.15)
 
+#: The scaled observations of the scaled Gymnasium ids (``scaled=True``):
+#: each signal divided by a typical magnitude of a slew (the PD law's peaks on
+#: the paper's slew: |tip angle| 0.111 rad, |hub rate| 0.0068 rad/s,
+#: |tip deflection| 0.075 m, |root curvature| 0.011 1/m and its rate
+#: 0.0053 1/(m·s)), so that every input of a policy network is of order one.
+#: In the order of OBSERVATIONS; units as theirs.
+OBSERVATION_SCALE = (0.1, 0.1, 0.01, 0.1, 0.01, 0.01, 0.1)
+#: The scaled reward of the scaled ids, from the stage cost c_k:
+#: r = −REWARD_GAIN · h(√(c_k / COST_MARGIN)), h the Huber function
+#: (h(x) = x² for x ≤ 1, 2x − 1 beyond).  Where the suite's reward r⁰ is not
+#: clipped (c_k < COST_MARGIN) this is REWARD_GAIN · (r⁰ − 1) = −c_k / 10: 0
+#: on the reference, −1 per step at the slew's start (e = 0.1 rad, no
+#: torque); beyond, where r⁰ is a flat 0, it keeps falling (linearly in the
+#: error), so that a policy far off the reference still learns which way to
+#: go.  An episode of K steps with every c_k < COST_MARGIN has the suite's
+#: return K + R / REWARD_GAIN, R its scaled return.
+REWARD_GAIN = 4.0
+
 #: The task names, as in ``SUITE``.
 TASKS = ("slew", "slew_heavy", "slew_noisy", "slew_sensor_noise", "stabilize", "track")
 
@@ -68,6 +86,20 @@ def stage_cost(error, torque):
     """The paper's stage cost Q e² + R τ² for tip-angle error e [rad] and
     torque τ [N·m] (floats, or arrays elementwise)."""
     return metrics.COST_Q * error**2 + metrics.COST_R * torque**2
+
+
+def scale_observation(observation: np.ndarray) -> np.ndarray:
+    """An observation (or a batch, last axis OBSERVATIONS) divided by
+    OBSERVATION_SCALE (the scaled ids' observation)."""
+    return observation / np.asarray(OBSERVATION_SCALE)
+
+
+def scaled_rewards(costs):
+    """The scaled ids' reward of a stage cost or an array of them (float or
+    array): −REWARD_GAIN · h(√(c / COST_MARGIN)), h the Huber function."""
+    x = np.sqrt(np.asarray(costs, dtype=float) / COST_MARGIN)
+    value = -REWARD_GAIN * np.where(x <= 1.0, x * x, 2.0 * x - 1.0)
+    return float(value) if np.isscalar(costs) else value
 
 
 def reward_from_cost(cost: float) -> float:
