@@ -32,7 +32,10 @@ GYM_IDS = {
 #: Gymnasium ids of the learning variants (``scaled=True``: observations and
 #: rewards on scales of order one, :mod:`mjsat.suite.gym_env`), by task; the
 #: ``-v0`` ids keep their meaning.
-SCALED_GYM_IDS = {"slew": "mjsat/FlexSat-SlewScaled-v0"}
+SCALED_GYM_IDS = {
+    "slew": "mjsat/FlexSat-SlewScaled-v0",
+    "track": "mjsat/FlexSat-TrackScaled-v0",
+}
 #: Episode length [control steps]: the suite's 150 s at the 0.05 s control period.
 MAX_EPISODE_STEPS = 3000
 ENTRY_POINT = "mjsat.suite.gym_env:FlexSatEnv"

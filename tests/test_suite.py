@@ -525,3 +525,38 @@ def test_physics_copy_is_independent_and_shares_the_model_when_asked(share_model
     twin.apply(1.0)
     twin.step()
     assert twin.time() > physics.time() and twin.measurement() != physics.measurement()
+
+
+def test_task_lists_are_the_suites():
+    """The package lists its tasks without importing dm_control; they are
+    SUITE's, and every one is tagged benchmarking."""
+    pairs = tuple((flexsat.DOMAIN, name) for name in flexsat.SUITE.keys())
+    assert suite.ALL_TASKS == pairs
+    assert suite.BENCHMARKING == tuple(
+        (flexsat.DOMAIN, name) for name in flexsat.SUITE.tagged("benchmarking").keys()
+    )
+    assert suite.TASKS_BY_DOMAIN == {flexsat.DOMAIN: tuple(flexsat.SUITE.keys())}
+
+
+def test_rewards_are_dm_controls_tolerance_bit_for_bit():
+    """The task core writes dm_control's rewards.tolerance out (so that it
+    need not import dm_control): the same values to the last bit, scalars
+    and arrays, on both sides of the margin."""
+    from dm_control.utils import rewards
+
+    costs = np.concatenate(
+        [
+            [0.0, 1e-300, flexsat.COST_MARGIN, np.nextafter(flexsat.COST_MARGIN, 0.0)],
+            np.random.default_rng(0).uniform(0.0, 2 * flexsat.COST_MARGIN, 1000),
+        ]
+    )
+    expected = rewards.tolerance(
+        np.sqrt(costs),
+        bounds=(0.0, 0.0),
+        margin=math.sqrt(flexsat.COST_MARGIN),
+        sigmoid="quadratic",
+        value_at_margin=0.0,
+    )
+    np.testing.assert_array_equal(flexsat.rewards_from_costs(costs), expected)
+    for cost, value in zip(costs[:50], expected[:50], strict=True):
+        assert flexsat.reward_from_cost(float(cost)) == value

@@ -26,8 +26,9 @@ library unless a MuJoCo frame is rendered:
   by :func:`observation_bounds`.
 - Reward: the suite's, 1 − c_k / 40 clipped at 0 (c_k the paper's stage
   cost); ``info`` holds ``cost`` (c_k) and ``torque`` [N·m] of the step.
-- ``scaled=True`` (the scaled ids, made for learning): the same episodes,
-  observed and rewarded on scales of order one: the observation divided by
+- ``scaled=True`` (the ids ``mjsat/FlexSat-SlewScaled-v0`` and
+  ``-TrackScaled-v0``, made for learning): the same episodes, observed and
+  rewarded on scales of order one: the observation divided by
   ``tasks.OBSERVATION_SCALE`` (its box likewise) and the reward
   ``tasks.scaled_rewards`` of c_k: −c_k / 10 = 4 (r − 1) where the suite's r
   is not clipped, falling on linearly in the error beyond (a full episode
@@ -203,7 +204,7 @@ class FlexSatEnv(gymnasium.Env):
         render_mode: None or ``rgb_array``.
         width, height: Frame size [px].
         camera: ``top`` or (MuJoCo only) ``oblique``.
-        scaled: Observations and rewards on the scaled scales (module doc).
+        scaled: Observations and rewards on the learning scales (module doc).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}

@@ -49,7 +49,8 @@ STABILIZE_TIP_RATE = 0.15
 #: Track: |reference| is uniform in this range [rad], its sign is random.
 TRACK_REFERENCE_RANGE = (0.05, 0.15)
 
-#: The scaled observations of the scaled Gymnasium ids (``scaled=True``):
+#: The observations of the scaled Gymnasium ids (``scaled=True``,
+#: ``mjsat.registration.SCALED_GYM_IDS``):
 #: each signal divided by a typical magnitude of a slew (the PD law's peaks on
 #: the paper's slew: |tip angle| 0.111 rad, |hub rate| 0.0068 rad/s,
 #: |tip deflection| 0.075 m, |root curvature| 0.011 1/m and its rate
