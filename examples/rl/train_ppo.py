@@ -9,12 +9,12 @@ What it takes (each part measured, README "Gymnasium"):
   episodes, observations divided by ``tasks.OBSERVATION_SCALE``, the reward
   ``tasks.scaled_rewards`` (−c_k / 10 within the suite's clip, falling on
   beyond it);
-- training on ``track`` (references of random size and sign), not on the
-  slew itself: on the slew alone PPO learns an open-loop push that its
-  deterministic policy turns into a runaway;
 - each action held for REPEAT = 10 control steps (a decision every 0.5 s;
   the plant still steps every 0.05 s): with a decision every 0.05 s the
-  effect of one action on the return drowns in the noise of the others;
+  effect of one action on the return is lost in the noise of the 3000
+  others, and no run without it got near the zero-torque return;
+- training on ``track`` (references of random size and sign) rather than on
+  the slew itself: both learn with held actions, ``track`` ended steadier;
 - PPO's HYPERPARAMETERS below (32 envs, γ = 0.99 over decisions, i.e. a
   horizon of about 50 s), ``torch.set_num_threads(1)``.
 
@@ -163,15 +163,15 @@ def plot(rows, path: str, title: str) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     for ax, low in zip(axes, (min(min(returns), 2250.0) - 50, 2900.0), strict=True):
         ax.plot(steps, returns, "o-", ms=3, label="PPO, deterministic policy (FE slew)")
-        shown = [(n, v) for n, v in BASELINES.items() if v >= low]
-        for j, (name, value) in enumerate(sorted(shown, key=lambda item: item[1])):
-            ax.axhline(value, ls="--", lw=0.8, color=f"C{j + 1}", label=f"{name} {value}")
+        for j, (name, value) in enumerate(BASELINES.items()):
+            if value >= low:
+                ax.axhline(value, ls="--", lw=0.8, color=f"C{j + 1}", label=f"{name} {value}")
         ax.set_ylim(low, 2975 if low >= 2900 else 3000)
         ax.set_xlabel("control steps of the plant (FE)")
         ax.set_ylabel("suite return over 3000 steps")
         ax.legend(loc="lower right", fontsize=7)
     axes[1].set_title("the same, magnified", fontsize=8)
-    fig.suptitle(title, fontsize=8)
+    fig.suptitle(title, fontsize=8, wrap=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -237,7 +237,8 @@ def main(argv=None) -> int:
     title = (
         f"PPO trained on {args.train_id} (FE, {args.n_envs} envs, action held "
         f"{args.repeat} steps), seed {args.seed}: {result['steps']} control steps in "
-        f"{wall / 60:.1f} min wall time (1 torch thread); evaluated on {ENV_ID}"
+        f"{wall / 60:.1f} min wall time (1 torch thread)\nevaluated on {ENV_ID}, "
+        f"final return {result['fe']['return']:.2f} (FE), {result['mujoco']['return']:.2f} (MuJoCo)"
     )
     plot(curve.rows, os.path.join(args.out, "learning_curve.png"), title)
     print(json.dumps(result))

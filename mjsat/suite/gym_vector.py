@@ -64,7 +64,7 @@ from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.scenarios import SENSED
-from mjsat.suite import tasks as flexsat
+from mjsat.suite import tasks
 from mjsat.suite.gym_env import (
     RENDER_POINTS,
     FlexSatEnv,
@@ -140,7 +140,7 @@ def make_vector_env(
         **kwargs: The other arguments of either class (task, params,
             render_mode, width, height, camera).
     """
-    check_choice("backend", backend, flexsat.PLANTS)
+    check_choice("backend", backend, tasks.PLANTS)
     mode = check_autoreset_mode(autoreset_mode)
     if backend == "fe":
         return FlexSatVectorEnv(
@@ -161,7 +161,7 @@ class FlexSatVectorEnv(VectorEnv):
 
     Args:
         num_envs: Number of sub-environments (rows).
-        task: One of ``flexsat.TASKS``.
+        task: One of ``tasks.TASKS``.
         params: Nominal :class:`Params` of the task (default the paper's).
         max_episode_steps: Steps after which a row is truncated; None (or
             -1) for never.
@@ -199,7 +199,7 @@ class FlexSatVectorEnv(VectorEnv):
         self.num_envs = _check_count("num_envs", num_envs)
         self.max_episode_steps = _check_steps(max_episode_steps)
         self.render_mode, self._size = render_mode, check_size(width, height)
-        built = [flexsat.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
+        built = [tasks.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
         self._tasks = [t for t, _, _ in built]
         self.params = built[0][1]
         self._batch = FEBatch(self.params, self.num_envs)
@@ -219,7 +219,7 @@ class FlexSatVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._reference = np.zeros(n)
         self._tip = np.zeros(n)  # unclipped tip angle of each row's state [rad]
-        self._obs = np.zeros((n, len(flexsat.OBSERVATIONS)))
+        self._obs = np.zeros((n, len(tasks.OBSERVATIONS)))
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)  # next_step: reset at the next step
         self._ended = np.ones(n, dtype=bool)  # no episode under way: step needs a reset
@@ -237,7 +237,7 @@ class FlexSatVectorEnv(VectorEnv):
         self._sensor_iters: list = [None] * n
         self._sensor_stretches = np.zeros((n, rows, len(SENSED)))
         self._sensor_index = np.full(n, -1, dtype=np.int64)
-        self._sensed_columns = np.array([flexsat.OBSERVATIONS.index(name) for name in SENSED])
+        self._sensed_columns = np.array([tasks.OBSERVATIONS.index(name) for name in SENSED])
 
     # -- reset ----------------------------------------------------------
     def reset(
@@ -313,8 +313,8 @@ class FlexSatVectorEnv(VectorEnv):
         stepping = ~self._autoreset
         everyone = bool(stepping.all())
         torque = self._torques(a, None if everyone else stepping)
-        cost = flexsat.stage_cost(self._tip - self._reference, torque)
-        rewards = flexsat.rewards_from_costs(cost)
+        cost = tasks.stage_cost(self._tip - self._reference, torque)
+        rewards = tasks.rewards_from_costs(cost)
         if not everyone:
             cost, rewards = np.where(stepping, cost, 0.0), np.where(stepping, rewards, 0.0)
         hub, load = self._noise(stepping) if self._noisy else (None, None)
@@ -344,12 +344,12 @@ class FlexSatVectorEnv(VectorEnv):
                 self._reset_rows(np.flatnonzero(ended), [None] * self.num_envs)
                 self._ended[ended] = False
         if self.scaled:  # rows that did not step keep reward 0, as in SyncVectorEnv
-            rewards = np.where(stepping, flexsat.scaled_rewards(cost), 0.0)
+            rewards = np.where(stepping, tasks.scaled_rewards(cost), 0.0)
         return self._output(self._obs), rewards, terminated, truncated, info
 
     def _output(self, obs: np.ndarray) -> np.ndarray:
         """A copy of ``obs`` as returned: scaled for ``scaled``."""
-        return flexsat.scale_observation(obs) if self.scaled else obs.copy()
+        return tasks.scale_observation(obs) if self.scaled else obs.copy()
 
     def _check_started(self) -> None:
         """ResetNeeded if a row has no episode under way (never reset, or
@@ -414,7 +414,7 @@ class FlexSatVectorEnv(VectorEnv):
     def _sense(self, obs: np.ndarray, rows: np.ndarray) -> None:
         """Add to ``obs``'s measured signals in ``rows`` the sensor errors of
         each row's step (its ``_elapsed``); a row entering a new stretch
-        draws it, lazily, as flexsat.SensorErrors does."""
+        draws it, lazily, as tasks.SensorErrors does."""
         k = self._elapsed[rows]
         size = self._sensor_stretches.shape[1]
         due = self._sensor_index[rows] < k // size
@@ -430,7 +430,7 @@ class FlexSatVectorEnv(VectorEnv):
         return np.stack(
             [
                 self._reference if name == "reference" else getattr(m, name)
-                for name in flexsat.OBSERVATIONS
+                for name in tasks.OBSERVATIONS
             ],
             axis=1,
         )
