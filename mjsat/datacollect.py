@@ -518,13 +518,15 @@ def _mujoco_collect(
 
 
 # -- DeePC's data for a run -------------------------------------------------------
-def data_params(spec: RunSpec) -> tuple[Params, bool, bool, float | None]:
+def data_params(
+    spec: RunSpec, data: DataSpec | None = None
+) -> tuple[Params, bool, bool, float | None]:
     """(parameters, noisy, sensed, actuator limit [N·m]) of the plant DeePC's
     data come from: the plant DeePC controls, in the scenario's environment,
     through its sensors and actuator (``own``), or the nominal plant without
-    noise or limit (``nominal``)."""
+    noise or limit (``nominal``); ``data`` (default ``spec.data``) says which."""
     scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
-    if spec.data.source == "own":
+    if (data or spec.data).source == "own":
         return scenario.plant_params, scenario.noisy, scenario.sensed, scenario.torque_limit
     return scenario.assumed_params, False, False, None
 
@@ -534,19 +536,31 @@ def deepc_data(spec: RunSpec) -> Dataset:
     ``spec.config.sample_period`` [s] (``auto``: :func:`auto_sample_period`);
     collected once per process for the same plant, parameters, noise,
     actuator limit, seed and data spec (:data:`CACHE`)."""
-    params, noisy, sensed, limit = data_params(spec)
-    period = spec.config.sample_period
+    return run_data(spec, spec.data, spec.config.sample_period)
+
+
+def run_data(spec: RunSpec, data_spec: DataSpec, sample_period: float | str) -> Dataset:
+    """The data experiment ``data_spec`` for the run ``spec`` (its plant,
+    scenario and seed), sampled every ``sample_period`` [s] (``auto``:
+    :func:`auto_sample_period`): what :func:`deepc_data` gives DeePC, and
+    what any controller's ``context.collect`` gets (cached alike)."""
+    if not isinstance(data_spec, DataSpec):
+        raise ParameterError(f"data spec {data_spec!r} must be a DataSpec")
+    params, noisy, sensed, limit = data_params(spec, data_spec)
+    period = sample_period
     if period == "auto":
         period = auto_sample_period(
-            spec.plant, params, noisy, spec.seed, spec.data.pulse_duration, sensed
+            spec.plant, params, noisy, spec.seed, data_spec.pulse_duration, sensed
         )
+    elif isinstance(period, str):
+        raise ParameterError(f"sample_period={period!r} must be a number [s] or 'auto'")
     hold = hold_steps(period, params.control_dt)
-    key = (spec.plant, params, noisy, sensed, limit, hold, spec.seed, spec.data.key)
+    key = (spec.plant, params, noisy, sensed, limit, hold, spec.seed, data_spec.key)
     data = CACHE.get(key)
     if data is None:
         data = CACHE.put(
             key,
-            _collect_for(spec.plant, params, (noisy, sensed), limit, hold, spec.seed, spec.data),
+            _collect_for(spec.plant, params, (noisy, sensed), limit, hold, spec.seed, data_spec),
         )
     return data
 

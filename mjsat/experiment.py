@@ -10,6 +10,7 @@ run's diagnostics, apart from the spec that produced them.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -18,15 +19,15 @@ from typing import Any
 import numpy as np
 
 from mjsat import metrics
-from mjsat.control import build_controller
 from mjsat.control.base import Controller
 from mjsat.control.deepc import DeePC
-from mjsat.datacollect import deepc_data, excitation_report
+from mjsat.control.protocol import Context, build
+from mjsat.datacollect import excitation_report, run_data
 from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
 from mjsat.plants import make_plant
 from mjsat.plants.base import Plant
-from mjsat.scenarios import make_scenario, process_noise, sensor_noise
+from mjsat.scenarios import Scenario, make_scenario, process_noise, sensor_noise
 from mjsat.sensors import NoisySensors
 from mjsat.spec import RunSpec, steps_for
 from mjsat.trajectory import Trajectory
@@ -40,7 +41,10 @@ class RunResult:
         spec: The spec that was run.
         trajectory: The run on the control grid.
         metrics: :func:`mjsat.metrics.summary` of the trajectory.
-        diagnostics: How it went: ``wall_time`` [s], and for DeePC the
+        diagnostics: How it went: ``wall_time`` [s], the controller's time
+            per control step (``controller_step_us``, the median, and
+            ``controller_step_p99_us`` [µs]), the data samples it used
+            (``data_samples``), what its ``diagnostics()`` adds; for DeePC the
             solver counts (``solver_failures``, ``solves``, ...), what was
             built (``rank_kept``, ``hankel_shape``, ``sample_period``) and
             how the data were made, with their excitation report (``data``).
@@ -61,6 +65,7 @@ def simulate(
     disturbances: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
     settings: dict | None = None,
+    timings: list[int] | None = None,
 ) -> Trajectory:
     """Run ``controller`` (reset here) on ``plant`` (already reset) for
     ``duration`` [s] and record the trajectory.
@@ -73,6 +78,8 @@ def simulate(
             beam load [N/m]) per control step: process noise.
         progress: Called as ``progress(k, K)`` after every step.
         settings: Extra settings recorded in the trajectory.
+        timings: If given, the time of every controller call [ns] is
+            appended (:func:`mjsat.loop.drive`).
     """
     for name, value in (("reference", reference), ("impulse", impulse)):
         if not math.isfinite(value):
@@ -93,6 +100,7 @@ def simulate(
         impulse=impulse,
         disturbances=disturbances,
         observers=observers,
+        timings=timings,
     )
     record = {
         "plant": plant.name,
@@ -122,8 +130,7 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     """
     t0 = time.perf_counter()
     scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
-    data = deepc_data(spec) if spec.controller == "deepc" else None
-    controller = build_controller(spec.config, scenario.assumed_params, data, scenario.torque_limit)
+    controller, context = build_for(spec, scenario)
     plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
     plant.reset()
     disturbances = process_noise(spec.steps, spec.seed) if scenario.noisy else None
@@ -132,6 +139,7 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         if scenario.sensed
         else controller
     )
+    timings: list[int] = []
     traj = simulate(
         plant,
         policy,
@@ -141,16 +149,60 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         disturbances=disturbances,
         progress=progress,
         settings=_record(spec, scenario),
+        timings=timings,
     )
     diagnostics: dict[str, Any] = {}
-    if data is not None and isinstance(controller, DeePC):
-        problem = controller.problem
-        diagnostics.update(
-            controller.diagnostics(),
-            data={**data.settings, "excitation": excitation_report(data, problem.depth)},
-        )
+    own = getattr(controller, "diagnostics", None)
+    if callable(own):
+        diagnostics.update(own())
+    if isinstance(controller, DeePC) and context.collected:
+        data = context.collected[-1]
+        diagnostics["data"] = {
+            **data.settings,
+            "excitation": excitation_report(data, controller.problem.depth),
+        }
+    diagnostics.update(step_times(timings), data_samples=context.data_samples)
     diagnostics["wall_time"] = time.perf_counter() - t0
     return RunResult(spec, traj, metrics.summary(traj), diagnostics)
+
+
+def make_context(spec: RunSpec, scenario: Scenario | None = None) -> Context:
+    """The plug-in context of the run ``spec`` (:mod:`mjsat.control.protocol`):
+    its control period, the limit the controller is told, the reference, the
+    assumed parameters, data collection on the true plant, a seeded generator
+    (and the true parameters, for the oracle baselines alone)."""
+    scenario = scenario or make_scenario(spec.scenario, spec.params, spec.torque_limit)
+    return Context(
+        control_period=scenario.assumed_params.control_dt,
+        torque_limit=scenario.torque_limit,
+        reference=spec.reference,
+        assumed=scenario.assumed_params,
+        plant=spec.plant,
+        seed=spec.seed,
+        data_spec=spec.data,
+        collector=functools.partial(run_data, spec),
+        truth=scenario.plant_params,
+    )
+
+
+def build_for(spec: RunSpec, scenario: Scenario | None = None) -> tuple[Controller, Context]:
+    """(controller, its context) of the run ``spec``, built by the
+    controller's factory (:func:`mjsat.control.protocol.build`)."""
+    context = make_context(spec, scenario)
+    return build(spec.controller, context, spec.config), context
+
+
+def step_times(timings_ns: list[int]) -> dict[str, float | None]:
+    """The median and 99th percentile of the controller's time per control
+    step [µs] (``controller_step_us``, ``controller_step_p99_us``) from
+    per-call times [ns]; None without calls."""
+    if not timings_ns:
+        return {"controller_step_us": None, "controller_step_p99_us": None}
+    us = np.asarray(timings_ns, dtype=float) * 1e-3
+    return {
+        "controller_step_us": float(np.median(us)),
+        "controller_step_p99_us": float(np.percentile(us, 99)),
+    }
 
 
 def _record(spec: RunSpec, scenario) -> dict[str, Any]:

@@ -369,3 +369,50 @@ def state_of(plant: Plant) -> np.ndarray:
         mujoco.mj_differentiatePos(m, dq, 1.0, m.qpos0, d.qpos)
         return np.concatenate([dq, d.qvel, d.act])
     raise ParameterError(f"plant {plant!r} has no linear model; valid plants: {', '.join(PLANTS)}")
+
+
+def modal_model(params: Params | None = None, k: int = 2) -> LinearModel:
+    """The FE model reduced to its rigid mode and first ``k`` flexible
+    modes (a modal truncation), over one control period.
+
+    From :func:`fe_continuous`'s M q_tt + K q = b τ the mass-normalized
+    modes Φ (K Φ = M Φ Ω², Φᵀ M Φ = I; the rigid mode, a pure hub rotation,
+    has ω = 0) give η_tt = −Ω² η + Φᵀ b τ for q = Φ η.  Keeping the first
+    k + 1 columns, the state is x = (η_0 … η_k, η_0,t … η_k,t) and (A, B)
+    are the exact zero-order-hold discretization over control_dt
+    (``scipy.linalg.expm``), C = [Cq Φ, Cv Φ].  It is not the FE plant's own
+    step (a generalized-α integrator, whose numerical damping and period
+    error are small on the low modes): on the modes it keeps it differs
+    from :func:`linearize`'s ``fe`` model by those, and it omits the higher
+    modes entirely (their excitation is the spillover a design on it meets).
+    """
+    params = params or Params()
+    second = fe_continuous(params)
+    n = second.M.shape[0]
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < n - 1:
+        raise ParameterError(f"modal model k={k!r} must be an integer in [0, {n - 2}] (modes)")
+    k = int(k)
+    omega2, phi = scipy.linalg.eigh(second.K, second.M, subset_by_index=[0, k])
+    omega2[0] = 0.0  # the rigid rotation: K's hub row and column are zero
+    m = k + 1
+    Ac = np.zeros((2 * m, 2 * m))
+    Ac[:m, m:] = np.eye(m)
+    Ac[m:, :m] = -np.diag(omega2)
+    Bc = np.concatenate([np.zeros(m), phi.T @ second.b])
+    augmented = np.zeros((2 * m + 1, 2 * m + 1))
+    augmented[: 2 * m, : 2 * m], augmented[: 2 * m, -1] = Ac, Bc
+    zoh = scipy.linalg.expm(augmented * params.control_dt)
+    names = ("rigid",) + tuple(f"mode_{i}" for i in range(1, m))
+    return LinearModel(
+        plant="fe",
+        params=params,
+        A=zoh[: 2 * m, : 2 * m],
+        B=zoh[: 2 * m, -1:],
+        C=np.hstack([second.Cq @ phi, second.Cv @ phi]),
+        D=np.zeros((len(OUTPUTS), 1)),
+        dt=params.control_dt,
+        states=names + tuple(f"{c}_t" for c in names),
+        state_units=("modal",) * m + ("modal/s",) * m,  # mass-normalized coordinates
+        substep_A=zoh[: 2 * m, : 2 * m],
+        substeps=1,
+    )

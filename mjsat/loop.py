@@ -14,6 +14,7 @@ gives m_{k+1}; observers see (k, m_k, τ_k, m_{k+1}) after every step.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -75,6 +76,7 @@ def drive(
     disturbances: np.ndarray | None = None,
     observers: Sequence[Observer] = (),
     check: bool = True,
+    timings: list[int] | None = None,
 ) -> Measurement:
     """Step ``plant`` (already reset) ``steps`` control periods under ``policy``.
 
@@ -94,10 +96,12 @@ def drive(
         check: Raise a SimulationError naming the time when the policy's
             torque is not finite or the state leaves the physical bounds
             (:data:`DIVERGED`, :data:`DEFLECTION_LIMIT`).
+        timings: If given, the wall time of every policy call [ns]
+            (``time.perf_counter_ns`` around the call alone) is appended.
 
     Returns the last measurement.
     """
-    act = _actor(policy, reference, check)
+    act = _actor(policy, reference, check, timings)
     step = _stepper(plant, impulse, disturbances, check)
     observed = list(observers)
     if impulse or plant.torque_limit is not None:
@@ -110,12 +114,21 @@ def drive(
         return drive_steps(plant.measure(), step, act, steps, observed)
 
 
-def _actor(policy: Policy, reference: float, check: bool) -> Callable[[Measurement], float]:
-    """The policy's torque [N·m] for a measurement, checked to be finite."""
+def _actor(
+    policy: Policy, reference: float, check: bool, timings: list[int] | None = None
+) -> Callable[[Measurement], float]:
+    """The policy's torque [N·m] for a measurement, checked to be finite
+    (and the call timed into ``timings`` [ns], if given)."""
     name = getattr(policy, "name", "policy")
+    clock, record = time.perf_counter_ns, None if timings is None else timings.append
 
     def act(meas: Measurement) -> float:
-        tau = policy(meas, reference)
+        if record is None:
+            tau = policy(meas, reference)
+        else:
+            start = clock()
+            tau = policy(meas, reference)
+            record(clock() - start)
         if check and not math.isfinite(tau):
             raise SimulationError(
                 f"{name} torque {tau!r} is not finite at "

@@ -23,6 +23,7 @@ import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+from mjsat import plugins
 from mjsat.errors import ParameterError, check_choice, choice_error
 from mjsat.params import Params, field_names
 
@@ -270,6 +271,19 @@ def preset_config(controller: str, preset: str = DEFAULT_PRESET) -> _Config:
     return CONFIGS[controller](**_PRESET_VALUES[preset].get(controller, {}))
 
 
+def controller_config(controller: str, preset: str = DEFAULT_PRESET, table: Any = None) -> Any:
+    """The config of any controller (mjsat's own or a plug-in,
+    :mod:`mjsat.plugins`): ``table`` (fields, validated by the controller's
+    config dataclass) over its defaults -- the preset's for the four
+    controllers of the paper, the dataclass's for the others."""
+    plugin = plugins.resolve(controller)
+    check_choice("preset", preset, PRESETS)
+    if controller in CONFIGS:
+        base = preset_config(controller, preset).to_dict()
+        return CONFIGS[controller].from_dict({**base, **dict(table or {})})
+    return plugins.make_config(plugin, table)
+
+
 # -- DeePC's data ----------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class DataSpec(_Config):
@@ -322,9 +336,12 @@ class RunSpec(_Config):
 
     Attributes:
         plant: ``fe`` or ``mujoco``.
-        controller: ``none``, ``pd``, ``lyapunov`` or ``deepc``.
+        controller: ``none``, ``pd``, ``lyapunov``, ``deepc``, ``lqg``,
+            ``mpc``, ``spc``, a name registered under the entry-point group
+            ``mjsat.controllers`` or ``package.module:factory``
+            (:mod:`mjsat.plugins`).
         config: The controller's typed config (its type matches
-            ``controller``).
+            ``controller``: the plug-in's config dataclass).
         data: DeePC's data (ignored by the other controllers, but part of
             the key only for DeePC).
         scenario: ``nominal``, ``uncertainty``, ``noise`` or ``saturation``
@@ -363,14 +380,13 @@ class RunSpec(_Config):
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         check_choice("plant", self.plant, PLANTS)
-        check_choice("controller", self.controller, CONTROLLERS)
         check_choice("scenario", self.scenario, SCENARIOS)
         check_choice("preset", self.preset, PRESETS)
-        kind = CONFIGS[self.controller]
+        kind = plugins.resolve(self.controller).config_type
         if self.config is None:
-            set_(self, "config", preset_config(self.controller, self.preset))
+            set_(self, "config", controller_config(self.controller, self.preset))
         elif isinstance(self.config, Mapping):
-            set_(self, "config", kind.from_dict(self.config))
+            set_(self, "config", plugins.make_config(plugins.resolve(self.controller), self.config))
         elif type(self.config) is not kind:
             raise ParameterError(
                 f"config {self.config!r} is not a {kind.__name__} (controller {self.controller!r})"
@@ -401,7 +417,7 @@ class RunSpec(_Config):
     def to_dict(self) -> dict[str, Any]:
         """Every field as plain JSON (config, data and params as tables)."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        out["config"] = self.config.to_dict()
+        out["config"] = plugins.config_dict(self.config)
         out["data"] = self.data.to_dict()
         out["params"] = self.params.to_dict()
         return json.loads(json.dumps(out))
@@ -429,12 +445,18 @@ class RunSpec(_Config):
 
     @property
     def key(self) -> str:
-        """The spec's content hash (16 hex digits).  DeePC's data spec is
-        hashed only for DeePC runs, which alone use it; ``torque_limit``
-        only when set (so the keys of unlimited runs stay as they were)."""
+        """The spec's content hash (16 hex digits).  The data spec is
+        hashed only for controllers that collect data (DeePC, SPC, and any
+        plug-in that does not declare otherwise); ``torque_limit`` only
+        when set (so the keys of unlimited runs stay as they were); a
+        plug-in's identity (import path, distribution, version:
+        :attr:`mjsat.plugins.Plugin.identity`) unless it is mjsat's own."""
         payload = self.to_dict()
-        if self.controller != "deepc":
+        plugin = plugins.resolve(self.controller)
+        if not plugin.uses_data:
             payload.pop("data")
+        if not plugin.builtin:
+            payload["plugin"] = plugin.identity
         if payload["torque_limit"] is None:
             payload.pop("torque_limit")
         return content_key(payload)
@@ -518,13 +540,11 @@ def make_spec(base: RunSpec | None = None, /, **fields: Any) -> RunSpec:
     if "config" in top:
         config = top.pop("config")
     elif (controller, preset) != (base.controller, base.preset):
-        config = preset_config(controller, preset)
+        config = controller_config(controller, preset)
     else:
         config = base.config
     if tables["config"]:
-        config = CONFIGS[check_choice("controller", controller, CONTROLLERS)].from_dict(
-            {**_as_dict(config), **tables["config"]}
-        )
+        config = controller_config(controller, preset, {**_as_dict(config), **tables["config"]})
     data = top.pop("data", base.data)
     if tables["data"]:
         data = DataSpec.from_dict({**_as_dict(data), **tables["data"]})
@@ -545,4 +565,4 @@ def _as_dict(value: Any) -> dict[str, Any]:
     """A config, data spec or Params (or a table) as a plain dict."""
     if isinstance(value, Mapping):
         return dict(value)
-    return value.to_dict()
+    return plugins.config_dict(value)

@@ -24,7 +24,7 @@ BAD_CLI = [
     (["run", "--param", "EI=inf"], "EI=inf"),  # non-finite
     (["run", "--param", "segments=0"], "segments=0"),
     (["run", "--duration", "-1"], "duration=-1"),
-    (["run", "--controller", "mpc"], "'mpc'"),
+    (["run", "--controller", "hinf"], "'hinf'"),
     (["run", "--scenario", "storm"], "'storm'"),
     (["run", "--plant", "abaqus"], "'abaqus'"),
     (["run", "--reference", "nan"], "'nan'"),

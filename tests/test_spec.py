@@ -125,7 +125,7 @@ def test_deepc_config_and_data_change_the_deepc_key_only():
 
 BAD = [
     ({"plant": "abaqus"}, "plant 'abaqus'"),
-    ({"controller": "mpc"}, "controller 'mpc'"),
+    ({"controller": "hinf"}, "controller 'hinf'"),
     ({"scenario": "storm"}, "scenario 'storm'"),
     ({"preset": "best"}, "preset 'best'"),
     ({"reference": float("nan")}, "reference=nan"),

@@ -1,5 +1,8 @@
-"""Controllers, independent of any plant's internals, built from their typed
-configs (:mod:`mjsat.spec`): :func:`build_controller` is the one factory.
+"""Controllers, independent of any plant's internals, built by their
+factories from a context and their typed configs (:mod:`mjsat.spec`,
+:mod:`mjsat.control.protocol`): :func:`build` for any name (built-in or
+plug-in, :mod:`mjsat.plugins`), :func:`build_controller` for a built-in
+config alone.
 
 The presets (``as_written``: the paper read literally; ``reproduce``: the
 documented departures of docs/REPRODUCTION.md) are config values, made by
@@ -13,25 +16,22 @@ from mjsat.control.deepc import DeePC
 from mjsat.control.hankel import Dataset
 from mjsat.control.lyapunov import Lyapunov
 from mjsat.control.pd import PD
+from mjsat.control.protocol import Context, build
 from mjsat.errors import ParameterError
 from mjsat.params import Params
-from mjsat.spec import (
-    CONTROLLERS,
-    DEFAULT_PRESET,
-    PRESETS,
-    DeePCConfig,
-    LyapunovConfig,
-    NoneConfig,
-    PDConfig,
-    preset_config,
-)
+from mjsat.spec import CONFIGS, CONTROLLERS, DEFAULT_PRESET, PRESETS, preset_config
 
 __all__ = [
     "CONTROLLERS",
     "Controller",
     "DEFAULT_PRESET",
     "PRESETS",
+    "Context",
+    "DeePC",
+    "Lyapunov",
+    "PD",
     "ZeroTorque",
+    "build",
     "build_controller",
     "preset_config",
 ]
@@ -40,7 +40,9 @@ __all__ = [
 def build_controller(
     config, assumed: Params, data: Dataset | None = None, torque_limit: float | None = None
 ) -> Controller:
-    """The controller ``config`` describes.
+    """The built-in controller ``config`` describes (the name follows from
+    its type), through the same factory a plug-in has
+    (:func:`mjsat.control.protocol.build`).
 
     Args:
         config: A :class:`~mjsat.spec.NoneConfig`, :class:`~mjsat.spec.PDConfig`,
@@ -52,21 +54,21 @@ def build_controller(
             a clip on the PD and Lyapunov laws, DeePC's input bounds
             (−U, U) unless its config sets its own.
     """
-    if isinstance(config, NoneConfig):
-        return ZeroTorque()
-    if isinstance(config, PDConfig):
-        return PD.from_config(config, torque_limit)
-    if isinstance(config, LyapunovConfig):
-        return Lyapunov.from_config(config, assumed, torque_limit)
-    if isinstance(config, DeePCConfig):
+    names = {kind: name for name, kind in CONFIGS.items()}
+    name = names.get(type(config))
+    if name is None:
+        raise ParameterError(f"{config!r} is not a controller config")
+
+    def given(data_spec, sample_period) -> Dataset:
         if data is None:
-            raise ParameterError("DeePC needs its data (a Dataset) to be built")
-        if torque_limit is not None and config.torque_bounds is None:
-            if config.solver == "linear":
-                raise ParameterError(
-                    f"DeePC solver='linear' cannot respect torque_limit={torque_limit!r} "
-                    "(it solves without bounds); use 'auto' or 'osqp'"
-                )
-            config = config.replace(torque_bounds=(-torque_limit, torque_limit))
-        return DeePC.build(data, assumed.control_dt, config)
-    raise ParameterError(f"{config!r} is not a controller config")
+            raise ParameterError(f"{name} needs its data (a Dataset) to be built")
+        return data
+
+    context = Context(
+        control_period=assumed.control_dt,
+        torque_limit=torque_limit,
+        reference=0.0,
+        assumed=assumed,
+        collector=given,
+    )
+    return build(name, context, config)

@@ -21,10 +21,9 @@ import dm_env
 import numpy as np
 
 from mjsat import loop, suite
-from mjsat.control import build_controller
 from mjsat.control.base import Controller
-from mjsat.datacollect import deepc_data
 from mjsat.errors import MjsatError, ParameterError
+from mjsat.experiment import build_for
 from mjsat.plants.base import Measurement
 from mjsat.scenarios import make_scenario
 from mjsat.spec import DEFAULT_PRESET, RunSpec, make_spec
@@ -179,7 +178,8 @@ def suite_spec(
 def make_controller(
     name: str, env, seed: int = 0, preset: str | None = None, options: dict | None = None
 ) -> Controller:
-    """Controller ``name`` (``none``, ``pd``, ``lyapunov``, ``deepc``) for
+    """Controller ``name`` (``none``, ``pd``, ``lyapunov``, ``deepc``, or any
+    plug-in name or ``package.module:factory``, :mod:`mjsat.plugins`) for
     ``env``, set up as the study (:func:`mjsat.experiment.run`) sets it up
     for :func:`suite_spec`.
 
@@ -192,9 +192,7 @@ def make_controller(
     would be on the real system.
     """
     spec = suite_spec(name, env, seed, preset, options)
-    assumed = make_scenario(spec.scenario, spec.params).assumed_params
-    data = deepc_data(spec) if spec.controller == "deepc" else None
-    return build_controller(spec.config, assumed, data)
+    return build_for(spec)[0]
 
 
 def evaluate(env, policy: Policy) -> dict:

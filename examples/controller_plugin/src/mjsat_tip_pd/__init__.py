@@ -1,0 +1,1 @@
+"""An example mjsat controller plug-in (see README.md)."""

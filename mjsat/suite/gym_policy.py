@@ -1,0 +1,106 @@
+"""A Gymnasium policy as an mjsat Controller (the inverse of
+:class:`mjsat.suite.policies.ControllerPolicy`).
+
+A policy maps the Gymnasium environment's observation vector to its action
+(:mod:`mjsat.suite.gym_env`): a callable ``policy(observation) -> action``
+or an object with ``predict(observation, deterministic=True) -> (action,
+state)`` such as a trained Stable-Baselines3 model.  :class:`PolicyController`
+builds the observation from the :class:`~mjsat.plants.base.Measurement` and
+the reference in the order of ``flexsat.OBSERVATIONS`` (float64), and turns
+the action into the hub torque as the environment does: the single value
+clipped to [−1, 1], times ``max_torque`` [N·m].  So a policy trained on
+``mjsat/FlexSat-*`` runs through ``mjsat run`` and ``mjsat sweep``
+(``--controller mjsat.suite.gym_policy:factory`` with
+``config.policy = "package.module:attribute"``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from mjsat.control.base import Controller
+from mjsat.control.protocol import Context, controller_factory
+from mjsat.errors import ParameterError
+from mjsat.plants.base import Measurement
+from mjsat.suite.flexsat import MAX_TORQUE, OBSERVATIONS, _action_value
+
+
+def observation_of(measurement: Measurement, reference: float) -> np.ndarray:
+    """The Gymnasium observation (7,) float64 of ``measurement`` and the
+    reference [rad], in the order of ``flexsat.OBSERVATIONS``."""
+    values = {"reference": reference}
+    return np.array(
+        [values[n] if n in values else getattr(measurement, n) for n in OBSERVATIONS],
+        dtype=np.float64,
+    )
+
+
+class PolicyController(Controller):
+    """A Gymnasium policy (observation → action) as a Controller.
+
+    Args:
+        policy: ``policy(observation) -> action``, or an object with
+            ``predict(observation, deterministic=True)`` (SB3).
+        max_torque: The torque at action ±1 [N·m] (the environment's).
+        reset: Called at every :meth:`reset`, if given (a recurrent policy's
+            state).
+    """
+
+    name = "gym_policy"
+
+    def __init__(
+        self,
+        policy: Any,
+        max_torque: float = MAX_TORQUE,
+        reset: Callable[[], None] | None = None,
+    ) -> None:
+        if hasattr(policy, "predict"):
+            model = policy
+            self._act: Callable[[np.ndarray], Any] = lambda obs: model.predict(
+                obs, deterministic=True
+            )[0]
+        elif callable(policy):
+            self._act = policy
+        else:
+            raise ParameterError(f"policy {policy!r} is neither callable nor has predict()")
+        if not max_torque > 0:
+            raise ParameterError(f"max_torque={max_torque!r} must be > 0 (N·m)")
+        self.max_torque = float(max_torque)
+        self._reset = reset
+
+    def reset(self) -> None:
+        if self._reset is not None:
+            self._reset()
+
+    def __call__(self, measurement: Measurement, reference: float) -> float:
+        action = self._act(observation_of(measurement, reference))
+        return _action_value(action) * self.max_torque
+
+    def settings(self) -> dict:
+        return {"controller": self.name, "max_torque": self.max_torque}
+
+
+@dataclasses.dataclass(frozen=True)
+class GymPolicyConfig:
+    """Attributes:
+    policy: Import path ``package.module:attribute`` of the policy (a
+        callable observation → action, or an object with ``predict``).
+    max_torque: Torque at action ±1 [N·m] (the environments' 10).
+    """
+
+    policy: str = ""
+    max_torque: float = MAX_TORQUE
+
+
+@controller_factory(GymPolicyConfig, uses_data=False)
+def factory(context: Context, config: GymPolicyConfig) -> Controller:
+    """The policy ``config.policy`` names, as a controller."""
+    from mjsat.plugins import import_object
+
+    if not config.policy:
+        raise ParameterError("gym_policy needs config.policy = 'package.module:attribute'")
+    return PolicyController(import_object("gym_policy", config.policy), config.max_torque)
