@@ -56,6 +56,9 @@ BUILTIN: dict[str, str] = {
     "pd": "mjsat.control.builtin:pd",
     "lyapunov": "mjsat.control.builtin:lyapunov",
     "deepc": "mjsat.control.builtin:deepc",
+    "lqg": "mjsat.control.lqg:factory",
+    "mpc": "mjsat.control.mpc:factory",
+    "spc": "mjsat.control.spc:factory",
 }
 
 #: How the import-path form is spelled (shown in error messages).

@@ -129,7 +129,7 @@ def test_data_spec_is_in_the_key_only_of_controllers_that_collect(installed):
     "name, message",
     [
         ("tip_pdd", r"unknown controller 'tip_pdd'; valid choices: none, pd"),
-        ("lyapunof", r"did you mean 'lyapunov'"),
+        ("lqgg", r"did you mean 'lqg'"),
         ("no_such_module:make", r"'no_such_module:make' cannot be imported: module "),
         ("mjsat.control.pd:nothing", r"has no attribute 'nothing'"),
         ("mjsat.control.pd:PD", r"is not a controller factory"),

@@ -1,0 +1,197 @@
+"""Linear MPC on LQG's model and observer (:mod:`mjsat.control.lqg`).
+
+At every control step, from the Kalman estimate x̂ and the error e = x̂ −
+r x_unit, the plan u = (u_0 … u_{N−1}) [N·m] minimizes
+
+    Σ_{i=1}^{N−1} e_iᵀ Q_x e_i + e_Nᵀ P_N e_N + R Σ_{i=0}^{N−1} u_i²,
+    e_{i+1} = A e_i + B u_i,   lo ≤ u_i ≤ hi,
+
+with LQG's weights (Q_x = Q c_tipᵀ c_tip, the paper's Q and R) and the
+terminal weight P_N = the LQR's DARE solution (``terminal="lqr"``, then the
+unconstrained plan's first input is the LQR's for any N) or Q_x
+(``terminal="none"``: it tends to the LQR's as N grows).  Condensed,
+e_i = A^i e + Σ_j A^(i−1−j) B u_j, it is the QP ½ uᵀ H u + (F e)ᵀ u with
+constant H and F, solved as DeePC's ``auto`` does (:mod:`mjsat.control.boxqp`):
+the exact map u* = −H⁻¹F e when no bound is active, OSQP (warm started) when
+one is.  The first input is applied; the bounds are the actuator limit the
+controller is told (or ``torque_bounds``).  ``oracle = true`` designs model
+and observer on the TRUE plant's parameters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+import numpy as np
+
+from mjsat.control.base import Controller
+from mjsat.control.boxqp import BoxQP
+from mjsat.control.lqg import MODES, OUTPUTS_DEFAULT, Design, Observer, _check_weights, design
+from mjsat.control.lqg import design_model as _design_model
+from mjsat.control.protocol import Context, controller_factory
+from mjsat.errors import ParameterError, check_choice
+from mjsat.plants.base import Measurement
+
+TERMINALS = ("lqr", "none")
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCConfig:
+    """Linear MPC (module docstring); the design fields are LQG's.
+
+    Attributes:
+        modes, q, r, outputs, process_noise, model_noise, oracle: As
+            :class:`mjsat.control.lqg.LQGConfig`.
+        horizon: N, control periods planned (>= 1).
+        terminal: ``lqr`` (terminal weight P of the LQR) or ``none``.
+        torque_bounds: (lo, hi) [N·m] on the planned inputs, or None: ±
+            the actuator limit the controller is told (unbounded without).
+    """
+
+    KIND: ClassVar[str] = "mpc config"
+    modes: int = MODES
+    q: float = 1000.0
+    r: float = 0.25e-3
+    outputs: tuple[str, ...] = OUTPUTS_DEFAULT
+    process_noise: float = 0.05
+    model_noise: float = 1e-4
+    oracle: bool = False
+    horizon: int = 20
+    terminal: str = "lqr"
+    torque_bounds: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        _check_weights("MPC", self)
+        h = self.horizon
+        if isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= 2000:
+            raise ParameterError(f"MPC horizon={h!r} must be an integer in [1, 2000]")
+        check_choice("MPC terminal", self.terminal, TERMINALS)
+        if self.torque_bounds is not None:
+            lo, hi = (float(v) for v in self.torque_bounds)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < 0 < hi):
+                raise ParameterError(
+                    f"MPC torque_bounds={[lo, hi]!r} must be finite with lo < 0 < hi"
+                )
+            object.__setattr__(self, "torque_bounds", (lo, hi))
+
+
+def condensed(d: Design, horizon: int, terminal: str) -> tuple[np.ndarray, np.ndarray]:
+    """(H, F) of the condensed QP ½ uᵀHu + (F e)ᵀu over the N inputs.
+
+    Q_x = Q c_tipᵀ c_tip has rank one, so the stage costs are Q (c_tip e_i)²:
+    the tip angle's Markov parameters c A^m B make a Toeplitz matrix
+    (O(N²) memory, for long horizons too); the terminal weight P acts on
+    e_N = A^N e + [A^(N−1)B … B] u."""
+    A, b = d.model.A, d.model.B[:, 0]
+    nx, N = A.shape[0], horizon
+    tip = np.sqrt(d.q) * d.tip  # √Q c_tip, the root of the rank-one Q_x
+    columns = np.empty((N, nx))  # A^m B, m = 0 … N−1
+    columns[0] = b
+    for m in range(1, N):
+        columns[m] = A @ columns[m - 1]
+    markov = columns @ tip  # √Q c A^m B
+    rows = np.empty((N, nx))  # √Q c A^i, i = 1 … N
+    rows[0] = tip @ A
+    for i in range(1, N):
+        rows[i] = rows[i - 1] @ A
+    stages = N if terminal == "none" else N - 1
+    # Row i−1 (state e_i) of the outputs: Σ_j<i √Q c A^(i−1−j) B u_j.
+    lag = np.subtract.outer(np.arange(stages), np.arange(N))
+    G = np.where(lag >= 0, markov[np.clip(lag, 0, N - 1)], 0.0)
+    H = 2 * (G.T @ G + d.r * np.eye(N))
+    F = 2 * G.T @ rows[:stages]
+    if terminal == "lqr":
+        last = columns[::-1].T  # e_N's response to u: [A^(N−1)B … B]
+        AN = np.linalg.matrix_power(A, N)
+        H += 2 * last.T @ d.P @ last
+        F += 2 * last.T @ d.P @ AN
+    return 0.5 * (H + H.T), F
+
+
+class MPC(Observer):
+    """Receding-horizon control on the Kalman estimate (module docstring).
+
+    Args:
+        design: LQG's design (model, observer, weights).
+        horizon, terminal: As :class:`MPCConfig`.
+        bounds: (lo, hi) [N·m] of the planned inputs, or None.
+        torque_limit: The clip on the applied torque [N·m], or None.
+    """
+
+    name = "mpc"
+
+    def __init__(
+        self,
+        design: Design,
+        horizon: int = 20,
+        terminal: str = "lqr",
+        bounds: tuple[float, float] | None = None,
+        torque_limit: float | None = None,
+    ) -> None:
+        self.horizon, self.terminal = horizon, terminal
+        H, F = condensed(design, horizon, terminal)
+        #: The unconstrained plan per unit error state: u* = −gain @ e.
+        self.gain = np.linalg.solve(H, F)
+        self.qp = BoxQP(H, bounds)
+        self._x_unit = design.x_unit
+        self.solver_failures = 0
+        super().__init__(design, torque_limit)
+
+    def reset(self) -> None:
+        super().reset()
+        self.qp.reset()
+        self._plan: np.ndarray | None = None
+        self._index = 0
+        self.solver_failures = 0
+
+    def plan(self, estimate: np.ndarray, reference: float) -> np.ndarray | None:
+        """The bounded plan (N,) [N·m] from the estimate, or None (failed)."""
+        return self.qp.solve(-(self.gain @ (estimate - reference * self._x_unit)))
+
+    def __call__(self, measurement: Measurement, reference: float) -> float:
+        planned = self.plan(self.update(measurement), reference)
+        if planned is None:
+            # Keep to the previous plan's next input (zero without one).
+            self.solver_failures += 1
+            self._index += 1
+            ok = self._plan is not None and self._index < self.horizon
+            torque = float(self._plan[self._index]) if ok else 0.0  # type: ignore[index]
+        else:
+            self._plan, self._index = planned, 0
+            torque = float(planned[0])
+        return self.hold(torque)
+
+    def settings(self) -> dict:
+        out = {
+            "controller": self.name,
+            "modes": len(self.design.model.states) // 2 - 1,
+            "horizon": self.horizon,
+            "terminal": self.terminal,
+            "bounds": None if self.qp.bounds is None else list(self.qp.bounds),
+        }
+        if self.torque_limit is not None:
+            out["torque_limit"] = self.torque_limit
+        return out
+
+    def diagnostics(self) -> dict:
+        """Solve counts of the run."""
+        stats = self.qp.stats
+        return {
+            "solver_failures": int(self.solver_failures),
+            "solver_inaccurate": int(stats.inaccurate),
+            "solves": int(stats.solves),
+            "solves_exact": int(stats.exact),
+            "solves_qp": int(stats.qp),
+        }
+
+
+@controller_factory(MPCConfig, uses_data=False)
+def factory(context: Context, config: MPCConfig) -> Controller:
+    """MPC on the assumed (or, ``oracle``, the true) reduced model."""
+    bounds = config.torque_bounds
+    limit = context.torque_limit
+    if bounds is None and limit is not None:
+        bounds = (-limit, limit)
+    d = design(_design_model(context, config), config)
+    return MPC(d, config.horizon, config.terminal, bounds, limit)
