@@ -84,7 +84,11 @@ def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
         "override its fields; repeatable, later files override earlier",
     )
     p.add_argument("--plant", help="fe or mujoco (default fe)")
-    p.add_argument("--controller", help="none, pd, lyapunov or deepc (default none)")
+    p.add_argument(
+        "--controller",
+        help="none, pd, lyapunov, deepc, lqg, mpc, spc, a name registered under the "
+        "entry-point group mjsat.controllers, or package.module:factory (default none)",
+    )
     p.add_argument("--scenario", help="nominal, uncertainty, noise or saturation (default nominal)")
     p.add_argument("--reference", type=_finite, help="tip-angle reference [rad] (default 0.1)")
     p.add_argument("--duration", type=_finite, help="run length [s] (default 150)")
@@ -123,6 +127,11 @@ def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
         f"(default {','.join(PAPER_SCENARIOS)})",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
+    p.add_argument(
+        "--controllers",
+        default="lyapunov,deepc",
+        help="comma-separated controllers (built-in or plug-in; default lyapunov,deepc)",
+    )
     _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
@@ -340,6 +349,8 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     }
     if "solver_failures" in result.diagnostics:
         out["solver_failures"] = result.diagnostics["solver_failures"]
+    for name in ("controller_step_us", "controller_step_p99_us", "data_samples"):
+        out[name] = result.diagnostics[name]
     return {**out, "key": spec.key, "spec": spec.to_dict()}
 
 
@@ -393,7 +404,15 @@ def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     if args.rerun:
         check_writable(args.rerun, "--rerun")
     base = make_spec(params=params, seed=args.seed, preset=args.preset)
-    return table.table(plants, base, scenarios, rerun=args.rerun, progress=Progress("table"))
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    return table.table(
+        plants,
+        base,
+        scenarios,
+        rerun=args.rerun,
+        progress=Progress("table"),
+        controllers=controllers,
+    )
 
 
 def _print_table(result: dict[str, Any]) -> None:

@@ -38,6 +38,7 @@ def table_specs(
     base: RunSpec | None = None,
     scenarios: Sequence[str] = PAPER_SCENARIOS,
     configs: dict[str, dict] | None = None,
+    controllers: Sequence[str] = TABLE_CONTROLLERS,
 ) -> list[RunSpec]:
     """The RunSpecs of the table's cells: plant × controller × scenario.
 
@@ -49,6 +50,8 @@ def table_specs(
             paper has no figures for ``saturation``).
         configs: Per-controller config overrides, e.g.
             ``{"deepc": {"rank": 60}}``.
+        controllers: The controllers' columns (default the paper's two; any
+            built-in or plug-in name, :mod:`mjsat.plugins`).
     """
     plants, scenarios = list(plants), list(scenarios)
     for label, names, valid in (("plant", plants, PLANTS), ("scenario", scenarios, SCENARIOS)):
@@ -69,9 +72,19 @@ def table_specs(
             **({"config": configs[c]} if c in configs else {}),
         )
         for p in plants
-        for c in TABLE_CONTROLLERS
+        for c in _controllers(controllers)
         for s in scenarios
     ]
+
+
+def _controllers(names: Sequence[str]) -> list[str]:
+    """``names`` as a list, refusing none or a repeated one."""
+    names = list(names)
+    if not names:
+        raise ParameterError("no controllers given")
+    if len(set(names)) != len(names):
+        raise ParameterError(f"controllers {','.join(names)!r} name a controller twice")
+    return names
 
 
 def table(
@@ -82,11 +95,12 @@ def table(
     rerun: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     workers: int | None = None,
+    controllers: Sequence[str] = TABLE_CONTROLLERS,
 ) -> dict:
     """Run every cell of Table I on each plant in ``plants``.
 
     Args:
-        base, scenarios, configs: The cells (:func:`table_specs`).
+        base, scenarios, configs, controllers: The cells (:func:`table_specs`).
         rerun: If a path, all runs are written there (mjsat.record).
         progress: Called as ``progress(done, total)`` in control steps.
         workers: Cells run at once, on threads (default: one per core, at
@@ -100,7 +114,7 @@ def table(
         overshoot, max_torque, max_tip_deflection, solver_failures, key}],
         "seed", "preset", "duration", "reference", "params"}.
     """
-    specs = table_specs(plants, base, scenarios, configs)
+    specs = table_specs(plants, base, scenarios, configs, controllers)
     base = specs[0]
     counter = None if progress is None else _Progress(progress, sum(s.steps for s in specs))
     rows, trajectories = [], []

@@ -179,6 +179,21 @@ def test_mjsat_run_runs_the_example_by_import_path_and_by_entry_point(installed)
         assert result["cost"] == pytest.approx(expected, rel=1e-9)
         assert result["spec"]["controller"] in (EXAMPLE_PATH, "tip-pd")
     assert results[0]["key"] != results[1]["key"]  # another path, another key
+    assert results[0]["controller_step_us"] > 0 and results[0]["data_samples"] == 0
+
+
+def test_table_takes_a_controller_list_with_baselines_and_plugins(installed):
+    from mjsat import table
+
+    base = make_spec(duration=10.0)
+    result = table.table(["fe"], base, ["nominal"], controllers=["lqg", "tip-pd"], workers=1)
+    rows = {r["controller"]: r for r in result["rows"]}
+    assert set(rows) == {"lqg", "tip-pd"}
+    alone = experiment.run(make_spec(base, controller="lqg"))
+    assert rows["lqg"]["cost"] == alone.metrics["cost"]
+    assert rows["lqg"]["paper_cost"] is None
+    with pytest.raises(ParameterError, match="name a controller twice"):
+        table.table_specs(["fe"], base, controllers=["lqg", "lqg"])
 
 
 def test_sweep_of_four_episodes_runs_the_plugin_in_pool_workers(installed, tmp_path):
