@@ -10,7 +10,7 @@ active); otherwise OSQP solves
     min_u ½ (u − u*)ᵀ H (u − u*)   s.t.  lo ≤ u ≤ hi
 
 (the same problem: it differs by a constant), in a workspace set up once
-and warm started from the previous solve.  A failed solve returns None
+and warm started from the previous solve, shifted by one step.  A failed solve returns None
 (the caller keeps its previous plan) and is counted.
 """
 
@@ -46,6 +46,7 @@ class BoxQP:
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
         self.stats = SolveStats()
         self.solver: osqp.OSQP | None = None
+        self._previous = None
         if bounds is not None:
             self._lo, self._hi = float(bounds[0]), float(bounds[1])
             self._setup()
@@ -67,6 +68,7 @@ class BoxQP:
         if self.solver is not None and self.stats.qp:
             self._setup()
         self.stats = SolveStats()
+        self._previous: np.ndarray | None = None
 
     def solve(self, unconstrained: np.ndarray) -> np.ndarray | None:
         """The bounded plan for the unconstrained optimum u* [N·m] (u*
@@ -80,6 +82,12 @@ class BoxQP:
             return unconstrained
         stats.qp += 1
         self.solver.update(q=-(self.hessian @ unconstrained))
+        if self._previous is not None:
+            # The previous plan shifted by one step: in closed loop it is close
+            # to this one (it halved the largest iteration counts and, at the
+            # same tolerance, brought the first input 1000× closer to a tightly
+            # solved reference on the saturation run's solves).
+            self.solver.warm_start(x=np.append(self._previous[1:], self._previous[-1]))
         res = self.solver.solve(raise_error=False)
         status, x = res.info.status_val, res.x
         stats.last_status = res.info.status
@@ -87,5 +95,6 @@ class BoxQP:
             return None
         if status == _INACCURATE:
             stats.inaccurate += 1
+        self._previous = x
         # OSQP may leave the box by its tolerance.
         return np.clip(x, self._lo, self._hi)

@@ -34,6 +34,11 @@ from mjsat.errors import ParameterError, check_choice
 from mjsat.plants.base import Measurement
 
 TERMINALS = ("lqr", "none")
+#: Control periods planned by default (5 s): under the saturation scenario's
+#: ±0.5 N·m, N = 20 never settles (cost 3335.5), N = 100 settles in 45.25 s
+#: (2562.9), N = 400 in 35.25 s (2490.0) at ~100× the run time
+#: (docs/BASELINES.md).
+HORIZON = 100
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +62,7 @@ class MPCConfig:
     process_noise: float = 0.05
     model_noise: float = 1e-4
     oracle: bool = False
-    horizon: int = 20
+    horizon: int = HORIZON
     terminal: str = "lqr"
     torque_bounds: tuple[float, float] | None = None
 
@@ -124,7 +129,7 @@ class MPC(Observer):
     def __init__(
         self,
         design: Design,
-        horizon: int = 20,
+        horizon: int = HORIZON,
         terminal: str = "lqr",
         bounds: tuple[float, float] | None = None,
         torque_limit: float | None = None,
