@@ -46,7 +46,7 @@ class BoxQP:
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
         self.stats = SolveStats()
         self.solver: osqp.OSQP | None = None
-        self._previous = None
+        self._previous: np.ndarray | None = None
         if bounds is not None:
             self._lo, self._hi = float(bounds[0]), float(bounds[1])
             self._setup()
@@ -68,7 +68,7 @@ class BoxQP:
         if self.solver is not None and self.stats.qp:
             self._setup()
         self.stats = SolveStats()
-        self._previous: np.ndarray | None = None
+        self._previous = None
 
     def solve(self, unconstrained: np.ndarray) -> np.ndarray | None:
         """The bounded plan for the unconstrained optimum u* [N·m] (u*
