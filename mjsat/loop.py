@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mjsat.errors import SimulationError
+from mjsat.errors import MjsatError, SimulationError
 from mjsat.plants.base import MEASUREMENT_FIELDS, Disturbance, Measurement, Plant
 
 #: A run whose tip angle leaves ±DIVERGED [rad] has diverged.
@@ -118,17 +118,25 @@ def _actor(
     policy: Policy, reference: float, check: bool, timings: list[int] | None = None
 ) -> Callable[[Measurement], float]:
     """The policy's torque [N·m] for a measurement, checked to be finite
-    (and the call timed into ``timings`` [ns], if given)."""
+    (and the call timed into ``timings`` [ns], if given); an exception the
+    policy raises (a plug-in's bug) becomes a SimulationError naming the time."""
     name = getattr(policy, "name", "policy")
     clock, record = time.perf_counter_ns, None if timings is None else timings.append
 
     def act(meas: Measurement) -> float:
-        if record is None:
-            tau = policy(meas, reference)
-        else:
-            start = clock()
-            tau = policy(meas, reference)
-            record(clock() - start)
+        try:
+            if record is None:
+                tau = policy(meas, reference)
+            else:
+                start = clock()
+                tau = policy(meas, reference)
+                record(clock() - start)
+        except MjsatError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a controller's failure is the run's
+            raise SimulationError(
+                f"{name} failed at t={meas.time:.3f} s: {type(exc).__name__}: {exc}"
+            ) from exc
         if check and not math.isfinite(tau):
             raise SimulationError(
                 f"{name} torque {tau!r} is not finite at "

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from mjsat import experiment, plugins
-from mjsat.errors import ParameterError
+from mjsat.control.base import Controller
+from mjsat.control.protocol import controller_factory
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.plants.base import Measurement
 from mjsat.spec import RunSpec, make_spec
 from mjsat.sweep import driver
@@ -198,11 +200,7 @@ def test_table_takes_a_controller_list_with_baselines_and_plugins(installed):
 
 def test_sweep_of_four_episodes_runs_the_plugin_in_pool_workers(installed, tmp_path):
     site = installed
-    study = tmp_path / "study.toml"
-    study.write_text(
-        '[base]\nplant = "fe"\nduration = 5.0\ncontroller = "tip-pd"\n'
-        '[grid]\n"config.kp" = [5.0, 10.0]\nseed = [0, 1]\n'
-    )
+    study = EXAMPLE_SRC.parent / "sweep.toml"  # the study CI runs on the installed plug-in
     out = cli(
         "sweep",
         str(study),
@@ -216,12 +214,14 @@ def test_sweep_of_four_episodes_runs_the_plugin_in_pool_workers(installed, tmp_p
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     assert (result["episodes"], result["ran"], result["failed"]) == (4, 4, 0)
-    by_kp = {}
+    assert sorted(row["spec"]["config"]["kp"] for row in result["rows"]) == [5.0, 5.0, 10.0, 10.0]
     for row in result["rows"]:
         assert row["status"] == "ok"
-        by_kp.setdefault(row["spec"]["config"]["kp"], set()).add(round(row["metrics"]["cost"], 9))
-    # No noise: the seed changes nothing, the gain does.
-    assert all(len(costs) == 1 for costs in by_kp.values()) and len(by_kp) == 2
+        spec = make_spec(
+            controller="tip-pd", duration=5.0, **{"config.kp": row["spec"]["config"]["kp"]}
+        )
+        # No noise: the seed changes nothing; each row is the law's own loop.
+        assert row["metrics"]["cost"] == pytest.approx(tip_pd_reference(spec), rel=1e-9)
 
 
 def test_every_run_carries_its_time_per_step_and_data_samples():
@@ -300,3 +300,48 @@ def test_run_sweep_accepts_plugins_in_process(installed, tmp_path):
     study.write_text('[base]\nduration = 2.0\ncontroller = "tip-pd"\n[grid]\nseed = [0]\n')
     result = driver.run_sweep(str(study), str(tmp_path / "o"), workers=1, progress=False)
     assert result["ran"] == 1 and result["failed"] == 0
+
+
+@controller_factory(uses_data=False)
+def broken_factory(context, config):
+    raise RuntimeError("no license server")
+
+
+class _Raises(Controller):
+    def __call__(self, measurement, reference):
+        if measurement.time > 0.5:
+            raise KeyError("gain")
+        return 0.0
+
+
+@controller_factory(uses_data=False)
+def raising_factory(context, config):
+    return _Raises()
+
+
+def test_a_plugin_that_fails_to_build_or_to_run_is_named():
+    with pytest.raises(
+        ParameterError, match=r"'tests.test_plugins:broken_factory' failed to build"
+    ):
+        experiment.run(make_spec(controller="tests.test_plugins:broken_factory", duration=1.0))
+    with pytest.raises(SimulationError, match=r"failed at t=0.550 s: KeyError"):
+        experiment.run(make_spec(controller="tests.test_plugins:raising_factory", duration=1.0))
+
+
+def test_plugin_controls_the_suites_environment_as_it_controls_a_run(example):
+    from mjsat import metrics
+    from mjsat.params import Params
+    from mjsat.plants import make_plant
+    from mjsat.suite import load, policies
+
+    env = load(
+        "flexsat", "slew", task_kwargs={"time_limit": 40.0}, environment_kwargs={"plant": "fe"}
+    )
+    controller = policies.make_controller(EXAMPLE_PATH, env)
+    assert controller.name == "tip-pd"
+    episode = policies.evaluate(env, policies.ControllerPolicy.for_environment(controller, env))
+    plant = make_plant("fe", Params())
+    plant.reset()
+    run = experiment.simulate(plant, controller, 40.0, reference=0.1)
+    # The same law on the same FE physics: the paper's cost agrees to round-off.
+    assert episode["cost"] == pytest.approx(metrics.cost(run), rel=1e-10)

@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from mjsat.control.hankel import Dataset
-from mjsat.errors import ParameterError
+from mjsat.errors import MjsatError, ParameterError
 from mjsat.linearize import LinearModel, linearize, modal_model
 from mjsat.params import Params
 from mjsat.plugins import controller_factory
@@ -147,7 +147,9 @@ def _model(params: Params, k: int | None) -> LinearModel:
 
 def build(name: str, context: Context, config: Any = None):
     """The controller ``name`` (:mod:`mjsat.plugins`) built by its factory
-    for ``context`` with ``config`` (default: its config's defaults)."""
+    for ``context`` with ``config`` (default: its config's defaults).  A
+    plug-in's factory that raises anything but an MjsatError gets a
+    ParameterError naming the plug-in and the reason."""
     from mjsat import plugins
 
     plugin = plugins.resolve(name)
@@ -157,4 +159,13 @@ def build(name: str, context: Context, config: Any = None):
         raise ParameterError(
             f"config {config!r} is not a {plugin.config_type.__name__} (controller {name!r})"
         )
-    return plugin.factory(context, config)
+    if plugin.builtin:
+        return plugin.factory(context, config)
+    try:
+        return plugin.factory(context, config)
+    except MjsatError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a plug-in's failure to build is named
+        raise ParameterError(
+            f"controller plug-in {name!r} failed to build: {type(exc).__name__}: {exc}"
+        ) from exc
