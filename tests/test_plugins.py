@@ -94,12 +94,26 @@ def test_entry_point_form_resolves_with_its_distribution_and_version(installed):
     assert "tip-pd" in plugins.known_names()
 
 
-def test_import_path_form_without_distribution_is_keyed_by_its_source(example):
-    plugin = plugins.resolve(EXAMPLE_PATH)
-    assert plugin.distribution is None
-    assert plugin.version.startswith("sha256:")
-    spec = make_spec(controller=EXAMPLE_PATH, duration=1.0)
-    assert RunSpec.from_json(spec.to_json()).key == spec.key
+def test_import_path_form_without_distribution_is_keyed_by_its_source(monkeypatch, tmp_path):
+    # A copy of the example under a module name no distribution provides (the example
+    # itself may be installed, then its distribution and version key it).
+    source = (EXAMPLE_SRC / "mjsat_tip_pd" / "control.py").read_text()
+    keys = []
+    for text in (source, source + "\n# a new revision\n"):
+        folder = tmp_path / str(len(keys))
+        folder.mkdir()
+        (folder / "loose_tip_pd.py").write_text(text)
+        monkeypatch.syspath_prepend(str(folder))
+        sys.modules.pop("loose_tip_pd", None)
+        plugins.clear_cache()
+        plugin = plugins.resolve("loose_tip_pd:make")
+        assert plugin.distribution is None and plugin.version.startswith("sha256:")
+        spec = make_spec(controller="loose_tip_pd:make", duration=1.0)
+        assert RunSpec.from_json(spec.to_json()).key == spec.key
+        keys.append(spec.key)
+    sys.modules.pop("loose_tip_pd", None)
+    plugins.clear_cache()
+    assert keys[0] != keys[1]  # another source, another key
 
 
 def test_two_versions_never_share_a_key(example, monkeypatch, tmp_path):
