@@ -496,9 +496,12 @@ class DeePC(Controller):
 
     def _push(self, torque: float, angle: float) -> None:
         """Append one past sample: the torque held over it, the angle at its end."""
-        self._u_ini = np.roll(self._u_ini, -1)
-        self._y_ini = np.roll(self._y_ini, -1)
-        self._u_ini[-1], self._y_ini[-1] = torque, angle
+        # Shifted in place: np.roll allocated two arrays and took ~20 µs of a
+        # 27 µs planning step; the plan reads the windows before the next push.
+        u, y = self._u_ini, self._y_ini
+        u[:-1] = u[1:]
+        y[:-1] = y[1:]
+        u[-1], y[-1] = torque, angle
         self._filled = min(self._filled + 1, self.t_ini)
 
     def settings(self) -> dict:
