@@ -238,6 +238,36 @@ def test_sweep_of_four_episodes_runs_the_plugin_in_pool_workers(installed, tmp_p
         assert row["metrics"]["cost"] == pytest.approx(tip_pd_reference(spec), rel=1e-9)
 
 
+def test_ray_workers_import_the_plugin_by_its_path(example, tmp_path):
+    pytest.importorskip("ray")
+    study = tmp_path / "ray.toml"
+    study.write_text(
+        f'[base]\nplant = "fe"\nduration = 2.0\ncontroller = "{EXAMPLE_PATH}"\n'
+        '[grid]\n"config.kp" = [5.0, 10.0]\n'
+    )
+    # The local cluster's workers inherit PYTHONPATH, as pool workers do.
+    out = cli(
+        "sweep",
+        str(study),
+        "--out",
+        str(tmp_path / "o"),
+        "--engine",
+        "ray",
+        "--workers",
+        "2",
+        "--json",
+        path=[EXAMPLE_SRC],
+    )
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert (result["ran"], result["failed"]) == (2, 0)
+    for row in result["rows"]:
+        spec = make_spec(
+            controller=EXAMPLE_PATH, duration=2.0, **{"config.kp": row["spec"]["config"]["kp"]}
+        )
+        assert row["metrics"]["cost"] == pytest.approx(tip_pd_reference(spec), rel=1e-9)
+
+
 def test_every_run_carries_its_time_per_step_and_data_samples():
     result = experiment.run(make_spec(controller="pd", duration=5.0))
     d = result.diagnostics
