@@ -27,6 +27,15 @@ a version) is hashed into a spec's key, so results of two versions never
 share one.  mjsat's own controllers are keyed by name and config alone, as
 before (a change of their meaning bumps :data:`mjsat.spec.SCHEMA`).
 
+Workers (a sweep's process pool or Ray tasks) resolve the name again from
+the spec's JSON, so the plug-in must be importable there too: the pool's
+workers inherit ``PYTHONPATH`` and the installed distributions, and so do
+a local Ray cluster's; on a remote cluster install the plug-in on every
+node, or connect first with ``ray.init(address=...,
+runtime_env={"py_modules": [mjsat_dir, plugin_dir]})`` (``working_dir``
+works too) and then run the sweep, which reuses that connection.  A worker
+that resolves another version computes another key and refuses the episode.
+
 This module imports nothing of mjsat but its errors: the spec layer uses it
 and the factories it loads import the rest when they are called.
 """
