@@ -389,3 +389,24 @@ def test_plugin_controls_the_suites_environment_as_it_controls_a_run(example):
     run = experiment.simulate(plant, controller, 40.0, reference=0.1)
     # The same law on the same FE physics: the paper's cost agrees to round-off.
     assert episode["cost"] == pytest.approx(metrics.cost(run), rel=1e-10)
+
+
+def test_cli_table_takes_controllers():
+    out = cli(
+        "table",
+        "--plants",
+        "fe",
+        "--scenarios",
+        "nominal",
+        "--controllers",
+        "lqg",
+        "--json",
+        path=[],
+    )
+    assert out.returncode == 0, out.stderr
+    (row,) = json.loads(out.stdout)["rows"]
+    assert row["controller"] == "lqg"
+    assert row["cost"] == pytest.approx(experiment.run(make_spec(controller="lqg")).metrics["cost"])
+    bad = cli("table", "--plants", "fe", "--controllers", "lqg,hinf", path=[])
+    assert bad.returncode == 2 and "unknown controller 'hinf'" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
