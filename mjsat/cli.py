@@ -22,11 +22,10 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-from mjsat import __version__
+from mjsat import __version__, plugins
 from mjsat.errors import MjsatError, ParameterError, SimulationError
 from mjsat.params import MAX_ECHO, Params, shown
 from mjsat.spec import (
-    CONTROLLERS,
     DATA_SOURCES,
     DEFAULT_PRESET,
     PAPER_SCENARIOS,
@@ -110,7 +109,11 @@ def _add_run_parser(sub, common: argparse.ArgumentParser) -> None:
         "flags given override the files",
     )
     p.add_argument("--plant", help=f"{one_of(PLANTS)} (default fe)")
-    p.add_argument("--controller", help=f"{one_of(CONTROLLERS)} (default none)")
+    p.add_argument(
+        "--controller",
+        help=f"{', '.join(plugins.BUILTIN)}, a name registered under the entry-point group "
+        "mjsat.controllers, or package.module:factory (default none)",
+    )
     p.add_argument("--scenario", help=f"{one_of(SCENARIOS)} (default nominal)")
     p.add_argument("--reference", type=_finite, help="tip-angle reference [rad] (default 0.1)")
     p.add_argument("--duration", type=_finite, help="run length [s] (default 150)")
@@ -155,6 +158,11 @@ def _add_table_parser(sub, common: argparse.ArgumentParser) -> None:
         f"(default {','.join(PAPER_SCENARIOS)})",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the table's randomness")
+    p.add_argument(
+        "--controllers",
+        default="lyapunov,deepc",
+        help="comma-separated controllers (built-in or plug-in; default lyapunov,deepc)",
+    )
     _add_preset(p)
     p.add_argument("--rerun", metavar="F.rrd", help="write a rerun recording")
 
@@ -380,6 +388,8 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     }
     if "solver_failures" in result.diagnostics:
         out["solver_failures"] = result.diagnostics["solver_failures"]
+    for name in ("controller_step_us", "controller_step_p99_us", "data_samples"):
+        out[name] = result.diagnostics[name]
     return {**out, "key": spec.key, "spec": spec.to_dict()}
 
 
@@ -435,13 +445,22 @@ def _cmd_table(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     if args.rerun is not None:
         check_writable(args.rerun, "--rerun")
     base = make_spec(params=params, seed=args.seed, preset=args.preset)
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     for plant in plants:
         for scenario in scenarios:
             if plant in PLANTS and scenario in SCENARIOS:  # else table names the bad one
-                budget.check_budget(
-                    make_spec(base, plant=plant, scenario=scenario, controller="deepc")
-                )
-    return table.table(plants, base, scenarios, rerun=args.rerun, progress=Progress("table"))
+                for controller in controllers:
+                    budget.check_budget(
+                        make_spec(base, plant=plant, scenario=scenario, controller=controller)
+                    )
+    return table.table(
+        plants,
+        base,
+        scenarios,
+        rerun=args.rerun,
+        progress=Progress("table"),
+        controllers=controllers,
+    )
 
 
 def _print_table(result: dict[str, Any]) -> None:

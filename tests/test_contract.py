@@ -10,12 +10,12 @@ from pathlib import Path
 import pytest
 
 import mjsat.scenarios
-from mjsat import cli, spec
+from mjsat import cli, plugins, spec
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 LISTS = {
     "plant": spec.PLANTS,
-    "controller": spec.CONTROLLERS,
+    "controller": tuple(plugins.BUILTIN),  # mjsat's own; plug-ins add theirs
     "scenario": spec.SCENARIOS,
     "preset": spec.PRESETS,
     "data-from": spec.DATA_SOURCES,
@@ -36,7 +36,8 @@ def _command_row(command: str) -> str:
 def test_readme_run_row_lists_every_choice(flag):
     found = re.search(rf"--{flag} ([\w|]+)", _command_row("run"))
     assert found, f"--{flag} is missing from README's mjsat run row"
-    assert tuple(found.group(1).split("|")) == LISTS[flag]
+    names = [n for n in found.group(1).split("|") if n != "PLUGIN"]  # any plug-in's name
+    assert tuple(names) == LISTS[flag]
 
 
 def test_readme_table_and_modes_rows():
@@ -58,7 +59,8 @@ def _help(*command: str) -> str:
 def test_run_help_names_every_choice(flag):
     text = _help("run")
     assert all(name in text for name in LISTS[flag]), (flag, text)
-    assert cli.one_of(LISTS[flag]) in text or "{" + ",".join(LISTS[flag]) + "}" in text
+    written = (cli.one_of(LISTS[flag]), ", ".join(LISTS[flag]), "{" + ",".join(LISTS[flag]) + "}")
+    assert any(form in text for form in written), (flag, text)  # the whole list, in order
 
 
 def test_table_help_names_every_plant_and_scenario():
