@@ -37,7 +37,7 @@ from mjsat.plants.fe import FEPlant
 from mjsat.registration import GYM_IDS, MAX_EPISODE_STEPS, SCALED_GYM_IDS
 from mjsat.scenarios import process_noise
 from mjsat.suite import flexsat, gym_env, tasks
-from tests.support import OTHER_PARAMS
+from tests.support import OTHER_PARAMS, PATHS
 
 TASKS = list(GYM_IDS)
 BACKENDS = ["fe", "mujoco"]
@@ -353,9 +353,11 @@ def assert_same_info(info, info_s, tol):
             np.testing.assert_allclose(info[key], info_s[key], rtol=tol, atol=tol)
 
 
-# The FE vector env's rows against single FE envs: the matrix product rounds
-# differently from the single plant's step, by ~1e-12 (module doc); 1e-9 leaves a margin.
-def assert_same_step(got, expected, tol=1e-9):
+# Kind 2 of the tolerance policy (tests/support.py): the FE vector env's rows against single
+# FE envs; the matrix product rounds differently from the single plant's step, by ~1e-12.
+# The observations and rewards are of order one or less, so PATHS both relative and absolute
+# is PATHS of their range or tighter.
+def assert_same_step(got, expected, tol=PATHS):
     obs, rewards, terminated, truncated, info = got
     obs_s, rewards_s, terminated_s, truncated_s, info_s = expected
     np.testing.assert_allclose(obs, obs_s, rtol=tol, atol=tol)
@@ -371,7 +373,7 @@ def run_pair(vector, sync, actions, seed):
     ended are reset by reset_mask before the next step, in both)."""
     obs_v, info_v = vector.reset(seed=seed)
     obs_s, info_s = sync.reset(seed=seed)
-    np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(obs_v, obs_s, rtol=PATHS, atol=PATHS)
     assert info_v == info_s == {}
     mode = vector.metadata["autoreset_mode"]
     assert sync.metadata["autoreset_mode"] == mode
@@ -382,7 +384,7 @@ def run_pair(vector, sync, actions, seed):
             options = {"reset_mask": pending.copy()}
             obs_v, _ = vector.reset(options=dict(options))
             obs_s, _ = sync.reset(options=dict(options))
-            np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(obs_v, obs_s, rtol=PATHS, atol=PATHS)
         got, expected = vector.step(a), sync.step(a)
         assert_same_step(got, expected)
         if mode == AutoresetMode.SAME_STEP:
@@ -476,7 +478,7 @@ def test_vector_env_partial_reset_and_seed_lists_match_sync():
     options = {"reset_mask": mask}
     obs_v, _ = vector.reset(seed=seeds, options=dict(options))
     obs_s, _ = sync.reset(seed=seeds, options=dict(options))
-    np.testing.assert_allclose(obs_v, obs_s, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(obs_v, obs_s, rtol=PATHS, atol=PATHS)
     for a in actions[3:]:
         assert_same_step(vector.step(a), sync.step(a))
 

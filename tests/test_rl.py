@@ -28,6 +28,7 @@ from mjsat.errors import ParameterError  # noqa: E402
 from mjsat.params import Params  # noqa: E402
 from mjsat.registration import GYM_IDS, SCALED_GYM_IDS  # noqa: E402
 from mjsat.suite.sb3 import FlexSatVecEnv, make_sb3_vec_env  # noqa: E402
+from tests.support import PATHS  # noqa: E402
 
 #: A light, soft plant whose tip passes L/2 within a few steps of full torque.
 DIVERGING = Params(EI=2.0, J=1.0, rho=2.0)
@@ -46,16 +47,16 @@ def test_sb3_check_env_passes_without_warnings(env_id, backend):
 def lockstep(adapter, reference, actions):
     """Step both with the same actions and compare every output."""
     obs, obs_r = adapter.reset(), reference.reset()
-    # The batched plant against single plants: ~1e-12 apart (the matrix
-    # product rounds differently), so 1e-9 on float64; rewards are float32
-    # in both (DummyVecEnv's buffers): one float32 ulp apart at most.
-    np.testing.assert_allclose(obs, obs_r, rtol=1e-9, atol=1e-9)
+    # Kind 2 (tests/support.py): the batched plant against single plants, ~1e-12 apart (the
+    # matrix product rounds differently), so PATHS on these order-one float64 signals;
+    # rewards are float32 in both (DummyVecEnv's buffers): one float32 ulp apart at most.
+    np.testing.assert_allclose(obs, obs_r, rtol=PATHS, atol=PATHS)
     assert adapter.reset_infos == reference.reset_infos
     ended = 0
     for a in actions:
         obs, rewards, dones, infos = adapter.step(a)
         obs_r, rewards_r, dones_r, infos_r = reference.step(a)
-        np.testing.assert_allclose(obs, obs_r, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(obs, obs_r, rtol=PATHS, atol=PATHS)
         assert rewards.dtype == rewards_r.dtype == np.float32
         np.testing.assert_allclose(rewards, rewards_r, rtol=2e-7, atol=1e-12)
         np.testing.assert_array_equal(dones, dones_r)

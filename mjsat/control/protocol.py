@@ -46,16 +46,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mjsat.control.hankel import Dataset
 from mjsat.errors import MjsatError, ParameterError
-from mjsat.linearize import LinearModel, linearize, modal_model
 from mjsat.params import Params
 from mjsat.plugins import controller_factory
 from mjsat.spec import DataSpec
+
+if TYPE_CHECKING:  # linearize imports MuJoCo (0.3 s), which an FE run never needs
+    from mjsat.linearize import LinearModel
 
 __all__ = ["Collector", "Context", "controller_factory"]
 
@@ -142,6 +144,8 @@ class Context:
 
 @functools.lru_cache(maxsize=16)
 def _model(params: Params, k: int | None) -> LinearModel:
+    from mjsat.linearize import linearize, modal_model  # here: it imports MuJoCo
+
     return linearize("fe", params) if k is None else modal_model(params, k)
 
 
