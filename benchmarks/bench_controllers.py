@@ -15,9 +15,10 @@ Every number is the median of the controller's calls in a closed-loop
   mjsat.plugins) minus that of the built-in ``pd``: what the plug-in path
   adds per call (the factory returns the controller; nothing wraps it);
   ``plugin_build_us`` is the one-off resolution and build of a cached
-  plug-in.
+  plug-in; ``pd`` and ``pd_plugin`` are the two per-call times.
 
-Keys ``controller_step_us`` (medians [µs]) and ``controller_detail``.
+Keys ``controller_step_us`` (medians [µs]) and ``controller_detail``.  Run
+sizes: 150 s runs, best of 3 (full); 30 s, one (quick); 10 s, one (smoke).
 """
 
 from __future__ import annotations
@@ -35,6 +36,18 @@ from mjsat.control.protocol import Context, controller_factory
 from mjsat.plants import make_plant
 from mjsat.scenarios import make_scenario
 from mjsat.spec import PDConfig, RunSpec, make_spec
+
+KEYS = (
+    "controller_step_us.lqg",
+    "controller_step_us.mpc",
+    "controller_step_us.mpc_active",
+    "controller_step_us.spc",
+    "controller_step_us.spc_all_steps",
+    "controller_step_us.pd",
+    "controller_step_us.pd_plugin",
+    "controller_step_us.plugin_overhead",
+    "controller_detail.plugin_build_us",
+)
 
 #: The plug-in of ``plugin_overhead``, by its import path.
 PLUGIN_PATH = "bench_controllers:pd_plugin"
@@ -84,9 +97,10 @@ def _median(values: np.ndarray) -> float | None:
     return float(np.median(values)) if values.size else None
 
 
-def run(quick: bool) -> dict:
-    repeats = 1 if quick else 3
-    duration = 30.0 if quick else 150.0
+def run(size: str) -> dict:
+    """The module's keys (module docstring) at run size ``size``."""
+    repeats = harness.pick(size, 1, 1, 3)
+    duration = harness.pick(size, 10.0, 30.0, 150.0)
     out: dict = {}
     detail: dict = {}
 
@@ -163,13 +177,3 @@ def report(r: dict) -> list[str]:
     lines.append(f"  plugin_overhead  {harness.fmt(s['plugin_overhead']):>8}")
     lines.append(f"  plugin build     {harness.fmt(d['plugin_build_us']):>8} µs (once per run)")
     return lines
-
-
-if __name__ == "__main__":
-    import sys
-
-    result = run("--quick" in sys.argv)
-    if "--json" in sys.argv:
-        print(harness.to_json(result))
-    else:
-        print("\n".join(report(result)))

@@ -5,7 +5,7 @@
 
 Prints a report, or with ``--json`` one JSON object: each module's keys
 (its ``KEYS``, described in its docstring: bench_plants, bench_batch,
-bench_deepc, bench_episodes), and ``targets`` (per target its measured
+bench_deepc, bench_episodes, bench_controllers), and ``targets`` (per target its measured
 ``value``, ``limit`` and whether it is met, ``pass``), ``machine`` (its
 ``date``, CPU and versions: ``mujoco``, ``cvxpy`` (null without the
 ``bench`` extra) and more), ``load_average_start``, ``load_average_end``,
@@ -31,6 +31,7 @@ import argparse
 import time
 
 import bench_batch
+import bench_controllers
 import bench_deepc
 import bench_episodes
 import bench_plants
@@ -63,6 +64,7 @@ MODULES = {
     "batch": bench_batch,
     "deepc": bench_deepc,
     "episodes": bench_episodes,
+    "controllers": bench_controllers,
 }
 
 T = harness.Target
@@ -127,6 +129,7 @@ TARGETS = [
     ),
     T("table_s", ("table_s",), 10.0, what="mjsat table (12 cells, both plants)"),
 ]
+TARGETS += bench_controllers.TARGETS
 
 
 def run_all(size: str, only: list[str] | None = None) -> dict:
