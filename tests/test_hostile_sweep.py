@@ -354,18 +354,25 @@ def test_a_killed_driver_leaves_nothing_of_its_local_ray_cluster(tmp_path):
         stderr=subprocess.DEVNULL,
         env={**os.environ, worker.FAULT_ENV: str(faults)},
     )
-    agents = ("ray::DashboardAgent", "ray::RuntimeEnvAgent")
+    # The agents that outlived a killed driver (ray::DashboardAgent, ray::RuntimeEnvAgent on
+    # Ray 2.61) are named otherwise, or started later, by other Ray releases (2.40): wait for
+    # the episodes to run, then for the tree to stop growing, and require that all of it dies.
     deadline = time.monotonic() + 60
     tree: dict[int, str] = {}
     while time.monotonic() < deadline:
         tree = descendants({proc.pid: ""})
-        names = {cmdline(p).strip() for p in tree}
-        if all(a in names for a in agents) and any("ray::run_episode" in n for n in names):
+        if any("ray::run_episode" in cmdline(p) for p in tree):
             break
         time.sleep(0.2)
     else:
         proc.kill()
         raise AssertionError("the local cluster did not come up")
+    for _ in range(25):  # up to 5 s more while the cluster still starts processes
+        time.sleep(0.2)
+        grown = descendants({proc.pid: ""})
+        if set(grown) == set(tree):
+            break
+        tree = grown
     time.sleep(0.5)  # the reaper's next look at the tree
     proc.kill()
     proc.wait()
