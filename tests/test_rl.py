@@ -170,3 +170,27 @@ def test_ppo_learns_next_to_mjsat_without_a_crash():
     )
     assert result.returncode == 0, (result.returncode, result.stderr[-2000:])
     assert result.stdout.strip().endswith("learned")
+
+
+def test_the_trained_policy_runs_as_a_controller_with_the_training_scripts_cost():
+    """examples/rl's PPO policy through ``mjsat run`` (mjsat.suite.gym_policy, scaled
+    observations, actions held 10 periods) against the training script's own evaluation of
+    it on the Gymnasium env (result_seed0.json): the same episode by another path, so the
+    cost agrees to rounding (kind 2; measured 3e-16 relative on FE)."""
+    import json
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[1] / "examples" / "rl"
+    if not (folder / "ppo_slew.zip").exists():
+        pytest.skip("examples/rl is not beside the tests")
+    expected = json.loads((folder / "result_seed0.json").read_text())
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), *sys.path])}
+    for plant in ("fe", "mujoco"):
+        result = subprocess.run(
+            [sys.executable, "-m", "mjsat", "run", "--spec", str(folder / "ppo_controller.json"),
+             "--plant", plant, "--json"],
+            capture_output=True, text=True, timeout=600, env=env,
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        cost = json.loads(result.stdout)["cost"]
+        assert cost == pytest.approx(expected[plant]["cost"], rel=PATHS), plant

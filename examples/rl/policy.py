@@ -1,0 +1,23 @@
+"""The PPO policy of this folder (``ppo_slew.zip``) for ``mjsat run`` and ``mjsat sweep``.
+
+A Gymnasium policy runs as an mjsat controller through ``mjsat.suite.gym_policy``: with this
+folder on ``PYTHONPATH`` (and the ``rl`` extra installed),
+
+    PYTHONPATH=examples/rl mjsat run --spec examples/rl/ppo_controller.json --plant fe
+
+The spec names ``policy:POLICY`` and the two things the policy was trained with: scaled
+observations (the ``*Scaled-v0`` ids) and each action held for 10 control periods.
+"""
+
+from __future__ import annotations
+
+import os
+
+import torch
+from stable_baselines3 import PPO
+
+torch.set_num_threads(1)  # a 64×64 MLP: more threads only contend
+#: The trained policy (observation -> action), loaded on the CPU.
+POLICY = PPO.load(
+    os.path.join(os.path.dirname(os.path.abspath(__file__)), "ppo_slew.zip"), device="cpu"
+)
