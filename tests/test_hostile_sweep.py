@@ -322,7 +322,10 @@ def test_one_ctrl_c_stops_a_busy_sweep_at_once_and_a_rerun_resumes(tmp_path):
     stopped = time.monotonic() - clock
     assert proc.returncode == 130
     assert one_line(stderr) and "interrupted" in stderr and stdout == ""
-    assert stopped < 1.0, stopped
+    # Within a second on a quiet machine (0.45-0.62 s measured); CI runs five suites at once
+    # on two cores, so the test allows 3 s: what it guards against is the old behaviour (three
+    # presses, a traceback, many seconds).
+    assert stopped < 3.0, stopped
     assert not any(map(alive, workers))
     kept = count_rows(db)
     assert 3 <= kept < 40

@@ -3,6 +3,7 @@ the example package through `mjsat run` and a sweep, and the Gymnasium policy ad
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import os
 import subprocess
@@ -71,8 +72,12 @@ def cli(*args: str, path: list[Path]) -> subprocess.CompletedProcess:
 
 # -- resolution -------------------------------------------------------------------
 def test_mjsat_declares_its_own_controllers_as_entry_points_with_the_fallback_table():
-    with open(ROOT / "pyproject.toml", "rb") as handle:
-        declared = tomllib.load(handle)["project"]["entry-points"][plugins.GROUP]
+    if (ROOT / "pyproject.toml").exists():  # a checkout: what it declares
+        with open(ROOT / "pyproject.toml", "rb") as handle:
+            declared = tomllib.load(handle)["project"]["entry-points"][plugins.GROUP]
+    else:  # an installed wheel: what it was built with
+        points = importlib.metadata.distribution("mjsat").entry_points
+        declared = {e.name: e.value for e in points if e.group == plugins.GROUP}
     assert declared == plugins.BUILTIN
 
 
