@@ -586,15 +586,19 @@ def _main(argv: Sequence[str] | None) -> int:
             params = Params.from_strings(args.param)
             result = command(args, params)
         except MjsatError as exc:
+            _interrupted_meanwhile(exc)
             _write_stderr(f"{prefix}: error: {_cut(str(exc))}\n")
             return 1 if isinstance(exc, SimulationError) else 2
         except OSError as exc:  # a failed read or write the checks before could not foresee
+            _interrupted_meanwhile(exc)
             _write_stderr(f"{prefix}: error: {_cut(str(exc))}\n")
             return 1
-        except MemoryError:
+        except MemoryError as exc:
+            _interrupted_meanwhile(exc)
             _write_stderr(f"{prefix}: error: out of memory (mjsat.budget sets the limits)\n")
             return 1
         except Exception as exc:
+            _interrupted_meanwhile(exc)
             if os.environ.get("MJSAT_DEBUG"):
                 raise
             _write_stderr(
@@ -674,7 +678,16 @@ def _cut(message: str) -> str:
     return text if len(text) <= MAX_MESSAGE else f"{text[:MAX_MESSAGE]}..."
 
 
-_interrupt = {"watching": False, "reported": False}
+_interrupt = {"watching": False, "reported": False, "received": False}
+
+
+def _interrupted_meanwhile(exc: BaseException) -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C came before ``exc``: the error is then its
+    consequence (a KeyboardInterrupt that crossed C code, e.g. an extension module's import
+    under way, can come back as a SystemError or an ImportError) and the command was
+    interrupted, exit 130, not failed."""
+    if _interrupt["received"]:
+        raise KeyboardInterrupt from exc
 
 
 def _watch_interrupts() -> None:
@@ -700,6 +713,7 @@ def _watch_interrupts() -> None:
     handled = [0]
 
     def handler(signum: int, frame: Any) -> None:
+        _interrupt["received"] = True
         handled[0] += 1
         if handled[0] > 1:
             _end_now()

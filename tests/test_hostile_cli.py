@@ -391,6 +391,20 @@ def test_figures_on_a_file_says_it_is_a_file(tmp_path):
 
 
 # -- Ctrl-C ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("error", [SystemError, ImportError, OSError])
+def test_an_error_that_follows_a_ctrl_c_is_the_interrupt(monkeypatch, capsys, error):
+    # A KeyboardInterrupt that crosses C code (an extension module's import under way, as
+    # on a loaded machine at the moment of the Ctrl-C) can come back as another error.
+    def interrupted(args, params):
+        monkeypatch.setitem(cli._interrupt, "received", True)  # the SIGINT handler's mark
+        raise error("returned a result with an exception set")
+
+    monkeypatch.setitem(cli.COMMANDS, "modes", (interrupted, print))
+    assert cli.main(["modes"]) == 130
+    err = capsys.readouterr().err
+    assert err == "mjsat: interrupted\n"
+
+
 @pytest.mark.parametrize(
     "args",
     [
