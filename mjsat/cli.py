@@ -213,6 +213,78 @@ def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_engine_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or Ray tasks",
+    )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        help="worker processes (default and most: the CPUs, and the episodes to run)",
+    )
+    p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
+
+
+def _add_evaluate_parsers(sub, common: argparse.ArgumentParser) -> None:
+    """``mjsat evaluate`` and ``mjsat leaderboard``."""
+    from mjsat.evaluate.tracks import TRACKS
+    from mjsat.plugins import BUILTIN as BASELINES  # what evaluate runs beside a controller
+
+    def track_flags(p: argparse.ArgumentParser, default: str) -> None:
+        p.add_argument(
+            "--track",
+            action="append",
+            metavar="T",
+            help=f"a track, repeatable or comma-separated: {one_of(TRACKS)} (default {default})",
+        )
+        p.add_argument(
+            "--plants",
+            default=",".join(PLANTS),
+            metavar="LIST",
+            help=f"plants to run, of each track's (default {','.join(PLANTS)})",
+        )
+        p.add_argument("--out", metavar="DIR", help="results folder (created; required)")
+        _add_engine_flags(p)
+
+    p = sub.add_parser(
+        "evaluate",
+        parents=[common],
+        help="a controller and the baselines on the benchmark's tracks: a scorecard",
+    )
+    p.add_argument(
+        "controller",
+        metavar="CONTROLLER",
+        help="a controller name, package.module:factory, or a JSON file of its spec fields "
+        "(controller, config, data, preset)",
+    )
+    track_flags(p, "quick")
+    p.add_argument(
+        "--baselines",
+        default=",".join(BASELINES),
+        metavar="LIST",
+        help=f"controllers beside it (default {','.join(BASELINES)}; '' for none)",
+    )
+    p.add_argument("--label", help="the controller's name in the scorecard")
+
+    p = sub.add_parser(
+        "leaderboard",
+        parents=[common],
+        help="every built-in controller on every track, ranked (docs/leaderboard.md)",
+    )
+    track_flags(p, "all")
+    p.add_argument("--write", metavar="FILE.md", help="write the page here")
+    p.add_argument(
+        "--extra",
+        action="append",
+        default=[],
+        metavar="FILE.json",
+        help="a controller file to rank beside the built-ins (repeatable)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     common = _Parser(add_help=False)
@@ -267,6 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plant", default="fe", help=f"{one_of(PLANTS)} (default fe)")
 
     _add_sweep_parser(sub, common)
+    _add_evaluate_parsers(sub, common)
     return parser
 
 
@@ -388,7 +461,12 @@ def _cmd_run(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     }
     if "solver_failures" in result.diagnostics:
         out["solver_failures"] = result.diagnostics["solver_failures"]
-    for name in ("controller_step_us", "controller_step_p99_us", "data_samples"):
+    for name in (
+        "controller_step_us",
+        "controller_step_p99_us",
+        "data_samples",
+        "over_limit_steps",
+    ):
         out[name] = result.diagnostics[name]
     return {**out, "key": spec.key, "spec": spec.to_dict()}
 
@@ -535,6 +613,24 @@ def _print_sweep(result: dict[str, Any]) -> None:
     command.show(result)
 
 
+def _cmd_evaluate(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat.evaluate import cli as evaluate_cli
+
+    return evaluate_cli.evaluate(args)
+
+
+def _cmd_leaderboard(args: argparse.Namespace, params: Params) -> dict[str, Any]:
+    from mjsat.evaluate import cli as evaluate_cli
+
+    return evaluate_cli.leaderboard(args)
+
+
+def _print_evaluate(result: dict[str, Any]) -> None:
+    from mjsat.evaluate import cli as evaluate_cli
+
+    evaluate_cli.show(result)
+
+
 COMMANDS = {
     "modes": (_cmd_modes, _print_modes),
     "run": (_cmd_run, _print_mapping),
@@ -545,6 +641,8 @@ COMMANDS = {
     "figures": (_cmd_figures, lambda r: print("\n".join(f"wrote {f}" for f in r["files"]))),
     "linearize": (_cmd_linearize, _print_linearize),
     "sweep": (_cmd_sweep, _print_sweep),
+    "evaluate": (_cmd_evaluate, _print_evaluate),
+    "leaderboard": (_cmd_leaderboard, _print_evaluate),
 }
 
 

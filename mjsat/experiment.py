@@ -34,6 +34,12 @@ from mjsat.sensors import NoisySensors
 from mjsat.spec import DeePCConfig, LyapunovConfig, NoneConfig, PDConfig, RunSpec, steps_for
 from mjsat.trajectory import Trajectory
 
+#: Relative margin over the actuator limit before an asked torque counts as
+#: beyond it (:func:`over_limit_steps`): far above the error to which a QP
+#: solver meets a bound (OSQP polished, as DeePC and MPC run it: 1e-6 or less),
+#: far below any real excess.
+OVER_LIMIT_RTOL = 1e-3
+
 
 @dataclasses.dataclass(frozen=True)
 class RunResult:
@@ -46,7 +52,8 @@ class RunResult:
         diagnostics: How it went: ``wall_time`` [s], the controller's time
             per control step (``controller_step_us``, the median, and
             ``controller_step_p99_us`` [µs]), the data samples it used
-            (``data_samples``), what its ``diagnostics()`` adds; for DeePC the
+            (``data_samples``), the steps at which it asked for more than the
+            actuator limit (``over_limit_steps``), what its ``diagnostics()`` adds; for DeePC the
             solver counts (``solver_failures``, ``solves``, ...), what was
             built (``rank_kept``, ``hankel_shape``, ``sample_period``) and
             how the data were made, with their excitation report (``data``).
@@ -68,6 +75,7 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     settings: dict | None = None,
     timings: list[int] | None = None,
+    asked: list[float] | None = None,
 ) -> Trajectory:
     """Run ``controller`` (reset here) on ``plant`` (already reset) for
     ``duration`` [s] and record the trajectory.
@@ -82,6 +90,8 @@ def simulate(
         settings: Extra settings recorded in the trajectory.
         timings: If given, the time of every controller call [ns] is
             appended (:func:`mjsat.loop.drive`).
+        asked: If given, every torque the controller asked for [N·m] is
+            appended, before the actuator's limit (:func:`mjsat.loop.drive`).
     """
     for name, value in (("reference", reference), ("impulse", impulse)):
         if not math.isfinite(value):
@@ -103,6 +113,7 @@ def simulate(
         disturbances=disturbances,
         observers=observers,
         timings=timings,
+        asked=asked,
     )
     record = {
         "plant": plant.name,
@@ -142,6 +153,7 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         else controller
     )
     timings: list[int] = []
+    asked: list[float] | None = [] if scenario.torque_limit is not None else None
     traj = simulate(
         plant,
         policy,
@@ -152,6 +164,7 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         progress=progress,
         settings=_record(spec, scenario),
         timings=timings,
+        asked=asked,
     )
     diagnostics: dict[str, Any] = {}
     own = getattr(controller, "diagnostics", None)
@@ -163,9 +176,24 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
             **data.settings,
             "excitation": excitation_report(data, controller.problem.depth),
         }
-    diagnostics.update(step_times(timings), data_samples=context.data_samples)
+    diagnostics.update(
+        step_times(timings),
+        data_samples=context.data_samples,
+        over_limit_steps=over_limit_steps(asked, scenario.torque_limit),
+    )
     diagnostics["wall_time"] = time.perf_counter() - t0
     return RunResult(spec, traj, metrics.summary(traj), diagnostics)
+
+
+def over_limit_steps(asked: list[float] | None, limit: float | None) -> int:
+    """Control steps whose asked torque exceeded the actuator ``limit``
+    [N·m] by more than :data:`OVER_LIMIT_RTOL` of it (0 without a limit):
+    the torque the actuator then clipped.  The margin lets a controller that
+    solves for a torque at the limit (MPC, DeePC with bounds, to a solver's
+    tolerance) ask for exactly the limit."""
+    if asked is None or limit is None:
+        return 0
+    return int(np.count_nonzero(np.abs(np.asarray(asked)) > limit * (1.0 + OVER_LIMIT_RTOL)))
 
 
 def make_context(spec: RunSpec, scenario: Scenario | None = None) -> Context:

@@ -77,6 +77,7 @@ def drive(
     observers: Sequence[Observer] = (),
     check: bool = True,
     timings: list[int] | None = None,
+    asked: list[float] | None = None,
 ) -> Measurement:
     """Step ``plant`` (already reset) ``steps`` control periods under ``policy``.
 
@@ -98,10 +99,13 @@ def drive(
             (:data:`DIVERGED`, :data:`DEFLECTION_LIMIT`).
         timings: If given, the wall time of every policy call [ns]
             (``time.perf_counter_ns`` around the call alone) is appended.
+        asked: If given, every torque the policy asked for [N·m] is
+            appended, before the actuator's limit (the observers see the
+            torque held).
 
     Returns the last measurement.
     """
-    act = _actor(policy, reference, check, timings)
+    act = _actor(policy, reference, check, timings, asked)
     step = _stepper(plant, impulse, disturbances, check)
     observed = list(observers)
     if impulse or plant.torque_limit is not None:
@@ -115,13 +119,18 @@ def drive(
 
 
 def _actor(
-    policy: Policy, reference: float, check: bool, timings: list[int] | None = None
+    policy: Policy,
+    reference: float,
+    check: bool,
+    timings: list[int] | None = None,
+    asked: list[float] | None = None,
 ) -> Callable[[Measurement], float]:
     """The policy's torque [N·m] for a measurement, checked to be finite
     (and the call timed into ``timings`` [ns], if given); an exception the
     policy raises (a plug-in's bug) becomes a SimulationError naming the time."""
     name = getattr(policy, "name", "policy")
     clock, record = time.perf_counter_ns, None if timings is None else timings.append
+    keep = None if asked is None else asked.append
 
     def act(meas: Measurement) -> float:
         try:
@@ -142,6 +151,8 @@ def _actor(
                 f"{name} torque {tau!r} is not finite at "
                 f"t={meas.time:.3f} s: the closed loop diverged"
             )
+        if keep is not None:
+            keep(tau)
         return tau
 
     return act

@@ -19,6 +19,10 @@ COST_R = 0.25e-3
 SETTLING_BAND = 0.02
 #: Window at the end of a run over which the residual vibration is measured [s].
 TAIL_WINDOW = 30.0
+#: Flexible modes whose residual energy a run reports (the first three hold
+#: nearly all of a slew's elastic energy; the fourth is near the control
+#: grid's Nyquist rate on the stiffer plants of the robustness box).
+MODAL_MODES = 3
 
 
 @overload
@@ -86,7 +90,57 @@ def tail_rms(traj: Trajectory, name: str, window: float = TAIL_WINDOW) -> float:
     return float(np.sqrt(np.mean(tail**2)))
 
 
-def summary(traj: Trajectory) -> dict[str, float | None]:
+def modal_coordinates(traj: Trajectory, count: int = MODAL_MODES) -> np.ndarray:
+    """(K, count) coordinates q_i [√kg·m] of the first ``count`` flexible
+    modes of the plant's parameters (:func:`mjsat.modal.mode_shapes`) at
+    every recorded step.
+
+    The beam points are taken into the hub frame, where the appendage's
+    deflection y(x) is measured from the hub's axis, and projected on the
+    mass-normalized shapes: q_i = ∫₀ᴸ ρ W_i y dx (Simpson's rule on the
+    recorded points, taken at equal arc length).  The rigid rotation x θ adds
+    nothing: it is orthogonal to the flexible modes in the kinetic inner
+    product, and y'(0) = 0 (the appendage is clamped to the hub).
+    """
+    from scipy.integrate import simpson
+
+    from mjsat.modal import mode_shapes
+
+    params = traj.params
+    points = np.asarray(traj.beam_points)
+    theta = np.asarray(traj.hub_angle)[:, None]
+    local = -np.sin(theta) * points[:, :, 0] + np.cos(theta) * points[:, :, 1]
+    x = np.linspace(0.0, params.L, points.shape[1])
+    shapes = mode_shapes(params, x, count)
+    return params.rho * simpson(local[:, None, :] * shapes[None, :, :], x=x, axis=-1)
+
+
+def modal_energy_tail(
+    traj: Trajectory, count: int = MODAL_MODES, window: float = TAIL_WINDOW
+) -> list[float]:
+    """Mean energy [J] of each of the first ``count`` flexible modes over the
+    last ``window`` [s]: E_i = ½ (q̇_i² + ω_i² q_i²), with ω_i the plant's
+    analytic frequencies (:func:`mjsat.modal.frequencies`) and q̇_i by central
+    differences on the control grid, scaled by ω_i Δt / sin(ω_i Δt): exact
+    for a mode vibrating at its own frequency (the plain difference is low
+    by (ω_i Δt)²/6 in amplitude, 1.5 % for the third mode of the paper's
+    plant, ω_3 = 6.07 rad/s, at Δt = 0.05 s).  It is the residual vibration
+    the cost does not weigh, mode by mode.
+    """
+    from mjsat.modal import frequencies
+
+    dt = traj.params.control_dt
+    q = modal_coordinates(traj, count)
+    steps = max(3, int(round(window / dt)) + 1)
+    tail = q[-steps:]
+    rate = (tail[2:] - tail[:-2]) / (2.0 * dt)
+    omega = frequencies(traj.params, count)
+    rate *= omega * dt / np.sin(np.minimum(omega * dt, 3.0))
+    energy = 0.5 * (rate**2 + (omega * tail[1:-1]) ** 2)
+    return [float(e) for e in np.mean(energy, axis=0)]
+
+
+def summary(traj: Trajectory) -> dict[str, float | list[float] | None]:
     """The metrics ``mjsat run --json`` prints."""
     return {
         "cost": cost(traj),
@@ -99,4 +153,5 @@ def summary(traj: Trajectory) -> dict[str, float | None]:
         "hub_overshoot": overshoot(traj, output="hub_angle"),
         "tip_rms_tail": tail_rms(traj, "tip_deflection"),
         "torque_rms_tail": tail_rms(traj, "torque"),
+        "modal_energy_tail": modal_energy_tail(traj),
     }

@@ -76,3 +76,59 @@ def check_count(count: int, available: int | None = None) -> None:
         raise ParameterError(
             f"count={count!r} exceeds the {available} flexible modes of this model (raise segments)"
         )
+
+
+def mode_shapes(params: Params, x: np.ndarray, count: int = 3) -> np.ndarray:
+    """The first ``count`` flexible mode shapes W_i of the hub-beam at the
+    points ``x`` [m] along the appendage, mass-normalized: (count, len(x)).
+
+    W = A sin βx + C sinh βx + D (cosh βx − cos βx) solves the beam equation
+    with W(0) = 0; (A, C, D) span the null space of the hub balance and the
+    free-tip conditions at each root of :func:`characteristic`.  The
+    normalization is the system's kinetic inner product
+    ⟨W, W⟩ = J W'(0)² + ∫₀ᴸ ρ W² dx = 1 [kg·m² per unit of the modal
+    coordinate²], under which the flexible modes are orthogonal to each other
+    and to the rigid rotation W_0 = x.  Signs are fixed so that W_i(L) > 0.
+    """
+    betas = wavenumbers(params, count) / params.L
+    fine = np.linspace(0.0, params.L, 4001)
+    shapes = np.empty((count, np.size(x)))
+    for i, beta in enumerate(betas):
+        coeffs = _mode_coefficients(params, float(beta))
+        at_x, at_fine = _shape(coeffs, beta, np.asarray(x)), _shape(coeffs, beta, fine)
+        slope0 = beta * (coeffs[0] + coeffs[1])  # W'(0)
+        norm = params.J * slope0**2 + params.rho * _simpson(at_fine**2, fine)
+        sign = 1.0 if _shape(coeffs, beta, np.array([params.L]))[0] > 0 else -1.0
+        shapes[i] = sign * at_x / np.sqrt(norm)
+    return shapes
+
+
+def _mode_coefficients(params: Params, beta: float) -> np.ndarray:
+    """(A, C, D) of the mode of wavenumber ``beta`` [1/m]: the null vector of
+    [hub balance; W''(L) = 0; W'''(L) = 0] (hub balance −J ω² W'(0) =
+    EI W''(0) with ω² = EI β⁴/ρ, i.e. J β³ (A + C) / ρ + 2 D = 0)."""
+    b = beta * params.L
+    s, c, sh, ch = np.sin(b), np.cos(b), np.sinh(b), np.cosh(b)
+    g = params.J * beta**3 / params.rho
+    rows = np.array(
+        [
+            [g, g, 2.0],
+            [-s, sh, ch + c],
+            [-c, ch, sh - s],
+        ]
+    )
+    rows[1:] /= ch  # the tip rows grow as cosh b: scaled to O(1)
+    return np.linalg.svd(rows)[2][-1]
+
+
+def _shape(coeffs: np.ndarray, beta: float, x: np.ndarray) -> np.ndarray:
+    a, c, d = coeffs
+    bx = beta * x
+    return a * np.sin(bx) + c * np.sinh(bx) + d * (np.cosh(bx) - np.cos(bx))
+
+
+def _simpson(values: np.ndarray, x: np.ndarray) -> float:
+    """Simpson's rule on an odd number of equally spaced points."""
+    from scipy.integrate import simpson
+
+    return float(simpson(values, x=x))

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mjsat import metrics
+from mjsat import experiment, metrics
 from mjsat.params import Params
 from mjsat.trajectory import Trajectory
 
@@ -76,3 +76,58 @@ def test_tail_rms_is_the_residual_vibration_of_the_last_30_s():
     # a run shorter than the window: the whole run
     short = make(np.zeros(4), torque=[1.0, -1.0, 1.0, -1.0])
     assert metrics.tail_rms(short, "torque") == 1.0
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"EI": 240.0, "J": 200.0, "rho": 10.0},  # a corner of the robustness box
+    ],
+)
+def test_modal_energy_is_the_fe_models_own_modal_energy(params):
+    """The residual modal energy from the recorded beam points (analytic
+    continuous modes) against the FE state projected on the FE model's own
+    eigenvectors, in free vibration after an impulse.  The trapezoidal rule
+    (rho_inf = 1) conserves each mode's energy, and 10 substeps make its
+    period error (ωh)²/12 negligible, so the tail mean is the final energy;
+    what is left is Simpson's rule on 21 points and the FE discretization:
+    3e-4 relative on the third mode here, so 1e-3."""
+    import scipy.linalg
+
+    from mjsat.control import build_controller
+    from mjsat.linearize import fe_continuous
+    from mjsat.plants.fe import FEPlant
+    from mjsat.spec import NoneConfig
+
+    p = Params(rho_inf=1.0, fe_substeps=10, **params)
+    plant = FEPlant(p)
+    plant.reset()
+    traj = experiment.simulate(
+        plant, build_controller(NoneConfig(), p, None, None), 60.0, reference=0.0, impulse=20.0
+    )
+    model = fe_continuous(p)
+    omega2, phi = scipy.linalg.eigh(model.K, model.M)
+    n = model.M.shape[0]
+    state = plant.state
+    eta, rate = phi.T @ model.M @ state[:n], phi.T @ model.M @ state[n : 2 * n]
+    fe_energy = 0.5 * (rate**2 + np.abs(omega2) * eta**2)[1:4]
+    np.testing.assert_allclose(metrics.modal_energy_tail(traj), fe_energy, rtol=1e-3)
+    # most of the impulse's elastic energy is in the modes kept
+    assert fe_energy.sum() > 0.99 * (0.5 * (rate**2 + np.abs(omega2) * eta**2))[1:].sum()
+
+
+def test_modal_energy_of_a_rigid_rotation_is_zero():
+    """A hub turning with a straight appendage excites no flexible mode: the
+    rigid rotation is orthogonal to them (and the hub frame removes it)."""
+    p = Params()
+    K = 200
+    t = np.arange(K) * p.control_dt
+    theta = 0.3 * t
+    xs = np.linspace(0.0, p.L, 21)
+    points = np.zeros((K, 21, 3))
+    points[:, :, 0] = np.cos(theta)[:, None] * xs
+    points[:, :, 1] = np.sin(theta)[:, None] * xs
+    zeros = np.zeros(K)
+    traj = Trajectory(t, theta, zeros + 0.3, zeros, theta, zeros, zeros, zeros, zeros, points, p)
+    np.testing.assert_allclose(metrics.modal_energy_tail(traj), 0.0, atol=1e-20)

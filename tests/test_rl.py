@@ -194,3 +194,32 @@ def test_the_trained_policy_runs_as_a_controller_with_the_training_scripts_cost(
         assert result.returncode == 0, result.stderr
         cost = json.loads(result.stdout)["cost"]
         assert cost == pytest.approx(expected[plant]["cost"], rel=PATHS), plant
+
+
+def test_the_trained_policys_leaderboard_row_is_recomputed(tmp_path):
+    """The PPO policy's row of docs/leaderboard.md's quick table, recomputed through
+    ``mjsat evaluate`` (the policy-as-controller path) on the same episodes: every column
+    but the timings, which differ from run to run."""
+    from pathlib import Path
+
+    from mjsat.evaluate import leaderboard
+
+    root = Path(__file__).resolve().parents[1]
+    folder, page = root / "examples" / "rl", root / "docs" / "leaderboard.md"
+    if not (folder / "ppo_slew.zip").exists() or not page.exists():
+        pytest.skip("examples/rl and docs/leaderboard.md are not beside the tests")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), *sys.path])}
+    result = subprocess.run(
+        [sys.executable, "-m", "mjsat", "leaderboard", "--track", "quick", "--out",
+         str(tmp_path), "--extra", str(folder / "ppo_controller.json"), "--write",
+         str(tmp_path / "page.md"), "--json"],
+        capture_output=True, text=True, timeout=600, env=env,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    heading = "quick@1 on fe"
+
+    def ppo(text):
+        (row,) = [r for r in leaderboard.parse_table(text, heading) if "ppo" in r["controller"]]
+        return {k: v for k, v in row.items() if k not in leaderboard.TIMING_COLUMNS}
+
+    assert ppo((tmp_path / "page.md").read_text()) == ppo(page.read_text())

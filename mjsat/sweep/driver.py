@@ -15,6 +15,7 @@ caller sets one).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Callable, Mapping
@@ -118,42 +119,93 @@ def run_sweep(
     if isinstance(engine, str):
         check_engine(engine, address)
     study = specfile.load(spec_path, overrides, progress=progress)
-    limit = timeout or study.timeout or DEFAULT_TIMEOUT
-    with Store(out, create=True) as store:
-        store.bind(study, spec_path)
-        done = store.keys()
-        todo = [e for e in study.episodes if e.key not in done]
+    (result,) = run_studies(
+        [(study, out, spec_path)],
+        engine=engine,
+        workers=workers,
+        address=address,
+        progress=progress,
+        timeout=timeout,
+        notify=notify,
+    )
+    return result
+
+
+def run_studies(
+    plans: list[tuple[specfile.Study, str, str]],
+    engine: str | Engine = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+    timeout: float | None = None,
+    notify: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run several studies, each into its own store, through one engine
+    (one pool of workers, or one Ray session, for all of them).
+
+    Args:
+        plans: (study, store folder, source) triples; ``source`` is what the
+            store records the study came from (a file's path, a track's name).
+        engine, workers, address, progress, timeout, notify: As
+            :func:`run_sweep`; the timeout default is the first study's.
+
+    Returns one :func:`run_sweep` result per plan, in order.
+    """
+    if isinstance(engine, str):
+        check_engine(engine, address)
+    if not plans:
+        return []
+    limit = timeout or plans[0][0].timeout or DEFAULT_TIMEOUT
+    with contextlib.ExitStack() as stack:
+        stores = [stack.enter_context(Store(out, create=True)) for _, out, _ in plans]
+        todos = []
+        for store, (study, _, source) in zip(stores, plans, strict=True):
+            store.bind(study, source)
+            done = store.keys()
+            todos.append([e for e in study.episodes if e.key not in done])
+        pending = sum(len(t) for t in todos)
         if isinstance(engine, str):
-            count, note = worker_count(workers, len(todo), remote=address is not None)
+            count, note = worker_count(workers, pending, remote=address is not None)
             if note and notify:
                 notify(note)
             runner = make_engine(engine, count, address, limit)
         else:
             runner = engine
-        ran = _run(store, runner, todo, len(study.episodes), progress)
-        rows = store.rows()
-    return {
-        "sweep": study.name,
-        "episodes": len(study.episodes),
-        "ran": ran,
-        "reused": len(study.episodes) - len(todo),
-        "failed": sum(r["status"] in FAILED for r in rows),
-        "workers": getattr(runner, "workers", None) or None,
-        "timeout": limit if isinstance(engine, str) else None,
-        "store": store.path,
-        "rows": [_public(r) for r in rows],
-    }
+        total = sum(len(study.episodes) for study, _, _ in plans)
+        ran = _run(list(zip(stores, todos, strict=True)), runner, total, progress)
+        results = []
+        for store, (study, _, _), todo, count_ran in zip(stores, plans, todos, ran, strict=True):
+            rows = store.rows()
+            results.append(
+                {
+                    "sweep": study.name,
+                    "episodes": len(study.episodes),
+                    "ran": count_ran,
+                    "reused": len(study.episodes) - len(todo),
+                    "failed": sum(r["status"] in FAILED for r in rows),
+                    "workers": getattr(runner, "workers", None) or None,
+                    "timeout": limit if isinstance(engine, str) else None,
+                    "store": store.path,
+                    "rows": [_public(r) for r in rows],
+                }
+            )
+        return results
 
 
 def _run(
-    store: Store, engine: Engine, todo: list[specfile.Episode], total: int, progress: bool
-) -> int:
-    """Send ``todo`` to ``engine`` and store each row; returns the rows it
+    plan: list[tuple[Store, list[specfile.Episode]]], engine: Engine, total: int, progress: bool
+) -> list[int]:
+    """Send every (store, episodes to run) pair's episodes to ``engine`` in
+    one call and store each row in its store; returns the rows each pair
     ran (a row another driver of the study stored first is not written
     again, but was run here all the same)."""
+    counts = [0] * len(plan)
+    todo = [(i, e) for i, (_, episodes) in enumerate(plan) for e in episodes]
     if not todo:
-        return 0  # no engine started (a Ray cluster takes seconds)
-    by_key = {e.key: e for e in todo}
+        return counts  # no engine started (a Ray cluster takes seconds)
+    by_key = {e.key: (i, e) for i, e in todo}
+    if len(by_key) != len(todo):
+        raise ParameterError("two studies of one run share an episode key: give each its own")
     bar = tqdm(
         total=total,
         initial=total - len(todo),
@@ -163,12 +215,13 @@ def _run(
         dynamic_ncols=True,
         desc=f"sweep ({engine.name})",
     )
-    ran = failed = 0
-    rows = engine.run((e.key, e.spec.to_json()) for e in todo)
+    failed = 0
+    rows = engine.run((e.key, e.spec.to_json()) for _, e in todo)
     try:
         for row in rows:
-            store.insert(by_key[row["key"]], row)
-            ran += 1
+            i, episode = by_key[row["key"]]
+            plan[i][0].insert(episode, row)
+            counts[i] += 1
             failed += row["status"] in FAILED
             bar.set_postfix(failed=failed, refresh=False)
             bar.update(1)
@@ -178,7 +231,7 @@ def _run(
         close = getattr(rows, "close", None)
         if close is not None:
             close()
-    return ran
+    return counts
 
 
 def _public(row: dict[str, Any]) -> dict[str, Any]:
