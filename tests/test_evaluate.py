@@ -302,3 +302,27 @@ def test_a_controller_file_names_its_bad_field(tmp_path, capsys):
     path.write_text('{"controller": "pd", "scenario": "noise"}')
     assert cli.main(["evaluate", str(path), "--out", str(tmp_path / "o")]) == 2
     assert "'scenario'" in capsys.readouterr().err
+
+
+def test_evaluate_on_ray_gives_the_local_rows(quick, tmp_path):
+    """The same evaluation on a real local Ray cluster: the same rows, bit for bit (the
+    same arithmetic in other processes), but the controller's timings."""
+    ray = pytest.importorskip("ray")
+    out, _ = quick
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        command.evaluate(
+            "pd", ["quick"], out=str(tmp_path), baselines=["none", "lyapunov"], engine="ray",
+            workers=2, progress=False,
+        )  # fmt: skip
+    finally:
+        ray.shutdown()
+    # the local card of the same evaluation (every row reused from the first run)
+    command.evaluate("pd", ["quick"], out=str(out), baselines=["none", "lyapunov"], progress=False)
+
+    def rows(folder):
+        card = json.loads((folder / "scorecard.json").read_text())
+        timing = ("step_us", "step_p99_us")
+        return [{k: v for k, v in r.items() if k not in timing} for r in card["rows"]]
+
+    assert rows(tmp_path) == rows(out)
