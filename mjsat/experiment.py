@@ -20,7 +20,7 @@ import numpy as np
 
 from mjsat import metrics, plugins
 from mjsat.control import build_controller
-from mjsat.control.base import Controller
+from mjsat.control.base import Controller, Timed
 from mjsat.control.builtin import deepc_config
 from mjsat.control.deepc import DeePC
 from mjsat.control.protocol import Context, build
@@ -147,12 +147,9 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
     plant.reset()
     disturbances = process_noise(spec.steps, spec.seed) if scenario.noisy else None
-    policy = (
-        NoisySensors(controller, sensor_noise(spec.steps, spec.seed))
-        if scenario.sensed
-        else controller
-    )
     timings: list[int] = []
+    timed = Timed(controller, timings)
+    policy = NoisySensors(timed, sensor_noise(spec.steps, spec.seed)) if scenario.sensed else timed
     asked: list[float] | None = [] if scenario.torque_limit is not None else None
     traj = simulate(
         plant,
@@ -163,7 +160,6 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         disturbances=disturbances,
         progress=progress,
         settings=_record(spec, scenario),
-        timings=timings,
         asked=asked,
     )
     diagnostics: dict[str, Any] = {}

@@ -49,8 +49,9 @@ SHOWN = (
 
 
 def number(value: Any) -> str:
-    """``value`` as the tables show it: four significant digits, integers
-    whole, ``—`` for none."""
+    """``value`` as the tables show it: four significant digits (positional
+    from 1e-3 to 1e6, else in exponent form), integers whole, ``—`` for
+    none."""
     if value is None:
         return "—"
     if isinstance(value, bool):
@@ -60,7 +61,12 @@ def number(value: Any) -> str:
     value = float(value)
     if not math.isfinite(value):
         return "∞" if value > 0 else "−∞"
-    return f"{value:.4g}"
+    if value == 0.0:
+        return "0"
+    exponent = math.floor(math.log10(abs(value)))
+    if -3 <= exponent < 6:  # positional: 30000 rather than 3e+04, 0.03290 keeps its digits
+        return f"{value:.{max(0, 3 - exponent)}f}"
+    return f"{value:.3e}"
 
 
 def write(card: dict[str, Any], out: str, figures: dict[str, bytes]) -> dict[str, str]:
