@@ -202,7 +202,8 @@ class FlexSatEnv(gymnasium.Env):
         backend: ``mujoco`` (default) or ``fe``.
         params: Nominal :class:`Params` of the task (default the paper's).
         render_mode: None or ``rgb_array``.
-        width, height: Frame size [px].
+        width: Frame width [px].
+        height: Frame height [px].
         camera: ``top`` or (MuJoCo only) ``oblique``.
         scaled: Observations and rewards on the learning scales (module doc).
     """

@@ -170,7 +170,8 @@ class FlexSatVectorEnv(VectorEnv):
         scaled: Observations and rewards on the scaled scales
             (:mod:`mjsat.suite.gym_env`).
         render_mode: None or ``rgb_array``.
-        width, height: Frame size [px].
+        width: Frame width [px].
+        height: Frame height [px].
         camera: ``top``.
     """
 

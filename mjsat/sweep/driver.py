@@ -98,8 +98,8 @@ def run_sweep(
 
     Args:
         engine: ``local``, ``ray`` or an :class:`Engine` (used as it is).
-        workers, address: As :func:`make_engine`; ``workers`` is capped
-            (:func:`worker_count`).
+        workers: As :func:`make_engine`, capped (:func:`worker_count`).
+        address: As :func:`make_engine`.
         overrides: Fields set on top of the file's [base].
         progress: Show progress bars on stderr (when it is a terminal).
         timeout: Seconds one episode may run (default: ``[sweep] timeout``
