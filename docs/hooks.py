@@ -67,9 +67,20 @@ def on_page_markdown(markdown, page, config, files, **kwargs):
 
 
 TABLE_CELL = re.compile(r"<td[^>]*>.*?</td>", re.S)
+# The docstrings' Sphinx roles, :class:`Name` or :func:`~mjsat.x.name`, as Markdown renders
+# them: the role's text before a code span.
+ROLE = re.compile(
+    r":(?:py:)?(?:attr|class|const|data|exc|func|meth|mod|obj):<code>(~?)([^<]*)</code>"
+)
+
+
+def _role(match: re.Match) -> str:
+    name = match[2].rsplit(".", 1)[-1] if match[1] else match[2]  # "~" shows the last part
+    return f"<code>{name}</code>"
 
 
 def on_page_content(html, page, config, files, **kwargs):
     # GitHub's tables need a pipe inside a code span written as "\|" (the README's command
     # table, shown here through pymdownx.snippets); Python-Markdown keeps the backslash there.
-    return TABLE_CELL.sub(lambda cell: cell[0].replace("\\|", "|"), html)
+    html = TABLE_CELL.sub(lambda cell: cell[0].replace("\\|", "|"), html)
+    return ROLE.sub(_role, html)

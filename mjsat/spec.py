@@ -159,7 +159,10 @@ class LyapunovConfig(_Config):
     """The paper's boundary law (mjsat.control.lyapunov); gains of Sec. IV-B.
 
     Attributes:
-        a1, a2, k1, k2: The gains (> 0; SI units, see LyapunovGains).
+        a1: Gain a1 (> 0; SI units, see LyapunovGains), as are the others.
+        a2: Gain a2.
+        k1: Gain k1.
+        k2: Gain k2.
         curvature: Source of y_xx(0), y_xxt(0): ``sensor``,
             ``hub_balance``, ``difference`` or ``none``.
         error: ``hub`` (e = θ − θ_d, the paper's) or ``tip``.
@@ -187,9 +190,12 @@ class DeePCConfig(_Config):
     """Regularized, SVD-reduced DeePC (mjsat.control.deepc); Sec. IV-C.
 
     Attributes:
-        t_ini, horizon: T_ini and N [samples].
-        q, r: Output and input weights of the cost [-].
-        lambda_g, lambda_y: Regularization weights on g and σ_y [-].
+        t_ini: T_ini [samples].
+        horizon: N [samples].
+        q: Output weight of the cost [-].
+        r: Input weight of the cost [-].
+        lambda_g: Regularization weight on g [-].
+        lambda_y: Regularization weight on σ_y [-].
         rank: ``full``, ``turning``, ``none`` (no SVD) or an integer r.
         sample_period: DeePC's sampling period [s] (a whole multiple of the
             control period) or ``auto`` (N samples span the first mode's
@@ -302,7 +308,8 @@ class DataSpec(_Config):
         dither: Std of the white dither added to the PD torque [N·m].
         angles: Range of the random setpoints [rad].
         dwell: Range of the time each setpoint is held [s].
-        kp, kd: Gains of the collection PD law [N·m/rad], [N·m·s/rad].
+        kp: Proportional gain of the collection PD law [N·m/rad].
+        kd: Derivative gain of the collection PD law [N·m·s/rad].
         source: ``own`` (on the plant DeePC controls, in the scenario's
             environment) or ``nominal`` (on the nominal plant, no noise).
         pulse_duration: Length of the pulse response behind
