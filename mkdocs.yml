@@ -117,4 +117,5 @@ nav:
       - mjsat.record: api/record.md
       - mjsat.suite: api/suite.md
       - mjsat.sweep: api/sweep.md
+      - mjsat.evaluate: api/evaluate.md
   - Code layout: layout.md

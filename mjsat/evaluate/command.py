@@ -22,7 +22,7 @@ from mjsat import __version__
 from mjsat.errors import ParameterError, check_choice
 from mjsat.evaluate import card as cards
 from mjsat.evaluate import scoring, tracks
-from mjsat.plugins import BUILTIN
+from mjsat.plugins import BUILTIN, resolve
 from mjsat.spec import PLANTS, read_spec_file
 from mjsat.sweep import driver, specfile
 from mjsat.sweep.store import Store
@@ -133,18 +133,37 @@ def evaluate(
             f"no track of {', '.join(track_names)} runs on --plants {','.join(plants)}"
         )
     unique = _unique(items)
+    longest_first = sorted(unique.values(), key=lambda pair: -_expected_cost(pair[0]))
     results = driver.run_studies(
-        [(study, folder, f"track {study.name}") for study, folder in unique.values()],
+        [(study, folder, f"track {study.name}") for study, folder in longest_first],
         engine=engine,
         workers=workers,
         address=address,
         progress=progress,
         notify=notify,
     )
-    by_folder = dict(zip(unique, results, strict=True))
+    by_folder = {folder: r for (_, folder), r in zip(longest_first, results, strict=True)}
     card = scorecard(chosen, items, candidate, by_folder)
     written = cards.write(card, out, cards.figures(card))
     return _summary(card, candidate, items, by_folder, written, plants, out)
+
+
+#: Rough relative cost of a simulated second, for the order studies start in:
+#: a MuJoCo step against an FE step, and a controller that collects data first.
+MUJOCO_COST, DATA_COST = 5.0, 3.0
+
+
+def _expected_cost(study: specfile.Study) -> float:
+    """A rough cost of running ``study`` (simulated seconds, weighted), so
+    that the longest studies start first: a pool of workers then ends with
+    short episodes rather than one long one (longest-processing-time order)."""
+    total = 0.0
+    for e in study.episodes:
+        weight = MUJOCO_COST if e.spec.plant == "mujoco" else 1.0
+        if resolve(e.spec.controller).uses_data:
+            weight *= DATA_COST
+        total += weight * e.spec.duration
+    return total
 
 
 def _unique(items: list) -> dict[str, tuple[specfile.Study, str]]:

@@ -146,8 +146,12 @@ def run_studies(
     Args:
         plans: (study, store folder, source) triples; ``source`` is what the
             store records the study came from (a file's path, a track's name).
-        engine, workers, address, progress, timeout, notify: As
-            :func:`run_sweep`; the timeout default is the first study's.
+        engine: As :func:`run_sweep`.
+        workers: As :func:`run_sweep`, capped at the episodes of every plan.
+        address: As :func:`run_sweep`.
+        progress: As :func:`run_sweep`.
+        timeout: As :func:`run_sweep`; the default is the first study's.
+        notify: As :func:`run_sweep`.
 
     Returns one :func:`run_sweep` result per plan, in order.
     """
