@@ -202,6 +202,11 @@ def scorecard(
             "controller": who.label,
             "role": "candidate" if is_candidate or candidate is None else "baseline",
             **scoring.score_rows(stored),
+            # the candidate's paired wins against this row's controller (baselines only)
+            "pairs": None,
+            "win_rate_pct": None,
+            "win_lo_pct": None,
+            "win_hi_pct": None,
         }
         if is_candidate:
             candidate_rows[(track.label, plant)] = stored
