@@ -187,18 +187,7 @@ def _add_sweep_parser(sub, common: argparse.ArgumentParser) -> None:
         "directory", nargs="?", metavar="DIR", help="the sweep's folder (summary, export, figures)"
     )
     p.add_argument("--out", metavar="DIR", help="folder of the results store (created)")
-    p.add_argument(
-        "--engine",
-        choices=("local", "ray"),
-        default="local",
-        help="local process pool (default) or Ray tasks",
-    )
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        help="worker processes (default and most: the CPUs, and the episodes to run)",
-    )
-    p.add_argument("--address", metavar="ADDR", help="join this Ray cluster (--engine ray)")
+    _add_engine_flags(p)
     p.add_argument(
         "--timeout",
         type=float,
