@@ -7,7 +7,8 @@ Every number is the median of the controller's calls in a closed-loop
 - ``lqg``: every step (Kalman update + gain), nominal scenario;
 - ``mpc``: every step, nominal scenario (no bound: the exact map);
 - ``mpc_active``: the steps of the saturation scenario's run (±0.5 N·m)
-  on which a bound was active and OSQP solved the condensed QP;
+  on which a bound was active and the bounded QP was solved (MPC's default
+  solver, the exact active-set method of mjsat.control.boxqp);
 - ``spc``: the steps on which SPC plans (one every ``hold`` control
   periods; in between it holds its torque, ``spc_all_steps``);
 - ``plugin_overhead``: the per-call time of the built-in PD law built
@@ -157,7 +158,7 @@ TARGETS = [
         "mpc_active_step_us",
         ("controller_step_us", "mpc_active"),
         200.0,
-        what="MPC step, active bounds (OSQP)",
+        what="MPC step, active bounds",
     ),
     T("spc_step_us", ("controller_step_us", "spc"), 20.0, what="SPC planning step (median)"),
     T(

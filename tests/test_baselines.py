@@ -119,16 +119,32 @@ def bounded_reference(d, horizon, e, lo, hi):
     return res.x
 
 
-def test_mpc_with_active_bounds_matches_an_exactly_solved_qp():
+@pytest.mark.parametrize("horizon", [20, 100])
+def test_mpc_with_active_bounds_matches_an_exactly_solved_qp(horizon):
     d = lqg.design(MODEL, mpc.MPCConfig())
-    controller = mpc.MPC(d, horizon=20, bounds=(-0.5, 0.5))
     e = -0.1 * d.x_unit  # at rest, 0.1 rad short of the reference
-    plan = controller.plan(np.zeros(MODEL.size), 0.1)
-    ref = bounded_reference(d, 20, e, -0.5, 0.5)
-    assert controller.qp.stats.qp == 1  # a bound was active: OSQP solved it
+    ref = bounded_reference(d, horizon, e, -0.5, 0.5)
     assert np.abs(ref).max() == pytest.approx(0.5)
+    exact = mpc.MPC(d, horizon=horizon, bounds=(-0.5, 0.5))
+    plan = exact.plan(np.zeros(MODEL.size), 0.1)
+    stats = exact.qp.stats
+    assert stats.qp == 1 and stats.fallbacks == 0  # a bound was active: the active set
+    # Both exact (cond(H) = 1e3): the plans agree to round-off (measured 1e-16 N·m).
+    np.testing.assert_allclose(plan, ref, atol=1e-12)
+    osqp = mpc.MPC(d, horizon=horizon, bounds=(-0.5, 0.5), solver="osqp")
     # OSQP's eps 1e-7 on a problem of Hessian scale ~1e2: inputs to ~1e-6 N·m.
-    np.testing.assert_allclose(plan, ref, atol=2e-6)
+    np.testing.assert_allclose(osqp.plan(np.zeros(MODEL.size), 0.1), ref, atol=2e-6)
+    assert osqp.qp.stats.qp == 1 and osqp.qp.stats.iterations == 0
+
+
+def test_mpc_saturation_run_counts_its_solves():
+    r = experiment.run(make_spec(controller="mpc", scenario="saturation", duration=20.0))
+    diag = r.diagnostics
+    assert diag["solves_qp"] > 0 and diag["solver_iterations"] >= diag["solves_qp"]
+    assert diag["solver_fallbacks"] == diag["solver_approximate"] == diag["solver_failures"] == 0
+    assert r.metrics["max_torque"] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="MPC solver 'exact'.*valid choices: active_set, osqp"):
+        make_spec(controller="mpc", **{"config.solver": "exact"})
 
 
 def test_spc_predictor_reproduces_the_markov_parameters_of_noise_free_data():

@@ -11,11 +11,13 @@ terminal weight P_N = the LQR's DARE solution (``terminal="lqr"``, then the
 unconstrained plan's first input is the LQR's for any N) or Q_x
 (``terminal="none"``: it tends to the LQR's as N grows).  Condensed,
 e_i = A^i e + Σ_j A^(i−1−j) B u_j, it is the QP ½ uᵀ H u + (F e)ᵀ u with
-constant H and F, solved as DeePC's ``auto`` does (:mod:`mjsat.control.boxqp`):
-the exact map u* = −H⁻¹F e when no bound is active, OSQP (warm started) when
-one is.  The first input is applied; the bounds are the actuator limit the
-controller is told (or ``torque_bounds``).  ``oracle = true`` designs model
-and observer on the TRUE plant's parameters.
+constant H and F (:mod:`mjsat.control.boxqp`): the exact map u* = −H⁻¹F e
+when no bound is active; when one is, the exact active-set method warm
+started from the previous plan's active set (``solver="active_set"``, OSQP
+taking over the rare solve it does not finish, counted) or OSQP warm started
+from the previous plan (``solver="osqp"``).  The first input is applied; the
+bounds are the actuator limit the controller is told (or ``torque_bounds``).
+``oracle = true`` designs model and observer on the TRUE plant's parameters.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import ClassVar
 import numpy as np
 
 from mjsat.control.base import Controller
-from mjsat.control.boxqp import BoxQP
+from mjsat.control.boxqp import METHODS, BoxQP
 from mjsat.control.lqg import MODES, OUTPUTS_DEFAULT, Design, Observer, _check_weights, design
 from mjsat.control.lqg import design_model as _design_model
 from mjsat.control.protocol import Context, controller_factory
@@ -34,10 +36,11 @@ from mjsat.errors import ParameterError, check_choice
 from mjsat.plants.base import Measurement
 
 TERMINALS = ("lqr", "none")
+SOLVERS = METHODS
 #: Control periods planned by default (5 s): under the saturation scenario's
 #: ±0.5 N·m, N = 20 never settles (cost 3335.5), N = 100 settles in 45.25 s
-#: (2562.9), N = 400 in 35.25 s (2490.0) at ~100× the run time
-#: (docs/BASELINES.md).
+#: (2562.9), N = 400 in 35.25 s (2490.0) at 1.4× the run time with the
+#: active-set solver, ~50× with OSQP (docs/BASELINES.md).
 HORIZON = 100
 
 
@@ -52,6 +55,8 @@ class MPCConfig:
         terminal: ``lqr`` (terminal weight P of the LQR) or ``none``.
         torque_bounds: (lo, hi) [N·m] on the planned inputs, or None: ±
             the actuator limit the controller is told (unbounded without).
+        solver: The bounded QP's method, ``active_set`` (exact) or ``osqp``
+            (:mod:`mjsat.control.boxqp`).
     """
 
     KIND: ClassVar[str] = "mpc config"
@@ -65,6 +70,7 @@ class MPCConfig:
     horizon: int = HORIZON
     terminal: str = "lqr"
     torque_bounds: tuple[float, float] | None = None
+    solver: str = "active_set"
 
     def __post_init__(self) -> None:
         _check_weights("MPC", self)
@@ -72,6 +78,7 @@ class MPCConfig:
         if isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= 2000:
             raise ParameterError(f"MPC horizon={h!r} must be an integer in [1, 2000]")
         check_choice("MPC terminal", self.terminal, TERMINALS)
+        check_choice("MPC solver", self.solver, SOLVERS)
         if self.torque_bounds is not None:
             lo, hi = (float(v) for v in self.torque_bounds)
             if not (np.isfinite(lo) and np.isfinite(hi) and lo < 0 < hi):
@@ -119,7 +126,7 @@ class MPC(Observer):
 
     Args:
         design: LQG's design (model, observer, weights).
-        horizon, terminal: As :class:`MPCConfig`.
+        horizon, terminal, solver: As :class:`MPCConfig`.
         bounds: (lo, hi) [N·m] of the planned inputs, or None.
         torque_limit: The clip on the applied torque [N·m], or None.
     """
@@ -133,12 +140,13 @@ class MPC(Observer):
         terminal: str = "lqr",
         bounds: tuple[float, float] | None = None,
         torque_limit: float | None = None,
+        solver: str = "active_set",
     ) -> None:
         self.horizon, self.terminal = horizon, terminal
         H, F = condensed(design, horizon, terminal)
         #: The unconstrained plan per unit error state: u* = −gain @ e.
         self.gain = np.linalg.solve(H, F)
-        self.qp = BoxQP(H, bounds)
+        self.qp = BoxQP(H, bounds, method=solver)
         self._x_unit = design.x_unit
         self.solver_failures = 0
         super().__init__(design, torque_limit)
@@ -174,17 +182,26 @@ class MPC(Observer):
             "horizon": self.horizon,
             "terminal": self.terminal,
             "bounds": None if self.qp.bounds is None else list(self.qp.bounds),
+            "solver": self.qp.method,
         }
         if self.torque_limit is not None:
             out["torque_limit"] = self.torque_limit
         return out
 
     def diagnostics(self) -> dict:
-        """Solve counts of the run."""
+        """Solve counts of the run: ``solves_qp`` had an active bound;
+        ``solver_iterations`` (summed) and ``solver_iterations_max`` are the
+        active-set method's guesses, ``solver_fallbacks`` its solves OSQP took
+        over and ``solver_approximate`` those of them left to OSQP's tolerance
+        (:class:`mjsat.control.boxqp.BoxStats`)."""
         stats = self.qp.stats
         return {
             "solver_failures": int(self.solver_failures),
             "solver_inaccurate": int(stats.inaccurate),
+            "solver_fallbacks": int(stats.fallbacks),
+            "solver_approximate": int(stats.approximate),
+            "solver_iterations": int(stats.iterations),
+            "solver_iterations_max": int(stats.max_iterations),
             "solves": int(stats.solves),
             "solves_exact": int(stats.exact),
             "solves_qp": int(stats.qp),
@@ -199,4 +216,4 @@ def factory(context: Context, config: MPCConfig) -> Controller:
     if bounds is None and limit is not None:
         bounds = (-limit, limit)
     d = design(_design_model(context, config), config)
-    return MPC(d, config.horizon, config.terminal, bounds, limit)
+    return MPC(d, config.horizon, config.terminal, bounds, limit, config.solver)

@@ -129,7 +129,8 @@ class SPCProblem:
         # u* = −H⁻¹ f with f = 2Q Θ_fᵀ (Θ_p [u_ini; y_ini] − r 1): one map of (u_ini, y_ini, r).
         G = np.linalg.solve(H, 2 * config.q * self.theta_f.T)
         self._map = np.hstack([-G @ past, G.sum(axis=1, keepdims=True)])
-        self.qp = BoxQP(H, bounds)
+        # OSQP, as DeePC's ``auto`` solves its condensed bounded QP.
+        self.qp = BoxQP(H, bounds, method="osqp")
 
     @property
     def stats(self):
