@@ -121,6 +121,8 @@ class FEBatch:
             self._c_w = np.stack([maps[p][2] for p in plist])
         first = self._plants[plist[0]]
         self._n = first.model.size
+        self._hub, self._tip = first.model.hub_index, first.model.tip_index
+        self._hub_rate = first.model.hub_rate_index
         self._root = first.model.root_curvature_row
         self._length = np.array([p.L for p in plist])
         self.reset()
@@ -193,7 +195,7 @@ class FEBatch:
             if beam_load is not None:
                 X += _per_episode(beam_load, B, "beam_load")[:, None] * self._c_w
             X += tau[:, None] * self._c_tau
-        bad = ~np.isfinite(X[:, self._n - 1])
+        bad = ~np.isfinite(X[:, self._hub])
         if bad.any():
             raise SimulationError(
                 f"batched FE state is not finite at t={self.time + self.control_dt:.3f} s "
@@ -212,7 +214,7 @@ class FEBatch:
             rows = [i for i, q in enumerate(self.params) if q == p]
             xs = np.linspace(0.0, p.L, n)
             y = self._X[rows, : self._n] @ plant.model.interpolation(xs).T
-            theta = self._X[rows, self._n - 1][:, None]
+            theta = self._X[rows, self._hub][:, None]
             c, s = np.cos(theta), np.sin(theta)
             out[rows] = np.stack([xs * c - y * s, xs * s + y * c, np.zeros_like(y)], axis=2)
         return out
@@ -220,13 +222,13 @@ class FEBatch:
     def measure(self) -> Measurement:
         """The current measurements, each field a (B,) array (time a float)."""
         X, n = self._X, self._n
-        theta, tip = X[:, n - 1], X[:, n - 3]
+        theta, tip = X[:, self._hub], X[:, self._tip]
         r0, r1 = self._root[0], self._root[1]
         # Measurement's fields are annotated as one plant's floats; a batch's
         # hold (B,) arrays.
         signals: dict[str, Any] = {
             "hub_angle": theta.copy(),
-            "hub_rate": X[:, 2 * n - 1].copy(),
+            "hub_rate": X[:, self._hub_rate].copy(),
             "tip_deflection": tip.copy(),
             "tip_angle": theta + np.arctan2(tip, self._length),
             "root_curvature": r0 * X[:, 0] + r1 * X[:, 1],

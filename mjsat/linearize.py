@@ -250,13 +250,13 @@ def fe_continuous(params: Params | None = None) -> SecondOrderModel:
     for users who discretize it themselves."""
     model = FEModel.build(params or Params())
     n, L = model.size, model.params.L
-    tip = n - 3  # w_N, the tip deflection
+    hub, tip = model.hub_index, model.tip_index
     Cq, Cv = np.zeros((len(OUTPUTS), n)), np.zeros((len(OUTPUTS), n))
     rows = {name: i for i, name in enumerate(OUTPUTS)}
-    Cq[rows["hub_angle"], n - 1] = 1.0
-    Cv[rows["hub_rate"], n - 1] = 1.0
+    Cq[rows["hub_angle"], hub] = 1.0
+    Cv[rows["hub_rate"], hub] = 1.0
     Cq[rows["tip_deflection"], tip] = 1.0
-    Cq[rows["tip_angle"], n - 1] = 1.0
+    Cq[rows["tip_angle"], hub] = 1.0
     Cq[rows["tip_angle"], tip] = 1.0 / L
     Cq[rows["root_curvature"]] = model.root_curvature_row
     Cv[rows["root_curvature_rate"]] = model.root_curvature_row

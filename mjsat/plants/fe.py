@@ -130,6 +130,23 @@ class FEModel:
         """Number of generalized coordinates, 2·segments + 1."""
         return self.mass.shape[0]
 
+    # The state x = (q, q_t, q_tt) keeps each block's coordinates in q's
+    # order, so an index into q is also one into x's first block.
+    @property
+    def hub_index(self) -> int:
+        """Index of the hub angle θ [rad] in q and in the state x."""
+        return self.size - 1
+
+    @property
+    def tip_index(self) -> int:
+        """Index of the tip deflection w_N [m] in q and in the state x."""
+        return self.size - 3
+
+    @property
+    def hub_rate_index(self) -> int:
+        """Index of the hub rate θ_t [rad/s] in the state x = (q, q_t, q_tt)."""
+        return 2 * self.size - 1
+
     def frequencies(self, count: int | None = None) -> np.ndarray:
         """Flexible natural frequencies ω in [rad/s], ascending, rigid mode
         excluded (the ``count`` lowest, or all)."""
@@ -142,7 +159,7 @@ class FEModel:
     def hub_input(self) -> np.ndarray:
         """Generalized force of a unit hub torque, e_θ."""
         e = np.zeros(self.size)
-        e[-1] = 1.0
+        e[self.hub_index] = 1.0
         return e
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray]:
@@ -233,7 +250,8 @@ class FEPlant(Plant):
         self._load_column = gamma @ self.model.load
         self._root = self.model.root_curvature_row
         self._n = n
-        self._tip = n - 3  # index of w_n, the tip deflection
+        self._hub, self._tip = self.model.hub_index, self.model.tip_index
+        self._hub_rate = self.model.hub_rate_index
         self._points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
@@ -248,11 +266,11 @@ class FEPlant(Plant):
         n, p = self._n, self.params
         x_nodes = np.arange(1, p.segments + 1) * p.element_length
         shape = np.zeros(n)
-        shape[0 : n - 1 : 2] = cantilever_shape(x_nodes, p.L)
-        shape[1 : n - 1 : 2] = cantilever_slope(x_nodes, p.L)
+        shape[0 : self._hub : 2] = cantilever_shape(x_nodes, p.L)
+        shape[1 : self._hub : 2] = cantilever_slope(x_nodes, p.L)
         d = tip_deflection * shape
         v = tip_rate * shape
-        d[-1], v[-1] = hub_angle, hub_rate
+        d[self._hub], v[self._hub] = hub_angle, hub_rate
         # Consistent initial acceleration: M a = −K d with no load.
         a = scipy.linalg.solve(self.model.mass, -self.model.stiffness @ d, assume_a="pos")
         self._x = np.concatenate([d, v, a])
@@ -281,7 +299,7 @@ class FEPlant(Plant):
             if disturbance.beam_load:
                 x += disturbance.beam_load * self._load_column
         x += tau * self._torque_column
-        if not math.isfinite(x[self._n - 1]):
+        if not math.isfinite(x[self._hub]):
             raise SimulationError(
                 f"FE plant state is not finite at t={self.time + self.params.control_dt:.3f} s"
             )
@@ -291,12 +309,12 @@ class FEPlant(Plant):
 
     def measure(self) -> Measurement:
         x, n = self._x, self._n
-        theta, tip = float(x[n - 1]), float(x[self._tip])
+        theta, tip = float(x[self._hub]), float(x[self._tip])
         r0, r1 = self._root[0], self._root[1]
         return Measurement(
             time=self._k * self.params.control_dt,
             hub_angle=theta,
-            hub_rate=float(x[2 * n - 1]),
+            hub_rate=float(x[self._hub_rate]),
             tip_deflection=tip,
             tip_angle=theta + math.atan2(tip, self.params.L),
             root_curvature=float(r0 * x[0] + r1 * x[1]),
@@ -317,7 +335,7 @@ class FEPlant(Plant):
             self._points[n] = (frame, self.model.interpolation(xs))
         frame, P = self._points[n]
         np.dot(P, self._x[: self._n], out=frame[1])
-        theta = self._x[self._n - 1]
+        theta = self._x[self._hub]
         c, s = math.cos(theta), math.sin(theta)
         out = np.zeros((n, 3))
         out[:, :2] = (np.array([[c, -s], [s, c]]) @ frame).T
