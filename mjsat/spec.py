@@ -321,8 +321,8 @@ class DataSpec(_Config):
     dither: float = 0.5
     angles: tuple[float, float] = (-0.1, 0.2)
     dwell: tuple[float, float] = (15.0, 45.0)
-    kp: float = 20.0
-    kd: float = 200.0
+    kp: float = PDConfig.kp
+    kd: float = PDConfig.kd
     source: str = "own"
     pulse_duration: float = 300.0
 

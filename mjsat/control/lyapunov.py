@@ -44,28 +44,33 @@ import math
 import numpy as np
 
 from mjsat.control.base import Controller
-from mjsat.errors import ParameterError, SimulationError, check_choice
+from mjsat.errors import SimulationError
 from mjsat.params import Params
 from mjsat.plants.base import Measurement, check_torque_limit
-from mjsat.spec import CURVATURE_SOURCES, ERROR_DEFINITIONS, LyapunovConfig
+from mjsat.spec import LyapunovConfig
 
 
 @dataclasses.dataclass(frozen=True)
 class LyapunovGains:
     """The paper's gains (Section IV-B): a1 = 0.0428, a2 = 3000, k1 = 0.1,
     k2 = 2.1e-10 (the paper gives no units; in SI, with τ in [N·m], a2·y_xxt(0)
-    makes a2 [N·m²·s] and a1·e makes a1 [1/(m·rad)])."""
+    makes a2 [N·m²·s] and a1·e makes a1 [1/(m·rad)]).  The defaults and
+    checks are :class:`~mjsat.spec.LyapunovConfig`'s."""
 
-    a1: float = 0.0428
-    a2: float = 3000.0
-    k1: float = 0.1
-    k2: float = 2.1e-10
+    a1: float = LyapunovConfig.a1
+    a2: float = LyapunovConfig.a2
+    k1: float = LyapunovConfig.k1
+    k2: float = LyapunovConfig.k2
 
     def __post_init__(self) -> None:
+        config = LyapunovConfig(a1=self.a1, a2=self.a2, k1=self.k1, k2=self.k2)
         for name in ("a1", "a2", "k1", "k2"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"Lyapunov gain {name}={value!r} must be finite and > 0")
+            object.__setattr__(self, name, getattr(config, name))
+
+    @classmethod
+    def from_config(cls, config: LyapunovConfig) -> LyapunovGains:
+        """The gains of ``config``."""
+        return cls(config.a1, config.a2, config.k1, config.k2)
 
 
 def control_law(
@@ -104,12 +109,11 @@ class Lyapunov(Controller):
         self,
         params: Params | None = None,
         gains: LyapunovGains | None = None,
-        curvature: str = "sensor",
-        error: str = "hub",
+        curvature: str = LyapunovConfig.curvature,
+        error: str = LyapunovConfig.error,
         torque_limit: float | None = None,
     ) -> None:
-        check_choice("curvature source", curvature, CURVATURE_SOURCES)
-        check_choice("error definition", error, ERROR_DEFINITIONS)
+        LyapunovConfig(curvature=curvature, error=error)  # the config's checks
         self.params = params or Params()
         self.gains = gains or LyapunovGains()
         self.curvature = curvature
@@ -124,7 +128,7 @@ class Lyapunov(Controller):
         """The law with ``config``'s gains and options on the parameters
         the controller assumes, ``assumed`` (clipped to ±``torque_limit``
         [N·m] if given)."""
-        gains = LyapunovGains(config.a1, config.a2, config.k1, config.k2)
+        gains = LyapunovGains.from_config(config)
         return cls(assumed, gains, config.curvature, config.error, torque_limit)
 
     def reset(self) -> None:

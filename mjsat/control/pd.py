@@ -8,23 +8,27 @@ notes ("the flexible beam vibrating around the desired location").
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from mjsat.control.base import Controller
-from mjsat.errors import ParameterError, check_choice
 from mjsat.plants.base import Measurement, check_torque_limit
-from mjsat.spec import ERROR_DEFINITIONS, PDConfig
+from mjsat.spec import PDConfig
 
-#: Default gains: kp [N·m/rad], kd [N·m·s/rad].  For the paper's plant
-#: (J + ρL³/3 = 1233 kg·m²) the rigid-body loop has ω = 0.13 rad/s, ζ = 0.63.
-KP = PDConfig.kp
-KD = PDConfig.kd
+
+def pd_torque(kp: float, kd: float, angle, reference, rate):
+    """τ = −kp (θ − θ_d) − kd θ_t [N·m] for gains kp [N·m/rad] and kd
+    [N·m·s/rad], angle θ and reference θ_d [rad], rate θ_t [rad/s]: floats,
+    or arrays of one value per episode or per sample (elementwise)."""
+    return -kp * (angle - reference) - kd * rate
 
 
 class PD(Controller):
     """τ = −kp (θ − θ_d) − kd θ_t with θ_d the reference [rad].
+
+    The defaults and checks of the gains and the output are
+    :class:`~mjsat.spec.PDConfig`'s.  For the paper's plant
+    (J + ρL³/3 = 1233 kg·m²) the default gains give the rigid-body loop
+    ω = 0.13 rad/s, ζ = 0.63.
 
     Args:
         kp: Proportional gain [N·m/rad], > 0.
@@ -37,13 +41,14 @@ class PD(Controller):
     name = "pd"
 
     def __init__(
-        self, kp: float = KP, kd: float = KD, output: str = "hub", torque_limit: float | None = None
+        self,
+        kp: float = PDConfig.kp,
+        kd: float = PDConfig.kd,
+        output: str = PDConfig.output,
+        torque_limit: float | None = None,
     ) -> None:
-        for label, value in (("kp", kp), ("kd", kd)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"PD gain {label}={value!r} must be finite and > 0")
-        check_choice("PD output", output, ERROR_DEFINITIONS)
-        self.kp, self.kd, self.output = float(kp), float(kd), output
+        config = PDConfig(kp, kd, output)
+        self.kp, self.kd, self.output = config.kp, config.kd, config.output
         self.torque_limit = check_torque_limit(torque_limit)
 
     @classmethod
@@ -54,7 +59,7 @@ class PD(Controller):
 
     def __call__(self, measurement: Measurement, reference: float) -> float:
         angle = measurement.hub_angle if self.output == "hub" else measurement.tip_angle
-        tau = -self.kp * (angle - reference) - self.kd * measurement.hub_rate
+        tau = pd_torque(self.kp, self.kd, angle, reference, measurement.hub_rate)
         limit = self.torque_limit
         if limit is None:
             return tau
