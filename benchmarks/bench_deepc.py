@@ -40,7 +40,7 @@ import time
 import harness
 import numpy as np
 
-from mjsat import datacollect, experiment
+from mjsat import datapolicy, experiment
 from mjsat.control.deepc import DeePCProblem, clear_build_cache
 from mjsat.spec import DEFAULT_PRESET, RunSpec, make_spec
 
@@ -147,7 +147,7 @@ def nominal(size: str, full_solves: int) -> dict:
     """The nominal run's solves by every formulation (module docstring)."""
     spec = base_spec(size)
     result = experiment.run(spec)
-    data = datacollect.deepc_data(spec)
+    data = datapolicy.deepc_data(spec)
     problems = pasts(result)[: 20 if size == "smoke" else None]
     runs, setup = {}, {}
     for name, config in (
@@ -204,7 +204,7 @@ def saturation(size: str) -> dict:
     inactive, the condensed QP where they are not (module docstring)."""
     spec = base_spec(size, scenario="saturation")
     result = experiment.run(spec)
-    data = datacollect.deepc_data(spec)
+    data = datapolicy.deepc_data(spec)
     problems = pasts(result)
     bounds = (-0.5, 0.5)
     auto = solve_all(build(data, spec, torque_bounds=bounds)[0], problems)
@@ -259,7 +259,7 @@ def scaling(grid, full_max: int, size: str) -> list[dict]:
     samples = harness.pick(size, 10, 30, 60)
     for T in grid:
         spec = make_spec(plant="fe", controller="deepc", **{"data.samples": T})
-        data = datacollect.deepc_data(spec)
+        data = datapolicy.deepc_data(spec)
         result = experiment.run(make_spec(spec, duration=samples * data.sample_period))
         problems = pasts(result)
         reduced, t_reduced = build(data, spec, solver="osqp")

@@ -42,7 +42,7 @@ import time
 import harness
 import mujoco
 
-from mjsat import datacollect, experiment, table
+from mjsat import datapolicy, experiment, table
 from mjsat.control.deepc import clear_build_cache
 from mjsat.plants.mujoco import MujocoPlant
 from mjsat.spec import PAPER_SCENARIOS, RunSpec, make_spec
@@ -84,8 +84,8 @@ def deepc_spec(plant: str, size: str) -> RunSpec:
 
 def cold_run(spec) -> experiment.RunResult:
     """``experiment.run(spec)`` with every cache emptied first."""
-    datacollect.CACHE.clear()
-    datacollect.auto_sample_period.cache_clear()
+    datapolicy.CACHE.clear()
+    datapolicy.PERIODS.clear()
     clear_build_cache()
     return experiment.run(spec)
 
@@ -103,14 +103,14 @@ def table_physics_steps(scenarios=PAPER_SCENARIOS) -> int:
     """Physics steps of the MuJoCo half of ``mjsat table`` (its rows
     ``scenarios``): each closed loop, and for each DeePC cell its pulse
     response and data collection (the sample period from
-    :func:`datacollect.auto_sample_period`)."""
+    :func:`datapolicy.cached_sample_period`)."""
     total = 0
     for spec in table.table_specs(["mujoco"], scenarios=scenarios):
         nstep = MujocoPlant(spec.params).nstep
         total += nstep * spec.steps
         if spec.controller == "deepc":
-            params, noisy, sensed, _ = datacollect.data_params(spec)
-            period = datacollect.auto_sample_period(
+            params, noisy, sensed, _ = datapolicy.data_params(spec)
+            period = datapolicy.cached_sample_period(
                 "mujoco", params, noisy, spec.seed, spec.data.pulse_duration, sensed
             )
             hold = int(round(period / params.control_dt))

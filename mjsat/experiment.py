@@ -1,7 +1,7 @@
 """One run from its spec: ``run(spec) -> RunResult``.
 
 :func:`run` builds the plant (from the spec's parameters and scenario) and
-the controller (from its config; DeePC from data :mod:`mjsat.datacollect`
+the controller (from its config; DeePC from data :mod:`mjsat.datapolicy`
 gathers once per data spec), steps them with the one driver
 (:func:`mjsat.loop.drive`) and returns the trajectory, its metrics and the
 run's diagnostics, apart from the spec that produced them.
@@ -23,8 +23,9 @@ from mjsat.control import build_controller
 from mjsat.control.base import Controller, Timed
 from mjsat.control.builtin import deepc_config
 from mjsat.control.deepc import DeePC
+from mjsat.control.hankel import excitation_report
 from mjsat.control.protocol import Context, build
-from mjsat.datacollect import data_params, excitation_report, run_data
+from mjsat.datapolicy import data_params, run_data
 from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
 from mjsat.plants import check_plant, make_plant

@@ -1,10 +1,10 @@
 """The one closed-loop driver: a plant stepped with a policy's torque.
 
 Every single-episode loop in mjsat goes through :func:`drive`: closed-loop
-runs (:mod:`mjsat.experiment`), DeePC's data collection and the pulse
-response (:mod:`mjsat.datacollect`), validation runs and the suite's
-policies (:mod:`mjsat.suite.policies`, through :func:`drive_steps`, the same
-loop over any step function).
+runs (:mod:`mjsat.experiment`), DeePC's data collection
+(:mod:`mjsat.collection`) and the pulse response (:mod:`mjsat.pulse`),
+validation runs and the suite's policies (:mod:`mjsat.suite.policies`,
+through :func:`drive_steps`, the same loop over any step function).
 
 At control step k the policy maps the measurement m_k to a torque τ_k, the
 plant holds it over one control period (with disturbance w_k, if any) and

@@ -38,6 +38,10 @@ PAPER_SCENARIOS = SCENARIOS[:3]
 PRESETS = ("as_written", "reproduce")
 DEFAULT_PRESET = "reproduce"
 DATA_SOURCES = ("own", "nominal")
+#: How a data collection or pulse response is computed: ``fast`` (what the
+#: plant offers: the FE affine map, MuJoCo's held steps) or ``step`` (the
+#: driver, one control period at a time; the reference).
+COLLECTION_METHODS = ("fast", "step")
 
 CURVATURE_SOURCES = ("sensor", "hub_balance", "difference", "none")
 ERROR_DEFINITIONS = ("hub", "tip")
@@ -301,7 +305,7 @@ def controller_config(controller: str, preset: str = DEFAULT_PRESET, table: Any 
 # -- DeePC's data ----------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class DataSpec(_Config):
-    """How DeePC's offline data are collected (mjsat.datacollect).
+    """How DeePC's offline data are collected (mjsat.collection, mjsat.datapolicy).
 
     Attributes:
         samples: Number of samples T [-].

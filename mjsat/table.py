@@ -4,7 +4,7 @@ uncertainty, noise}, with the paper's figures beside ours.
 The paper's figures (Table I; it gives no settling time for the noise case)
 are in :data:`PAPER`.  Every cell is a RunSpec (:func:`table_specs`) run by
 :func:`mjsat.experiment.run`; DeePC's data are collected once per process
-for identical data specs (mjsat.datacollect).
+for identical data specs (mjsat.datapolicy).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from mjsat.control.hankel import check_persistent_excitation
-from mjsat.datacollect import collect, excitation_report, setpoint_schedule
+from mjsat.collection import collect, setpoint_schedule
+from mjsat.control.hankel import check_persistent_excitation, excitation_report
 from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
@@ -118,8 +118,8 @@ def test_fast_mujoco_collection_is_the_step_by_step_one(noisy):
 @pytest.mark.parametrize("plant", ["fe", "mujoco"])
 @pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noise"])
 def test_fast_pulse_response_equals_the_step_by_step_one(plant, noisy):
-    from mjsat.datacollect import pulse_response
     from mjsat.plants import make_plant
+    from mjsat.pulse import pulse_response
 
     dist = process_noise(400, seed=1, stream=4) if noisy else None
     step = pulse_response(make_plant(plant), 400, 10.0, dist, method="step")
@@ -130,7 +130,7 @@ def test_fast_pulse_response_equals_the_step_by_step_one(plant, noisy):
 
 
 def test_data_cache_is_bounded_and_keyed_by_the_data_spec():
-    from mjsat.datacollect import CACHE, DataCache, deepc_data
+    from mjsat.datapolicy import CACHE, DataCache, deepc_data
     from mjsat.spec import make_spec
 
     CACHE.clear()

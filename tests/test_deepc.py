@@ -40,7 +40,7 @@ def simulate_lti(sys, u, x0=None):
     y = np.empty(u.size)
     for k, uk in enumerate(u):
         x = Ad @ x + Bd[:, 0] * uk
-        y[k] = C[0] @ x  # output at the end of the sample (datacollect convention)
+        y[k] = C[0] @ x  # output at the end of the sample (mjsat.collection convention)
     return y, x
 
 

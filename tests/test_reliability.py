@@ -121,7 +121,7 @@ def test_diverging_closed_loop_exits_1_with_the_time(run_cli):
 
 def test_forced_osqp_failure_still_completes_with_finite_torque():
     from mjsat.control.deepc import DeePC
-    from mjsat.datacollect import deepc_data
+    from mjsat.datapolicy import deepc_data
 
     spec = make_spec(controller="deepc", duration=20.0)
     ctrl = DeePC.build(
@@ -166,7 +166,7 @@ def test_same_seed_bit_identical(plant, controller, scenario):
 
 def test_reused_controller_repeats_its_run_bit_for_bit():
     from mjsat.control.deepc import DeePC
-    from mjsat.datacollect import deepc_data
+    from mjsat.datapolicy import deepc_data
     from mjsat.experiment import simulate
 
     spec = make_spec(controller="deepc", **{"config.sample_period": 0.5, "data.samples": 1200})

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjsat import datacollect, experiment
+from mjsat import collection, experiment, pulse
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError
 from mjsat.loop import drive
@@ -94,10 +94,10 @@ def _sensed_collection(spec: DataSpec, hold: int, seed: int, errors: np.ndarray)
     """DeePC's data the long way: the dithered PD law behind noisy sensors in
     the driver, the outputs read through the sensors."""
     rng = np.random.default_rng(seed)
-    targets = datacollect.setpoint_schedule(spec.samples, hold * 0.05, rng, spec.angles, spec.dwell)
+    targets = collection.setpoint_schedule(spec.samples, hold * 0.05, rng, spec.angles, spec.dwell)
     dither = spec.dither * rng.standard_normal(spec.samples)
     policy = NoisySensors(
-        datacollect.DitheredPD(PD(spec.kp, spec.kd), targets, dither, hold), errors
+        collection.DitheredPD(PD(spec.kp, spec.kd), targets, dither, hold), errors
     )
     u, y = np.empty(spec.samples), np.empty(spec.samples)
 
@@ -116,7 +116,7 @@ def _sensed_collection(spec: DataSpec, hold: int, seed: int, errors: np.ndarray)
 def test_collection_through_noisy_sensors_equals_the_sensed_loop(method):
     spec, hold, seed = DataSpec(samples=300), 3, 5
     errors = sensor_noise(spec.samples * hold + 1, 9)
-    data = datacollect.collect(
+    data = collection.collect(
         FEPlant(Params()), spec, hold=hold, seed=seed, sensor=errors, method=method
     )
     u, y = _sensed_collection(spec, hold, seed, errors)
@@ -124,7 +124,7 @@ def test_collection_through_noisy_sensors_equals_the_sensed_loop(method):
     # Haswell kernel one of these 300 samples differs by 2.6e-13 of the signal's range.
     assert_same_path(data.u, u, err_msg="u")
     assert_same_path(data.y, y, err_msg="y")
-    clean = datacollect.collect(FEPlant(Params()), spec, hold=hold, seed=seed)
+    clean = collection.collect(FEPlant(Params()), spec, hold=hold, seed=seed)
     assert np.abs(data.y - clean.y).max() > 1e-4 and data.settings["sensed"]
 
 
@@ -133,7 +133,7 @@ def test_pulse_response_through_noisy_sensors():
     # the tip-angle error minus the hub-angle error after each period.
     steps, dt = 400, 0.05
     errors = 20 * sensor_noise(steps + 1, 2)  # loud enough to move the peak
-    signal = datacollect.pulse_response(FEPlant(Params()), steps)
+    signal = pulse.pulse_response(FEPlant(Params()), steps)
     measured = (
         signal + errors[1:, SENSED.index("tip_angle")] - errors[1:, SENSED.index("hub_angle")]
     )
@@ -141,7 +141,7 @@ def test_pulse_response_through_noisy_sensors():
     spectrum = np.abs(np.fft.rfft(windowed, 8 * steps))
     freqs = np.fft.rfftfreq(8 * steps, dt)
     expected = 1.0 / freqs[int(np.argmax(spectrum[1:])) + 1]
-    period = datacollect.dominant_period(FEPlant(Params()), steps * dt, sensor=errors)
+    period = pulse.dominant_period(FEPlant(Params()), steps * dt, sensor=errors)
     assert period == pytest.approx(expected, rel=1e-12)
 
 

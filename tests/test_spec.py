@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjsat import datacollect, experiment, loop
+from mjsat import collection, experiment, loop, pulse
 from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
@@ -216,9 +216,9 @@ def test_every_loop_goes_through_the_one_driver(monkeypatch):
     monkeypatch.setattr(loop, "drive_steps", counting)
     experiment.run(make_spec(duration=1.0))
     assert calls == [20]
-    datacollect.collect(FEPlant(Params()), DataSpec(samples=10), hold=2, method="step")
+    collection.collect(FEPlant(Params()), DataSpec(samples=10), hold=2, method="step")
     assert calls[-1] == 20
-    datacollect.dominant_period(FEPlant(Params()), duration=5.0, method="step")
+    pulse.dominant_period(FEPlant(Params()), duration=5.0, method="step")
     assert calls[-1] == 100
     from mjsat import suite
     from mjsat.suite import policies

@@ -15,7 +15,7 @@ the bounds change (the solvers below).  With the ℓ2 penalty on g and
 r = rank H the reduction is exact:
 the full problem's optimal g lies in range(V₁) and ‖V₁ ḡ‖ = ‖ḡ‖.
 
-Timing (see :mod:`mjsat.datacollect` for the data conventions): the
+Timing (see :mod:`mjsat.collection` for the data conventions): the
 controller acts every ``hold`` control periods (the DeePC sampling period)
 and holds its torque in between.  At each of its samples k it knows
 u_ini = u_{k−T_ini..k−1} and y_ini = the last T_ini measurements (the latest

@@ -1,6 +1,7 @@
 """What DeePC needs of its data, and nothing of plants: the data type, the
 Hankel matrix, numerical rank and persistency of excitation (paper, Def. 1),
-and the DeePC sample period in control periods."""
+the excitation report of a data set, and the DeePC sample period in control
+periods."""
 
 from __future__ import annotations
 
@@ -30,6 +31,11 @@ class Dataset:
     y: np.ndarray
     sample_period: float
     settings: dict
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the arrays u and y [B]."""
+        return self.u.nbytes + self.y.nbytes
 
 
 def hold_steps(sample_period: float, control_dt: float) -> int:
@@ -103,3 +109,32 @@ def check_persistent_excitation(u: np.ndarray, order: int, rtol: float = RANK_RT
             f"rank H_{order}(u) = {rank}, needed {order} (rtol {rtol:g})"
         )
     return rank
+
+
+def excitation_report(
+    data: Dataset, depth: int, state_dim: int | None = None, rtol: float = RANK_RTOL
+) -> dict:
+    """Ranks of the data's Hankel matrices for DeePC of depth L = ``depth``.
+
+    Returns rank H_L(u) (needed: L), rank [H_L(u); H_L(y)] against the
+    fundamental lemma's m·L + n (capped by the 2L rows) when the state
+    dimension n is given, and whether u is exciting of order L + n.
+    """
+    Hu, Hy = hankel(data.u, depth), hankel(data.y, depth)
+    report = {
+        "depth": depth,
+        "rank_u": numerical_rank(Hu, rtol),
+        "rank_u_needed": depth,
+        "rank_uy": numerical_rank(np.vstack([Hu, Hy]), rtol),
+        "rows": 2 * depth,
+        "columns": Hu.shape[1],
+        "rtol": rtol,
+    }
+    if state_dim is not None:
+        report["state_dim"] = state_dim
+        report["rank_uy_lemma"] = min(depth + state_dim, 2 * depth)
+        order = depth + state_dim
+        if data.u.size >= 2 * order - 1:
+            report["rank_u_order_L_plus_n"] = numerical_rank(hankel(data.u, order), rtol)
+            report["order_L_plus_n"] = order
+    return report

@@ -66,7 +66,7 @@ __all__ = ["Collector", "Context", "controller_factory"]
 STREAM_CONTROLLER = 8
 
 #: ``collector(data_spec, sample_period)``: the standard data experiment on
-#: the true plant (:func:`mjsat.datacollect.run_data`).
+#: the true plant (:func:`mjsat.datapolicy.run_data`).
 Collector = Callable[[DataSpec, "float | str"], Dataset]
 
 
@@ -126,7 +126,7 @@ class Context:
 
     def collect(self, data_spec: DataSpec | None = None, sample_period: float | str = "auto"):
         """The standard data experiment (the PD law with setpoints and a
-        dither, :mod:`mjsat.datacollect`) on the true plant, in the run's
+        dither, :mod:`mjsat.collection`) on the true plant, in the run's
         environment: the same data DeePC gets for the same data spec and
         sample period [s] (``auto``: DeePC's rule from a pulse response).
         Every data set collected counts in the run's ``data_samples``."""

@@ -186,7 +186,7 @@ def make_controller(
     The settings are the preset's (default ``reproduce``) with ``options``
     (config fields) on top.  The Lyapunov law assumes the task's nominal
     parameters (so on ``slew_heavy`` it meets the uncertainty scenario);
-    DeePC's data are collected (:func:`mjsat.datacollect.deepc_data`, seeded
+    DeePC's data are collected (:func:`mjsat.datapolicy.deepc_data`, seeded
     by ``seed``) on a fresh plant of the environment's kind and parameters,
     with the study's process noise when the task has process noise, as it
     would be on the real system.
