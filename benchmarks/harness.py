@@ -29,9 +29,16 @@ if "numpy" in sys.modules:
     raise RuntimeError(
         "benchmarks/harness.py must be imported before numpy (it sets the BLAS threads)"
     )
+#: The checkout the benchmarks belong to: its mjsat is the one measured, in
+#: process (first on sys.path) and in the subprocesses (run from it).
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
 SUBPROCESS_ENV = dict(os.environ)
-for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_name, "1")
+from mjsat import threads  # noqa: E402  (imports no numpy)
+
+for _name, _value in threads.ONE_THREAD_ENV.items():
+    os.environ.setdefault(_name, _value)
 
 import argparse
 import dataclasses
@@ -47,11 +54,6 @@ from typing import Any
 
 import numpy as np
 
-#: The checkout the benchmarks belong to: its mjsat is the one measured, in
-#: process (first on sys.path) and in the subprocesses (run from it).
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 #: The ``mjsat`` command line of this checkout.
 MJSAT = [sys.executable, "-m", "mjsat"]
 ONE_THREAD_ENV = {**SUBPROCESS_ENV, "OPENBLAS_NUM_THREADS": "1"}

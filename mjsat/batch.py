@@ -24,8 +24,8 @@ path to rounding (~1e-12), the rollout path bit for bit (``links`` and
 Speed (benchmarks/README.md): the FE product is dense, so the gain over the
 loop is bounded by the matrix product's cost, about 0.7 µs per episode and
 period for 20 elements (5.8× the loop at B = 1000).  On a shared machine set
-``OPENBLAS_NUM_THREADS=1``: a second BLAS thread made the B = 100 product
-12× slower there.
+the variables of :data:`mjsat.threads.BLAS_THREAD_VARIABLES` to 1: a second
+BLAS thread made the B = 100 product 12× slower there.
 """
 
 from __future__ import annotations

@@ -37,6 +37,7 @@ from mjsat.spec import (
     make_spec,
     read_spec_file,
 )
+from mjsat.threads import ONE_THREAD_ENV
 
 #: Exit status of a command stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
 INTERRUPTED = 130
@@ -671,8 +672,8 @@ def _main(argv: Sequence[str] | None) -> int:
     # mjsat's matrices are small (at most 80 × 3961); on a loaded machine extra
     # OpenBLAS threads only contend (an FE DeePC run took 2.1–2.6 s instead of
     # 0.8 s, benchmarks/README.md).  numpy is not imported yet; set to override.
-    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(name, "1")
+    for name, value in ONE_THREAD_ENV.items():
+        os.environ.setdefault(name, value)
     _tolerate_encoding(sys.stdout)
     args = build_parser().parse_args(argv)
     command, show = COMMANDS[args.command]

@@ -22,11 +22,12 @@ from typing import Any
 from mjsat import experiment
 from mjsat.errors import SimulationError
 from mjsat.spec import RunSpec
+from mjsat.threads import ONE_THREAD_ENV
 
 #: One BLAS/OpenMP thread per worker: several workers share the cores, and
 #: the same thread count in every engine keeps summation order, hence the
 #: last bits of every row, the same.
-THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+THREAD_ENV = ONE_THREAD_ENV
 
 #: Fault injection for the tests: a folder; a worker given an episode whose
 #: key names a file there does what the file says: ``once`` (it deletes the
