@@ -120,10 +120,10 @@ def test_impulse_response_matches_exact_zero_order_hold():
     ed = scipy.linalg.expm(big * params.control_dt)
     Ad, Bd = ed[:n2, :n2], ed[:n2, n2]
     x = Bd * 5.0
-    exact = [x[plant.model.size - 1]]
+    exact = [x[plant.model.hub_index]]
     for _ in range(steps - 1):
         x = Ad @ x
-        exact.append(x[plant.model.size - 1])
+        exact.append(x[plant.model.hub_index])
     hub = np.array([m.hub_angle for m in meas])
     exact = np.array(exact)
     nrmse = np.sqrt(np.mean((hub - exact) ** 2)) / np.ptp(exact)
