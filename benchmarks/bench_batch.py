@@ -23,7 +23,7 @@ from mjsat.control.pd import PD
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
 from mjsat.plants.fe import FEPlant
-from mjsat.plants.mujoco import MujocoPlant
+from mjsat.plants.mujoco import MujocoPlant, mujoco_initial_states, rollout_mujoco
 
 KEYS = (
     "fe_batch.noise_seeds.*.episodes",
@@ -99,11 +99,11 @@ def mujoco_rollout(B: int, size: str) -> dict:
     K = experiment.steps_for(150.0, p.control_dt)
     nstep = mjcf.substeps(p)  # physics steps per control period, "auto" resolved
     torques = np.random.default_rng(0).normal(scale=2.0, size=(B, K))
-    models, X0 = batch.mujoco_initial_states(p, B)
+    models, X0 = mujoco_initial_states(p, B)
     out = {"episodes": B, "physics_steps_per_episode": K * nstep}
     for threads in (1, 2):
         t0 = time.perf_counter()
-        batch.rollout_mujoco(models[0], X0, torques, nstep, threads=threads)
+        rollout_mujoco(models[0], X0, torques, nstep, threads=threads)
         out[f"rollout_{threads}_thread_episodes_per_s"] = round(B / (time.perf_counter() - t0), 2)
     plant = MujocoPlant(p)
     n_loop = 1 if size != "full" else 3

@@ -1,7 +1,6 @@
-"""Many episodes at once: FE episodes as matrix products, MuJoCo episodes
-through ``mujoco.rollout``.
+"""Many FE episodes at once, as matrix products.
 
-FE: the FE plant is linear and its torque is held over each control period,
+The FE plant is linear and its torque is held over each control period,
 so one period is the affine map x' = Φ x + τ c_τ + w c_w
 (:meth:`mjsat.plants.fe.FEPlant.period_map`).  B episodes with the same
 parameters (e.g. noise seeds) are B columns of one state matrix and a period
@@ -13,13 +12,12 @@ and ``fe_substeps``, so the same state size) use a stacked Φ of shape
 controller built from arithmetic only (PD, the Lyapunov law with
 ``curvature="sensor"``) works unchanged.
 
-MuJoCo: ``mujoco.rollout`` steps open-loop control sequences for many
-episodes (and models of one size signature: parameter perturbations) in C,
-optionally on several threads.  Closed-loop control cannot go through it.
+MuJoCo episodes are batched by the MuJoCo plant itself, through
+``mujoco.rollout`` (:func:`mjsat.plants.mujoco.rollout_mujoco`,
+:class:`mjsat.plants.mujoco.MujocoBatch`).
 
-Both paths reproduce the one-at-a-time loop (tests/test_batch.py): the FE
-path to rounding (~1e-12), the rollout path bit for bit (``links`` and
-``flexcomp`` models, across rollout chunks).
+The product reproduces the one-at-a-time loop to rounding (~1e-12;
+tests/test_batch.py).
 
 Speed (benchmarks/README.md): the FE product is dense, so the gain over the
 loop is bounded by the matrix product's cost, about 0.7 µs per episode and
@@ -40,31 +38,9 @@ import numpy as np
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.metrics import cost
 from mjsat.params import Params
-from mjsat.plants.base import MEASUREMENT_FIELDS, Measurement, check_points
+from mjsat.plants.base import MEASUREMENT_FIELDS, Measurement, check_points, params_per_episode
 from mjsat.plants.fe import FEPlant
 from mjsat.spec import steps_for
-
-#: Control periods per ``mujoco.rollout`` call: bounds the memory of the
-#: per-physics-step state output (B × chunk·substeps × nstate doubles).
-ROLLOUT_CHUNK = 100
-
-
-def _params_list(params: Params | Sequence[Params], episodes: int | None) -> list[Params]:
-    """One Params per episode, from one Params and a count or a sequence."""
-    if isinstance(params, Params):
-        if (
-            isinstance(episodes, bool)
-            or not isinstance(episodes, (int, np.integer))
-            or episodes < 1
-        ):
-            raise ParameterError(f"episodes={episodes!r} must be an integer >= 1")
-        return [params] * int(episodes)
-    plist = list(params)
-    if not plist or not all(isinstance(p, Params) for p in plist):
-        raise ParameterError("params must be a Params or a non-empty sequence of Params")
-    if episodes is not None and episodes != len(plist):
-        raise ParameterError(f"episodes={episodes!r} does not match {len(plist)} Params")
-    return plist
 
 
 def _per_episode(value, count: int, name: str) -> np.ndarray:
@@ -94,7 +70,7 @@ class FEBatch:
     """
 
     def __init__(self, params: Params | Sequence[Params], episodes: int | None = None) -> None:
-        plist = _params_list(params, episodes)
+        plist = params_per_episode(params, episodes)
         for field in ("segments", "control_dt"):
             values = {getattr(p, field) for p in plist}
             if len(values) > 1:
@@ -304,111 +280,3 @@ def simulate_fe(
         else:
             meas = batch.step(tau, disturbances[:, k, 0], disturbances[:, k, 1])
     return BatchTrajectory(time=time, reference=float(reference), **out)
-
-
-# ================================================================= MuJoCo
-def mujoco_initial_states(
-    params: Params | Sequence[Params], episodes: int | None = None, **reset
-) -> tuple[list, np.ndarray]:
-    """(models, (B, nstate) initial states) for :func:`rollout_mujoco`: each
-    episode's model (``mjcf.build_model``) and its full physics state after
-    :meth:`MujocoPlant.reset` (``**reset``: the same keyword arguments,
-    scalars shared by all episodes)."""
-    # MuJoCo (0.3 s to import) only for the MuJoCo paths: FE batches never load it.
-    import mujoco
-
-    from mjsat.plants.mujoco import MujocoPlant
-
-    plist = _params_list(params, episodes)
-    plants: dict[Params, MujocoPlant] = {}
-    models, states = [], []
-    for p in plist:
-        if p not in plants:
-            plants[p] = MujocoPlant(p)
-        plant = plants[p]
-        plant.reset(**reset)
-        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state = np.empty(mujoco.mj_stateSize(plant.model, spec))
-        mujoco.mj_getState(plant.model, plant.data, state, spec)
-        models.append(plant.model)
-        states.append(state)
-    return models, np.array(states)
-
-
-def _check_rollout(models, X0: np.ndarray, torques: np.ndarray, substeps: int) -> None:
-    """ParameterErrors for inputs :func:`rollout_mujoco` cannot run."""
-    if torques.ndim != 2 or X0.ndim != 2 or X0.shape[0] != torques.shape[0]:
-        raise ParameterError(
-            f"torques {torques.shape} must be (B, K) and initial_states "
-            f"{X0.shape} (B, nstate) with the same B"
-        )
-    if not np.all(np.isfinite(torques)):
-        raise ParameterError("torques must be finite")
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ParameterError(f"substeps={substeps!r} must be an integer >= 1")
-    single = not isinstance(models, (list, tuple))
-    steps_used = {float(m.opt.timestep) for m in ([models] if single else models)}
-    if len(steps_used) > 1:
-        # one substeps count for all episodes: different steps would give
-        # different control periods
-        listed = ", ".join(f"{t:g}" for t in sorted(steps_used))
-        raise ParameterError(
-            f"the models' physics time steps differ ({listed} s); "
-            "give the episodes one explicit mujoco_timestep"
-        )
-
-
-def rollout_mujoco(
-    models,
-    initial_states: np.ndarray,
-    torques: np.ndarray,
-    substeps: int,
-    threads: int = 1,
-    chunk: int = ROLLOUT_CHUNK,
-) -> np.ndarray:
-    """Open-loop MuJoCo episodes through ``mujoco.rollout``.
-
-    Args:
-        models: One MjModel for all episodes or one per episode (one size
-            signature).
-        initial_states: (B, nstate) full physics states
-            (``mjSTATE_FULLPHYSICS``), e.g. from :func:`mujoco_initial_states`.
-        torques: (B, K) hub torque [N·m] per episode and control period,
-            held over its ``substeps`` physics steps.
-        substeps: Physics steps per control period (control_dt / timestep,
-            ``mjsat.mjcf.substeps``); all models must share one time step.
-        threads: Worker threads of the rollout pool (0 or 1: the caller's).
-        chunk: Control periods per rollout call (bounds memory).
-
-    Returns:
-        (B, K, nstate) states at the end of every control period.
-    """
-    import mujoco  # only here, as in mujoco_initial_states
-    from mujoco import rollout
-
-    torques = np.asarray(torques, dtype=float)
-    X0 = np.asarray(initial_states, dtype=float)
-    _check_rollout(models, X0, torques, substeps)
-    B, K = torques.shape
-    single = not isinstance(models, (list, tuple))
-    first = models if single else models[0]
-    ndata = max(1, int(threads))
-    datas = [mujoco.MjData(first) for _ in range(ndata)]
-    out = np.empty((B, K, X0.shape[1]))
-    chunk = max(1, int(chunk))
-    buffer = np.empty((B, min(chunk, K) * substeps, X0.shape[1]))
-    state = X0
-    with rollout.Rollout(nthread=ndata if ndata > 1 else 0) as pool:
-        for k0 in range(0, K, chunk):
-            k1 = min(K, k0 + chunk)
-            steps = (k1 - k0) * substeps
-            control = np.ascontiguousarray(
-                np.repeat(torques[:, k0:k1], substeps, axis=1)[:, :, None]
-            )
-            buf = buffer if steps == buffer.shape[1] else np.empty((B, steps, X0.shape[1]))
-            pool.rollout(models if single else list(models), datas, state, control, state=buf)
-            out[:, k0:k1] = buf[:, substeps - 1 :: substeps]
-            state = np.ascontiguousarray(buf[:, -1])
-    if not np.all(np.isfinite(out)):
-        raise SimulationError("a MuJoCo rollout produced a non-finite state")
-    return out

@@ -41,7 +41,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsat import batch
 from mjsat.control.hankel import RANK_RTOL, Dataset, hankel, hold_steps, numerical_rank
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError, SimulationError, check_choice
@@ -245,6 +244,8 @@ def _mujoco_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | 
     period (the beam load's direction follows the hub)."""
     import mujoco  # here: FE-only work never loads MuJoCo (0.3 s)
 
+    from mjsat.plants.mujoco import rollout_mujoco
+
     signal = np.empty(steps)
     first = np.zeros((1, 2)) if disturbances is None else np.array(disturbances[:1], float)
     first[0, 0] += impulse
@@ -262,7 +263,7 @@ def _mujoco_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | 
         kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
         state = np.empty(mujoco.mj_stateSize(m, kind))
         mujoco.mj_getState(m, d, state, kind)
-        states = batch.rollout_mujoco(m, state[None], np.zeros((1, steps - 1)), plant.nstep)[0]
+        states = rollout_mujoco(m, state[None], np.zeros((1, steps - 1)), plant.nstep)[0]
         for k, x in enumerate(states, 1):
             mujoco.mj_setState(m, d, x, kind)
             theta, _, tip = plant.hub_and_tip()

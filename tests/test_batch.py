@@ -13,7 +13,7 @@ from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS
 from mjsat.plants.fe import FEPlant
-from mjsat.plants.mujoco import MujocoPlant
+from mjsat.plants.mujoco import MujocoPlant, mujoco_initial_states, rollout_mujoco
 from tests.support import PATHS, assert_same_path
 
 FIELDS = [f for f in MEASUREMENT_FIELDS if f != "time"]
@@ -135,9 +135,9 @@ def test_rollout_equals_sequential_mujoco_stepping(kind):
     base = Params(mujoco_model=kind)
     plist = [base, base.replace(J=800.0), base.replace(rho=30.0)]
     torques = np.random.default_rng(3).normal(scale=5.0, size=(3, 57))
-    models, X0 = batch.mujoco_initial_states(plist, tip_deflection=0.05)
+    models, X0 = mujoco_initial_states(plist, tip_deflection=0.05)
     nstep = mjcf.substeps(base)
-    states = batch.rollout_mujoco(models, X0, torques, nstep, chunk=20)
+    states = rollout_mujoco(models, X0, torques, nstep, chunk=20)
     expected = _sequential_states(plist, torques, tip_deflection=0.05)
     assert states.shape == expected.shape
     np.testing.assert_array_equal(states, expected)
@@ -146,11 +146,11 @@ def test_rollout_equals_sequential_mujoco_stepping(kind):
 
 
 def test_rollout_rejects_bad_input():
-    models, X0 = batch.mujoco_initial_states(Params(), 2)
+    models, X0 = mujoco_initial_states(Params(), 2)
     with pytest.raises(ParameterError, match="same B"):
-        batch.rollout_mujoco(models[0], X0, np.zeros((3, 5)), 10)
+        rollout_mujoco(models[0], X0, np.zeros((3, 5)), 10)
     with pytest.raises(ParameterError, match="finite"):
-        batch.rollout_mujoco(models[0], X0, np.full((2, 5), np.inf), 10)
+        rollout_mujoco(models[0], X0, np.full((2, 5), np.inf), 10)
 
 
 def test_fe_batch_restarts_single_episodes_and_draws_their_beams():

@@ -17,10 +17,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjsat import batch, cli, experiment, mjcf, mjmodes, modal, suite
+from mjsat import cli, experiment, mjcf, mjmodes, modal, suite
 from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.plants.mujoco import MujocoPlant, frequencies
+from mjsat.plants.mujoco import (
+    MujocoPlant,
+    frequencies,
+    mujoco_initial_states,
+    rollout_mujoco,
+)
 from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
 
@@ -220,10 +225,10 @@ def test_bad_timestep_numbers_name_the_value(value):
 
 def test_rollout_rejects_models_with_different_steps():
     """One substeps count for all episodes: auto steps that differ are refused."""
-    models, X0 = batch.mujoco_initial_states([Params(), Params(**SMALL)])
+    models, X0 = mujoco_initial_states([Params(), Params(**SMALL)])
     assert models[0].opt.timestep != models[1].opt.timestep
     with pytest.raises(ParameterError, match=r"differ \(0\.00142857, 0\.005 s\)"):
-        batch.rollout_mujoco(models, X0, np.zeros((2, 3)), 10)
+        rollout_mujoco(models, X0, np.zeros((2, 3)), 10)
 
 
 # ------------------------------------------------------ property test

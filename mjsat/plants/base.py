@@ -10,6 +10,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -174,3 +175,22 @@ def check_points(n: int) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
         raise ParameterError(f"beam point count n={n!r} must be an integer >= 2")
     return int(n)
+
+
+def params_per_episode(params: Params | Sequence[Params], episodes: int | None) -> list[Params]:
+    """One Params per episode: ``params`` repeated ``episodes`` times, or
+    the sequence ``params`` itself (``episodes`` None or its length)."""
+    if isinstance(params, Params):
+        if (
+            isinstance(episodes, bool)
+            or not isinstance(episodes, (int, np.integer))
+            or episodes < 1
+        ):
+            raise ParameterError(f"episodes={episodes!r} must be an integer >= 1")
+        return [params] * int(episodes)
+    plist = list(params)
+    if not plist or not all(isinstance(p, Params) for p in plist):
+        raise ParameterError("params must be a Params or a non-empty sequence of Params")
+    if episodes is not None and episodes != len(plist):
+        raise ParameterError(f"episodes={episodes!r} does not match {len(plist)} Params")
+    return plist

@@ -40,12 +40,16 @@ Measurement choices (accuracy: tests/test_mujoco_plant.py, ``mjsat validate``):
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Sequence
+from typing import Any
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from mjsat import mjcf
-from mjsat.errors import SimulationError
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.mjmodes import linear_modes, max_stable_timestep
 from mjsat.modal import check_count
 from mjsat.params import Params
@@ -57,6 +61,7 @@ from mjsat.plants.base import (
     cantilever_slope,
     check_points,
     check_torque,
+    params_per_episode,
 )
 
 #: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
@@ -252,7 +257,8 @@ class MujocoPlant(Plant):
         self.layout = Layout(self.model, p)
         self._bad_warnings = [int(w) for w in _BAD_WARNINGS]
         self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
-        self._loads = self._load_points()
+        #: (body ids, beam length [m] each carries) of a uniform beam load
+        self.load_points = self._load_points()
         self.reset()
 
     # -- loads -----------------------------------------------------------
@@ -288,7 +294,7 @@ class MujocoPlant(Plant):
             # Perpendicular to the undeformed beam in the hub frame, at the
             # start of the control period, held over it (at each body's CoM).
             theta = d.qpos[self._hub_qpos]
-            ids, lengths = self._loads
+            ids, lengths = self.load_points
             d.xfrc_applied[ids, 0] = -math.sin(theta) * beam_load * lengths
             d.xfrc_applied[ids, 1] = math.cos(theta) * beam_load * lengths
 
@@ -475,3 +481,299 @@ def flex_bending_energy(model, data) -> float:
         kb = 2.0 * cross / (n0 * n1 + np.sum(e0 * e1, axis=1))
         total += float(np.sum(records[:, 4] * kb**2))
     return total
+
+
+# ------------------------------------------------------------- batches
+#: Control periods per ``mujoco.rollout`` call of :func:`rollout_mujoco`:
+#: bounds the memory of the per-physics-step state output (B × chunk·substeps
+#: × nstate doubles).
+ROLLOUT_CHUNK = 100
+#: The state a batch keeps per episode, and what a rollout holds per step.
+_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_CONTROL = (
+    mujoco.mjtState.mjSTATE_CTRL
+    | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+    | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+)
+
+
+def mujoco_initial_states(
+    params: Params | Sequence[Params], episodes: int | None = None, **reset
+) -> tuple[list, np.ndarray]:
+    """(models, (B, nstate) initial states) for :func:`rollout_mujoco`: each
+    episode's model (``mjcf.build_model``) and its full physics state after
+    :meth:`MujocoPlant.reset` (``**reset``: the same keyword arguments,
+    scalars shared by all episodes)."""
+    plist = params_per_episode(params, episodes)
+    plants: dict[Params, MujocoPlant] = {}
+    models, states = [], []
+    for p in plist:
+        if p not in plants:
+            plants[p] = MujocoPlant(p)
+        plant = plants[p]
+        plant.reset(**reset)
+        state = np.empty(mujoco.mj_stateSize(plant.model, _STATE))
+        mujoco.mj_getState(plant.model, plant.data, state, _STATE)
+        models.append(plant.model)
+        states.append(state)
+    return models, np.array(states)
+
+
+def _check_rollout(models, X0: np.ndarray, torques: np.ndarray, substeps: int) -> None:
+    """ParameterErrors for inputs :func:`rollout_mujoco` cannot run."""
+    if torques.ndim != 2 or X0.ndim != 2 or X0.shape[0] != torques.shape[0]:
+        raise ParameterError(
+            f"torques {torques.shape} must be (B, K) and initial_states "
+            f"{X0.shape} (B, nstate) with the same B"
+        )
+    if not np.all(np.isfinite(torques)):
+        raise ParameterError("torques must be finite")
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ParameterError(f"substeps={substeps!r} must be an integer >= 1")
+    single = not isinstance(models, (list, tuple))
+    steps_used = {float(m.opt.timestep) for m in ([models] if single else models)}
+    if len(steps_used) > 1:
+        # one substeps count for all episodes: different steps would give
+        # different control periods
+        listed = ", ".join(f"{t:g}" for t in sorted(steps_used))
+        raise ParameterError(
+            f"the models' physics time steps differ ({listed} s); "
+            "give the episodes one explicit mujoco_timestep"
+        )
+
+
+def rollout_mujoco(
+    models,
+    initial_states: np.ndarray,
+    torques: np.ndarray,
+    substeps: int,
+    threads: int = 1,
+    chunk: int = ROLLOUT_CHUNK,
+) -> np.ndarray:
+    """Open-loop MuJoCo episodes through ``mujoco.rollout``.
+
+    Args:
+        models: One MjModel for all episodes or one per episode (one size
+            signature).
+        initial_states: (B, nstate) full physics states
+            (``mjSTATE_FULLPHYSICS``), e.g. from :func:`mujoco_initial_states`.
+        torques: (B, K) hub torque [N·m] per episode and control period,
+            held over its ``substeps`` physics steps.
+        substeps: Physics steps per control period (control_dt / timestep,
+            ``mjsat.mjcf.substeps``); all models must share one time step.
+        threads: Worker threads of the rollout pool (0 or 1: the caller's).
+        chunk: Control periods per rollout call (bounds memory).
+
+    Returns:
+        (B, K, nstate) states at the end of every control period.
+    """
+    torques = np.asarray(torques, dtype=float)
+    X0 = np.asarray(initial_states, dtype=float)
+    _check_rollout(models, X0, torques, substeps)
+    B, K = torques.shape
+    single = not isinstance(models, (list, tuple))
+    first = models if single else models[0]
+    ndata = max(1, int(threads))
+    datas = [mujoco.MjData(first) for _ in range(ndata)]
+    out = np.empty((B, K, X0.shape[1]))
+    chunk = max(1, int(chunk))
+    buffer = np.empty((B, min(chunk, K) * substeps, X0.shape[1]))
+    state = X0
+    with rollout.Rollout(nthread=ndata if ndata > 1 else 0) as pool:
+        for k0 in range(0, K, chunk):
+            k1 = min(K, k0 + chunk)
+            steps = (k1 - k0) * substeps
+            control = np.ascontiguousarray(
+                np.repeat(torques[:, k0:k1], substeps, axis=1)[:, :, None]
+            )
+            buf = buffer if steps == buffer.shape[1] else np.empty((B, steps, X0.shape[1]))
+            pool.rollout(models if single else list(models), datas, state, control, state=buf)
+            out[:, k0:k1] = buf[:, substeps - 1 :: substeps]
+            state = np.ascontiguousarray(buf[:, -1])
+    if not np.all(np.isfinite(out)):
+        raise SimulationError("a MuJoCo rollout produced a non-finite state")
+    return out
+
+
+def _root_curvatures(
+    model, qpos: np.ndarray, qvel: np.ndarray, params: Params, layout: Layout
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_root_curvature` of B states at once: (y_xx(0) [1/m],
+    y_xxt(0) [1/(m·s)]) from the rows of ``qpos`` (B, nq) and ``qvel`` (B, nv)."""
+    l = params.element_length
+    if layout.links:
+        adr, dof = layout.root
+        return qpos[:, adr] / l, qvel[:, dof] / l
+    adr, dof, body = layout.root
+    x = model.body_pos[body][0] + qpos[:, adr]
+    y = model.body_pos[body][1] + qpos[:, adr + 1]
+    vx, vy = qvel[:, dof], qvel[:, dof + 1]
+    scale = 2.0 / (l * (1.0 + mjcf.FLEX_ROOT_EDGE))
+    return np.arctan2(y, x) * scale, (x * vy - y * vx) / (x * x + y * y) * scale
+
+
+def default_threads(episodes: int) -> int:
+    """Rollout threads for ``episodes`` episodes: one per core, at most one
+    per episode."""
+    return max(1, min(os.cpu_count() or 1, episodes))
+
+
+class MujocoBatch:
+    """B MuJoCo plants of one :class:`Params`, stepped together: one
+    ``mujoco.rollout`` call per control period (``nstep`` physics steps
+    with the torque and disturbances held) on a persistent thread pool.
+
+    Each episode is a full physics state (``mjSTATE_FULLPHYSICS``) row; the
+    physics steps are those of :meth:`MujocoPlant.step` (the same
+    ``mj_step``\\ s, bit for bit), the measurement that of :func:`measurement`
+    (one ``mj_kinematics`` per episode, then the same formulas on (B,)
+    arrays, to rounding).  The interface is :class:`mjsat.batch.FEBatch`'s:
+    :meth:`reset_episodes`, :meth:`step`, :meth:`measure`, :meth:`beam_points`.
+
+    Args:
+        params: The parameters of every episode.
+        episodes: Number of episodes B.
+        threads: Rollout threads (default :func:`default_threads`; 1 runs
+            on the caller's thread).
+    """
+
+    def __init__(self, params: Params, episodes: int, threads: int | None = None) -> None:
+        (params,) = set(params_per_episode(params, episodes))
+        self._plant = MujocoPlant(params)
+        self.params = (self._plant.params,) * episodes
+        self.episodes = len(self.params)
+        self.control_dt = self._plant.params.control_dt
+        threads = default_threads(self.episodes) if threads is None else threads
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ParameterError(f"threads={threads!r} must be an integer >= 1")
+        m = self._plant.model
+        self._models = [m] * self.episodes
+        self._datas = [mujoco.MjData(m) for _ in range(int(threads))]
+        self._scratch = mujoco.MjData(m)  # the measurement's kinematics
+        self._pool: rollout.Rollout | None = rollout.Rollout(nthread=threads if threads > 1 else 0)
+        self._layout = self._plant.layout
+        self._nstep = self._plant.nstep
+        self._qpos = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+        self._qvel = self._qpos + m.nq
+        self._hub_force = m.nu + self._layout.hub_dof  # qfrc_applied's hub entry
+        ids, self._load_lengths = self._plant.load_points
+        self._load_x = m.nu + m.nv + 6 * ids  # xfrc_applied's force x entries
+        nstate = mujoco.mj_stateSize(m, _STATE)
+        self._control = np.zeros((self.episodes, self._nstep, mujoco.mj_stateSize(m, _CONTROL)))
+        self._out = np.empty((self.episodes, self._nstep, nstate))
+        self._X = np.empty((self.episodes, nstate))
+        self._k = 0
+        self.reset_episodes(np.arange(self.episodes))
+
+    def close(self) -> None:
+        """Stop the rollout threads."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+
+    def reset_episodes(
+        self, episodes, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0
+    ) -> None:
+        """Restart the episodes ``episodes`` (m indices) from the states of
+        :meth:`MujocoPlant.reset` (scalars or (m,) arrays, same units)."""
+        rows = np.asarray(episodes, dtype=int).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
+            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {self.episodes})")
+        state = [
+            np.broadcast_to(np.asarray(v, dtype=float), rows.shape)
+            for v in (hub_angle, hub_rate, tip_deflection, tip_rate)
+        ]
+        plant = self._plant
+        for j, i in enumerate(rows):
+            plant.reset(*(float(v[j]) for v in state))
+            mujoco.mj_getState(plant.model, plant.data, self._X[i], _STATE)
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the (B, nstate) full physics states."""
+        return self._X.copy()
+
+    @property
+    def time(self) -> float:
+        """Time of the current state [s] (counted from the construction)."""
+        return self._k * self.control_dt
+
+    def step(self, torque, hub_torque=None, beam_load=None) -> Measurement:
+        """Advance every episode one control period, as
+        :meth:`MujocoPlant.step` with ``Disturbance(hub_torque, beam_load)``.
+
+        Args:
+            torque: Control torque [N·m], scalar or (B,).
+            hub_torque: Disturbance torque on the hub [N·m], scalar or (B,).
+            beam_load: Uniform transverse load [N/m], scalar or (B,).
+        """
+        if self._pool is None:
+            raise SimulationError("MujocoBatch.step after close()")
+        B, c = self.episodes, self._control
+        c[:, :, 0] = np.broadcast_to(np.asarray(torque, dtype=float), (B,))[:, None]
+        if hub_torque is not None:
+            c[:, :, self._hub_force] = np.broadcast_to(hub_torque, (B,))[:, None]
+        if beam_load is not None:
+            # perpendicular to the undeformed beam at the period's start
+            theta = self._X[:, self._qpos + self._layout.hub_qpos]
+            load = np.broadcast_to(np.asarray(beam_load, dtype=float), (B,))
+            c[:, :, self._load_x] = (-np.sin(theta) * load)[:, None, None] * self._load_lengths
+            c[:, :, self._load_x + 1] = (np.cos(theta) * load)[:, None, None] * self._load_lengths
+        self._pool.rollout(
+            self._models, self._datas, self._X, c,
+            control_spec=_CONTROL, state=self._out, skip_checks=True, nstep=self._nstep,
+        )  # fmt: skip
+        X = self._out[:, -1]
+        bad = ~np.isfinite(X[:, self._qvel - 1])
+        if bad.any():
+            raise SimulationError(
+                f"batched MuJoCo state is not finite at t={self.time + self.control_dt:.3f} s "
+                f"in episodes {np.flatnonzero(bad)[:5].tolist()}"
+            )
+        self._X[:] = X
+        self._k += 1
+        return self.measure()
+
+    def _kinematics(self, i: int) -> mujoco.MjData:
+        """The scratch MjData at episode ``i``'s positions, kinematics done."""
+        d = self._scratch
+        d.qpos[:] = self._X[i, self._qpos : self._qvel]
+        mujoco.mj_kinematics(self._plant.model, d)
+        return d
+
+    def measure(self) -> Measurement:
+        """The current measurements (:func:`measurement`), each field a (B,)
+        array (time a float)."""
+        B, lay = self.episodes, self._layout
+        rel, R = np.empty((B, 3)), np.empty((B, 3, 3))
+        for i in range(B):
+            d = self._kinematics(i)
+            rel[i] = d.site_xpos[lay.tip_site] - d.xpos[lay.hub_body]
+            R[i] = d.xmat[lay.hub_body].reshape(3, 3)
+        tip = np.einsum("bji,bj->bi", R, rel)  # R.T @ rel: the tip in the hub frame
+        qpos = self._X[:, self._qpos : self._qvel]
+        qvel = self._X[:, self._qvel : self._qvel + self._plant.model.nv]
+        kappa, kappa_rate = _root_curvatures(self._plant.model, qpos, qvel, self._plant.params, lay)
+        theta = qpos[:, lay.hub_qpos].copy()
+        # Measurement's fields are annotated as one plant's floats; a batch's
+        # hold (B,) arrays.
+        signals: dict[str, Any] = {
+            "hub_angle": theta,
+            "hub_rate": qvel[:, lay.hub_dof].copy(),
+            "tip_deflection": tip[:, 1],
+            "tip_angle": theta + np.arctan2(tip[:, 1], tip[:, 0]),
+            "root_curvature": kappa,
+            "root_curvature_rate": kappa_rate,
+        }
+        return Measurement(time=self.time, **signals)
+
+    def beam_points(self, n: int = 21) -> np.ndarray:
+        """(B, n, 3) inertial positions [m] along each appendage, root first
+        (:func:`beam_points` of every episode)."""
+        n = check_points(n)
+        out = np.empty((self.episodes, n, 3))
+        m, p = self._plant.model, self._plant.params
+        for i in range(self.episodes):
+            _, P = chain(m, self._kinematics(i), p, self._layout)
+            out[i] = self._layout.weights(n) @ P
+        return out
