@@ -30,13 +30,13 @@ from gymnasium.vector.utils import batch_space
 
 import mjsat
 from mjsat import metrics, scenarios, suite
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
 from mjsat.plants.fe import FEPlant
 from mjsat.registration import GYM_IDS, MAX_EPISODE_STEPS, SCALED_GYM_IDS
 from mjsat.scenarios import process_noise
-from mjsat.suite import flexsat, gym_env, tasks
+from mjsat.suite import flexsat, gym_env, gym_vector, tasks
 from tests.support import OTHER_PARAMS, PATHS
 
 TASKS = list(GYM_IDS)
@@ -316,12 +316,16 @@ def test_bad_actions_and_options_are_rejected():
 
 
 # -- the vector environment ------------------------------------------------------------
-def make_pair(task, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+#: Rows of the equality tests by backend: MuJoCo's single envs build a model each.
+ROWS = {"fe": 64, "mujoco": 6}
+
+
+def make_pair(task, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, backend="fe", **kwargs):
     vector = gymnasium.make_vec(
         GYM_IDS[task],
         num_envs=num_envs,
         vectorization_mode="vector_entry_point",
-        backend="fe",
+        backend=backend,
         autoreset_mode=autoreset_mode,
         **kwargs,
     )
@@ -329,7 +333,7 @@ def make_pair(task, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
         GYM_IDS[task],
         num_envs=num_envs,
         vectorization_mode="sync",
-        backend="fe",
+        backend=backend,
         vector_kwargs={"autoreset_mode": autoreset_mode},
         **kwargs,
     )
@@ -353,8 +357,9 @@ def assert_same_info(info, info_s, tol):
             np.testing.assert_allclose(info[key], info_s[key], rtol=tol, atol=tol)
 
 
-# Kind 2 of the tolerance policy (tests/support.py): the FE vector env's rows against single
-# FE envs; the matrix product rounds differently from the single plant's step, by ~1e-12.
+# Kind 2 of the tolerance policy (tests/support.py): the vector env's rows against single
+# envs; the FE matrix product rounds differently from the single plant's step, by ~1e-12,
+# MuJoCo's vectorized measurement from the single one's, by ~1e-17 (same mj_step calls).
 # The observations and rewards are of order one or less, so PATHS both relative and absolute
 # is PATHS of their range or tighter.
 def assert_same_step(got, expected, tol=PATHS):
@@ -397,48 +402,53 @@ def run_pair(vector, sync, actions, seed):
 MODES = list(AutoresetMode)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("task", TASKS)
-def test_vector_env_equals_64_single_envs_over_several_episodes(task, mode):
+def test_vector_env_equals_64_single_envs_over_several_episodes(task, mode, backend):
     """Same seed, same actions (some beyond ±1): the batched environment
-    gives what SyncVectorEnv of 64 FlexSatEnvs gives, autoresets included,
-    over more than two episodes per row, in every autoreset mode."""
-    vector, sync = make_pair(task, 64, max_episode_steps=9, autoreset_mode=mode)
-    actions = np.random.default_rng(5).uniform(-1.3, 1.3, (25, 64, 1))
+    gives what SyncVectorEnv of 64 FlexSatEnvs gives (MuJoCo: 6), autoresets
+    included, over more than two episodes per row, in every autoreset mode."""
+    n = ROWS[backend]
+    vector, sync = make_pair(task, n, max_episode_steps=9, autoreset_mode=mode, backend=backend)
+    actions = np.random.default_rng(5).uniform(-1.3, 1.3, (25, n, 1))
     # next_step spends a step on each autoreset: 25 steps end 2 episodes per
     # row; the other modes reset within the step (or between): 2 episodes too.
-    assert run_pair(vector, sync, actions, seed=100) == (0, 2 * 64, 2 * 64)
+    assert run_pair(vector, sync, actions, seed=100) == (0, 2 * n, 2 * n)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", MODES)
-def test_scaled_vector_env_equals_single_scaled_envs(mode):
+def test_scaled_vector_env_equals_single_scaled_envs(mode, backend):
     """The scaled id batched equals its single environments, divergences and
     autoresets included (the scaled reward beyond the clip too)."""
-    kwargs = {"backend": "fe", "max_episode_steps": 30, "params": DIVERGING}
+    n = 16 if backend == "fe" else 4
+    kwargs = {"backend": backend, "max_episode_steps": 30, "params": DIVERGING}
     vector = gymnasium.make_vec(
         SCALED_GYM_IDS["slew"],
-        num_envs=16,
+        num_envs=n,
         vectorization_mode="vector_entry_point",
         autoreset_mode=mode,
         **kwargs,
     )
     sync = gymnasium.make_vec(
         SCALED_GYM_IDS["slew"],
-        num_envs=16,
+        num_envs=n,
         vectorization_mode="sync",
         vector_kwargs={"autoreset_mode": mode},
         **kwargs,
     )
-    actions = np.random.default_rng(12).uniform(-0.6, 0.6, (40, 16, 1))
+    actions = np.random.default_rng(12).uniform(-0.6, 0.6, (40, n, 1))
     terminated, truncated, _ = run_pair(vector, sync, actions, seed=2)
     assert terminated > 0
 
 
-def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch, backend):
     """With sensor-noise stretches of 5 observations (a 0.2 s default
     duration), rows cross several stretches and autoresets: still equal."""
     monkeypatch.setattr(tasks, "DEFAULT_TIME_LIMIT", 0.2)
-    vector, sync = make_pair("slew_sensor_noise", 8, max_episode_steps=9)
+    vector, sync = make_pair("slew_sensor_noise", 8, max_episode_steps=9, backend=backend)
     assert vector.unwrapped._sensor_stretches.shape[1] == 5
     actions = np.random.default_rng(8).uniform(-1, 1, (25, 8, 1))
     assert run_pair(vector, sync, actions, seed=3) == (0, 2 * 8, 2 * 8)
@@ -457,17 +467,23 @@ def test_sensor_noise_env_observes_the_truth_plus_the_drawn_errors():
         assert obs[-1] == obs_t[-1] and reward == reward_t
 
 
-def test_vector_env_equals_single_envs_when_rows_diverge_at_different_steps():
-    vector, sync = make_pair("stabilize", 64, max_episode_steps=12, params=DIVERGING)
-    actions = np.sign(np.random.default_rng(6).uniform(-1, 1, (40, 64, 1))) * np.random.default_rng(
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_env_equals_single_envs_when_rows_diverge_at_different_steps(backend):
+    n = 64 if backend == "fe" else 8
+    vector, sync = make_pair(
+        "stabilize", n, max_episode_steps=12, params=DIVERGING, backend=backend
+    )
+    actions = np.sign(np.random.default_rng(6).uniform(-1, 1, (40, n, 1))) * np.random.default_rng(
         7
-    ).uniform(0.5, 1.0, (40, 64, 1))
+    ).uniform(0.5, 1.0, (40, n, 1))
     terminated, truncated, resets = run_pair(vector, sync, actions, seed=1)
-    assert terminated >= 20 and truncated >= 20 and resets >= terminated + truncated - 64
+    assert terminated >= n // 3 and truncated >= n // 3
+    assert resets >= terminated + truncated - n
 
 
-def test_vector_env_partial_reset_and_seed_lists_match_sync():
-    vector, sync = make_pair("track", 8, max_episode_steps=50)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_env_partial_reset_and_seed_lists_match_sync(backend):
+    vector, sync = make_pair("track", 8, max_episode_steps=50, backend=backend)
     seeds = [3, None, 5, 7, None, 1, 2, 9]
     mask = np.array([True, False, True, True, False, False, True, True])
     actions = np.random.default_rng(8).uniform(-1, 1, (6, 8, 1))
@@ -483,11 +499,14 @@ def test_vector_env_partial_reset_and_seed_lists_match_sync():
         assert_same_step(vector.step(a), sync.step(a))
 
 
-def test_vector_env_spaces_metadata_and_default_episode_length():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_env_spaces_metadata_and_default_episode_length(backend):
     envs = gymnasium.make_vec(
-        GYM_IDS["slew"], num_envs=3, vectorization_mode="vector_entry_point", backend="fe"
+        GYM_IDS["slew"], num_envs=3, vectorization_mode="vector_entry_point", backend=backend
     )
-    single = make("slew").unwrapped
+    single = make("slew", backend).unwrapped
+    assert envs.unwrapped.params == single.params
+    assert envs.metadata["render_fps"] == single.metadata["render_fps"]
     assert envs.num_envs == 3 and envs.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
     assert envs.single_observation_space == single.observation_space
     assert envs.single_action_space == single.action_space
@@ -521,18 +540,57 @@ def test_vector_env_frames_are_the_single_env_frames():
         assert np.mean(np.any(frame != single.render(), axis=2)) < 0.002
 
 
-def test_vector_entry_point_falls_back_to_sync_for_mujoco():
-    """Without backend (MuJoCo, as for make) the vector entry point gives
-    SyncVectorEnv of MuJoCo environments, equal to the sync mode's."""
+def test_vector_entry_point_batches_mujoco_by_default():
+    """Without backend (MuJoCo, as for make) the vector entry point gives the
+    batched env on MuJoCo, equal to the sync mode's MuJoCo envs."""
     envs = gymnasium.make_vec(GYM_IDS["track"], num_envs=2, max_episode_steps=3)
-    assert isinstance(envs, gymnasium.vector.SyncVectorEnv)
-    assert [e.unwrapped.backend for e in envs.envs] == ["mujoco", "mujoco"]
+    assert isinstance(envs, gym_vector.FlexSatVectorEnv) and envs.backend == "mujoco"
     sync = gymnasium.make_vec(
         GYM_IDS["track"], num_envs=2, max_episode_steps=3, vectorization_mode="sync"
     )
     actions = np.random.default_rng(9).uniform(-1, 1, (7, 2, 1))
     terminated, truncated, resets = run_pair(envs, sync, actions, seed=3)
     assert (terminated, truncated, resets) == (0, 4, 2)
+    envs.close()
+    with pytest.raises(SimulationError, match="close"):
+        envs.unwrapped._batch.step(0.0)
+
+
+def test_mujoco_vector_env_frames_are_the_fe_drawing_of_its_beam():
+    """The MuJoCo rows draw the NumPy top view of their own beam: at rest it
+    is the FE drawing; after a slew it has turned as the single env's hub."""
+    kwargs = {"render_mode": "rgb_array", "width": 120, "height": 90}
+    frames = {
+        b: gymnasium.make_vec(
+            GYM_IDS["slew"],
+            num_envs=2,
+            vectorization_mode="vector_entry_point",
+            backend=b,
+            **kwargs,
+        )
+        for b in BACKENDS
+    }
+    for envs in frames.values():
+        envs.reset(seed=0)
+    fe, mj = (frames[b].render() for b in BACKENDS)
+    assert len(mj) == 2 and mj[0].shape == (90, 120, 3)
+    assert np.mean(np.any(fe[0] != mj[0], axis=2)) < 0.002
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_env_passes_the_gymnasium_checks_on_its_single_env(backend):
+    """The vector env's single spaces are those of a single env that passes
+    Gymnasium's check_env; its batched spaces contain what it returns."""
+    envs = gymnasium.make_vec(
+        GYM_IDS["track"], num_envs=3, vectorization_mode="vector_entry_point", backend=backend
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(make("track", backend).unwrapped)
+    obs, _ = envs.reset(seed=0)
+    assert envs.observation_space.contains(obs)
+    obs, rewards, *_ = envs.step(envs.action_space.sample())
+    assert envs.observation_space.contains(obs) and rewards.dtype == np.float64
 
 
 @pytest.mark.parametrize(
@@ -542,6 +600,8 @@ def test_vector_entry_point_falls_back_to_sync_for_mujoco():
         ({"num_envs": 0}, ["num_envs=0"]),
         ({"max_episode_steps": 0}, ["max_episode_steps=0"]),
         ({"backend": "mujoco", "max_episode_steps": 0}, ["max_episode_steps=0"]),
+        ({"backend": "mujoco", "threads": 0}, ["threads=0"]),
+        ({"backend": "fe", "threads": 2}, ["threads=2", "FE"]),
     ],
 )
 def test_vector_env_rejects_bad_arguments(kwargs, words):
@@ -555,9 +615,10 @@ def test_vector_env_rejects_bad_arguments(kwargs, words):
         assert word in str(info.value)
 
 
-def test_vector_env_rejects_non_finite_actions_of_stepping_rows():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_env_rejects_non_finite_actions_of_stepping_rows(backend):
     envs = gymnasium.make_vec(
-        GYM_IDS["slew"], num_envs=2, vectorization_mode="vector_entry_point", backend="fe"
+        GYM_IDS["slew"], num_envs=2, vectorization_mode="vector_entry_point", backend=backend
     )
     envs.reset(seed=0)
     with pytest.raises(ParameterError, match=r"sub-environments \[1\]"):
@@ -594,12 +655,13 @@ def test_stepping_before_reset_raises_reset_needed(backend):
         vector.step(np.zeros((2, 1), dtype=np.float32))
 
 
-def test_disabled_autoreset_needs_a_reset_of_the_rows_that_ended():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_disabled_autoreset_needs_a_reset_of_the_rows_that_ended(backend):
     envs = gymnasium.make_vec(
         GYM_IDS["slew"],
         num_envs=3,
         vectorization_mode="vector_entry_point",
-        backend="fe",
+        backend=backend,
         max_episode_steps=2,
         autoreset_mode="disabled",
     )

@@ -625,7 +625,7 @@ class MujocoBatch:
 
     Each episode is a full physics state (``mjSTATE_FULLPHYSICS``) row; the
     physics steps are those of :meth:`MujocoPlant.step` (the same
-    ``mj_step``\\ s, bit for bit), the measurement that of :func:`measurement`
+    ``mj_step`` calls, bit for bit), the measurement that of :func:`measurement`
     (one ``mj_kinematics`` per episode, then the same formulas on (B,)
     arrays, to rounding).  The interface is :class:`mjsat.batch.FEBatch`'s:
     :meth:`reset_episodes`, :meth:`step`, :meth:`measure`, :meth:`beam_points`.

@@ -1,4 +1,4 @@
-"""Many flexsat episodes on the FE plant as one Gymnasium vector environment.
+"""Many flexsat episodes on either plant as one Gymnasium vector environment.
 
 ```python
 import gymnasium, mjsat
@@ -9,12 +9,18 @@ obs, rewards, terminated, truncated, info = envs.step(envs.action_space.sample()
 ```
 
 :class:`FlexSatVectorEnv` steps its ``num_envs`` episodes together as rows
-of one :class:`~mjsat.batch.FEBatch` (one control period is one matrix
-product), and reproduces, row by row, ``num_envs`` single environments
-(:class:`~mjsat.suite.gym_env.FlexSatEnv`, ``backend="fe"``) in a
-``SyncVectorEnv`` with the same seeds and actions: observations, rewards,
-terminations, truncations, infos and autoresets (to the rounding of the
-matrix product, ~1e-12; tests/test_gym.py).  Each row owns a task object
+of one batched plant: on the FE plant a :class:`~mjsat.batch.FEBatch` (one
+control period is one matrix product), on MuJoCo a
+:class:`~mjsat.plants.mujoco.MujocoBatch` (one ``mujoco.rollout`` call per
+control period, on ``threads`` threads).  The two backends differ in that
+object only (reset rows, step rows with torques and disturbances, measure
+rows); the task core here is shared.  It reproduces, row by row,
+``num_envs`` single environments (:class:`~mjsat.suite.gym_env.FlexSatEnv`
+of the same backend) in a ``SyncVectorEnv`` with the same seeds and
+actions: observations, rewards, terminations, truncations, infos and
+autoresets (FE to the rounding of the matrix product, ~1e-12; MuJoCo to the
+rounding of the vectorized measurement, ~1e-17: the physics steps are the
+same ``mj_step`` calls; tests/test_gym.py).  Each row owns a task object
 and a generator seeded as the single environment's, and draws the same
 numbers in the same order (reference, initial state, noise seeds; a
 sensor-noise seed at the observation that first needs its stretch).
@@ -40,12 +46,16 @@ registration's 3000).  Stepping before the first reset raises
 ``gymnasium.error.ResetNeeded``; actions must have shape (num_envs, 1) or
 (num_envs,) (:func:`~mjsat.suite.gym_env.check_actions`, on both backends).
 
-Only the FE plant can be batched this way.  The ids' vector entry point is
-:func:`make_vector_env`: for ``backend="fe"`` this class; for ``mujoco``
-(the default backend, as for ``gymnasium.make``) it falls back to the
-``SyncVectorEnv`` of single environments that ``vectorization_mode="sync"``
-gives.  Rendering (``render_mode="rgb_array"``) gives one NumPy-drawn top view per
-row (:mod:`mjsat.suite.render`).
+The ids' vector entry point is :func:`make_vector_env`, this class on
+either backend (``mujoco`` the default, as for ``gymnasium.make``).  Speed
+(``benchmarks/gym_vector.py``, 64 envs against ``SyncVectorEnv``; figures
+in benchmarks/README.md): the FE rows amortize Python over one product, the
+MuJoCo rows share one rollout call on several threads and one Python step.
+A MuJoCo row diverging far enough for MuJoCo to reset it (its warnings)
+is not reported as the single environment's SimulationError; rows end by
+leaving the observation box long before.  Rendering
+(``render_mode="rgb_array"``) gives one NumPy-drawn top view per row on
+both backends (:mod:`mjsat.suite.render`; camera ``top`` only).
 """
 
 from __future__ import annotations
@@ -56,9 +66,8 @@ from typing import Any
 import numpy as np
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
+from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from gymnasium.wrappers import TimeLimit
 
 from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
@@ -67,7 +76,6 @@ from mjsat.scenarios import SENSED
 from mjsat.suite import tasks
 from mjsat.suite.gym_env import (
     RENDER_POINTS,
-    FlexSatEnv,
     check_actions,
     check_flag,
     check_options,
@@ -78,7 +86,7 @@ from mjsat.suite.gym_env import (
 )
 from mjsat.suite.render import check_size, top_view
 
-#: The state arguments of ``reset_state`` (and FEBatch.reset_episodes).
+#: The state arguments of ``reset_state`` (and the batches' reset_episodes).
 _STATE = ("hub_angle", "hub_rate", "tip_deflection", "tip_rate")
 
 
@@ -109,17 +117,6 @@ def check_autoreset_mode(value: Any) -> AutoresetMode:
     return modes[value]
 
 
-class FlexSatSyncVectorEnv(SyncVectorEnv):
-    """``SyncVectorEnv`` of single flexsat environments (the MuJoCo
-    backend's vector env) that checks the actions' shape as the batched
-    FE env does, with the same message."""
-
-    def step(self, actions):
-        """SyncVectorEnv.step after :func:`check_actions`."""
-        a = check_actions(actions, self.num_envs)
-        return super().step(a.reshape(self.num_envs, 1))
-
-
 def make_vector_env(
     num_envs: int = 1,
     backend: str = "mujoco",
@@ -127,41 +124,48 @@ def make_vector_env(
     autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
     **kwargs: Any,
 ) -> VectorEnv:
-    """The vector entry point of the mjsat ids (``gymnasium.make_vec``).
+    """The vector entry point of the mjsat ids (``gymnasium.make_vec``): a
+    :class:`FlexSatVectorEnv` on ``backend`` (``mujoco`` or ``fe``).
 
     Args:
         num_envs: Number of sub-environments.
-        backend: ``fe``: a :class:`FlexSatVectorEnv`; ``mujoco``: a
-            ``SyncVectorEnv`` of ``num_envs`` :class:`FlexSatEnv` (MuJoCo
-            cannot be batched as a matrix product), each under a TimeLimit
-            of ``max_episode_steps``.
+        backend: ``mujoco`` (default, as for ``gymnasium.make``) or ``fe``.
         max_episode_steps: Truncation length [steps]; None (or -1): never.
         autoreset_mode: ``next_step`` (default), ``same_step`` or ``disabled``.
-        **kwargs: The other arguments of either class (task, params,
-            render_mode, width, height, camera).
+        **kwargs: The other arguments of :class:`FlexSatVectorEnv` (task,
+            params, render_mode, width, height, camera, scaled, threads).
     """
-    check_choice("backend", backend, tasks.PLANTS)
-    mode = check_autoreset_mode(autoreset_mode)
+    return FlexSatVectorEnv(
+        num_envs,
+        backend=backend,
+        max_episode_steps=max_episode_steps,
+        autoreset_mode=autoreset_mode,
+        **kwargs,
+    )
+
+
+def make_batch(backend: str, params: Params, num_envs: int, threads: int | None):
+    """The batched plant of ``backend``: its rows are the episodes.  Both
+    have ``params`` (a tuple, one per row, as simulated), ``reset_episodes``,
+    ``step(torque, hub_torque, beam_load)``, ``measure`` and
+    ``beam_points``; MuJoCo is imported only for ``mujoco``."""
     if backend == "fe":
-        return FlexSatVectorEnv(
-            num_envs, max_episode_steps=max_episode_steps, autoreset_mode=mode, **kwargs
-        )
-    count = _check_count("num_envs", num_envs)
-    steps = _check_steps(max_episode_steps)
+        if threads is not None:
+            raise ParameterError(f"threads={threads!r}: the FE backend steps on one thread")
+        return FEBatch(params, num_envs)
+    from mjsat.plants.mujoco import MujocoBatch  # loads MuJoCo
 
-    def single():
-        env = FlexSatEnv(backend=backend, **kwargs)
-        return env if steps is None else TimeLimit(env, steps)
-
-    return FlexSatSyncVectorEnv([single] * count, autoreset_mode=mode)
+    return MujocoBatch(params, num_envs, threads)
 
 
 class FlexSatVectorEnv(VectorEnv):
-    """``num_envs`` flexsat episodes of one task on the batched FE plant.
+    """``num_envs`` flexsat episodes of one task on a batched plant.
 
     Args:
         num_envs: Number of sub-environments (rows).
         task: One of ``tasks.TASKS``.
+        backend: ``fe`` (default here; :func:`make_vector_env`'s is
+            ``mujoco``) or ``mujoco``.
         params: Nominal :class:`Params` of the task (default the paper's).
         max_episode_steps: Steps after which a row is truncated; None (or
             -1) for never.
@@ -173,6 +177,8 @@ class FlexSatVectorEnv(VectorEnv):
         width: Frame width [px].
         height: Frame height [px].
         camera: ``top``.
+        threads: MuJoCo only: rollout threads (default one per core, at
+            most ``num_envs``).
     """
 
     metadata = {
@@ -193,8 +199,11 @@ class FlexSatVectorEnv(VectorEnv):
         camera: str = "top",
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         scaled: bool = False,
+        backend: str = "fe",
+        threads: int | None = None,
     ) -> None:
-        check_render(render_mode, "fe", camera)
+        check_choice("backend", backend, tasks.PLANTS)
+        check_render(render_mode, "fe", camera)  # both draw the NumPy top view
         self.scaled = check_flag("scaled", scaled)
         self.autoreset_mode = check_autoreset_mode(autoreset_mode)
         self.num_envs = _check_count("num_envs", num_envs)
@@ -202,8 +211,9 @@ class FlexSatVectorEnv(VectorEnv):
         self.render_mode, self._size = render_mode, check_size(width, height)
         built = [tasks.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
         self._tasks = [t for t, _, _ in built]
-        self.params = built[0][1]
-        self._batch = FEBatch(self.params, self.num_envs)
+        self.backend = backend
+        self._batch = make_batch(backend, built[0][1], self.num_envs, threads)
+        self.params = self._batch.params[0]  # as simulated (MuJoCo's time step resolved)
         self.single_observation_space, self.single_action_space = spaces_for(
             self.params, self.scaled
         )
@@ -436,9 +446,16 @@ class FlexSatVectorEnv(VectorEnv):
             axis=1,
         )
 
+    def close_extras(self, **kwargs: Any) -> None:
+        """Stop the MuJoCo batch's rollout threads."""
+        close = getattr(self._batch, "close", None)
+        if close is not None:
+            close()
+
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """One RGB frame per row (FlexSatEnv.render of the FE plant), or
-        None without ``render_mode``."""
+        """One RGB frame per row (FlexSatEnv.render's top view of the FE
+        plant, drawn from this backend's beam), or None without
+        ``render_mode``."""
         if self.render_mode is None:
             return None
         width, height = self._size
