@@ -77,22 +77,24 @@ def lockstep(adapter, reference, actions):
     return ended
 
 
+@pytest.mark.parametrize("backend", ["fe", "mujoco"])
 @pytest.mark.parametrize("env_id", IDS)
-def test_adapter_equals_make_vec_env_step_for_step(env_id):
+def test_adapter_equals_make_vec_env_step_for_step(env_id, backend):
     """Seeds, observations, rewards, dones, infos (TimeLimit.truncated,
     terminal_observation, Monitor's episode) as SB3's own DummyVecEnv of
-    Monitor-wrapped single FE envs, over several truncated episodes."""
-    kwargs = {"backend": "fe", "max_episode_steps": 7}
+    Monitor-wrapped single envs of the backend, over several truncated episodes."""
+    kwargs = {"backend": backend, "max_episode_steps": 7}
     adapter = make_sb3_vec_env(env_id, n_envs=5, seed=3, env_kwargs=kwargs)
     reference = make_vec_env(env_id, n_envs=5, seed=3, env_kwargs=kwargs)
     actions = np.random.default_rng(4).uniform(-1, 1, (30, 5, 1)).astype(np.float32)
     assert lockstep(adapter, reference, actions) == 5 * (30 // 7)
 
 
-def test_adapter_equals_make_vec_env_when_rows_terminate():
+@pytest.mark.parametrize("backend", ["fe", "mujoco"])
+def test_adapter_equals_make_vec_env_when_rows_terminate(backend):
     """Rows that diverge (terminated, TimeLimit.truncated False) beside rows
     that are truncated, both restarting at once."""
-    kwargs = {"backend": "fe", "max_episode_steps": 12, "params": DIVERGING}
+    kwargs = {"backend": backend, "max_episode_steps": 12, "params": DIVERGING}
     adapter = make_sb3_vec_env(GYM_IDS["slew"], n_envs=4, seed=0, env_kwargs=kwargs)
     reference = make_vec_env(GYM_IDS["slew"], n_envs=4, seed=0, env_kwargs=kwargs)
     actions = np.zeros((30, 4, 1), dtype=np.float32)
@@ -141,8 +143,9 @@ def test_adapter_reports_monitor_wrapping_and_evaluates_without_warnings():
 
 
 def test_adapter_rejects_other_vector_envs():
-    with pytest.raises(ParameterError, match="mujoco"):
-        make_sb3_vec_env(GYM_IDS["slew"], n_envs=2, env_kwargs={"backend": "mujoco"})
+    sync = gymnasium.make_vec(GYM_IDS["slew"], num_envs=2, vectorization_mode="sync")
+    with pytest.raises(ParameterError, match="FlexSatVectorEnv"):
+        FlexSatVecEnv(sync)
     venv = gymnasium.make_vec(
         GYM_IDS["slew"], num_envs=2, vectorization_mode="vector_entry_point", backend="fe"
     )

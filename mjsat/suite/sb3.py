@@ -1,4 +1,4 @@
-"""Stable-Baselines3 on the batched FE vector environment, without glue code.
+"""Stable-Baselines3 on the batched vector environment, without glue code.
 
 ```python
 import mjsat
@@ -12,8 +12,9 @@ PPO("MlpPolicy", env).learn(100_000)
 :class:`FlexSatVecEnv` is an SB3 ``VecEnv`` over a
 :class:`~mjsat.suite.gym_vector.FlexSatVectorEnv` run with same-step
 autoreset, and gives what SB3's ``make_vec_env(id, n_envs, seed=...,
-env_kwargs={"backend": "fe", ...})`` gives (``DummyVecEnv`` of ``Monitor``-
-wrapped single environments), step for step (tests/test_rl.py):
+env_kwargs={"backend": ..., ...})`` gives (``DummyVecEnv`` of ``Monitor``-
+wrapped single environments), step for step, on either backend (``fe``
+unless ``env_kwargs`` names ``mujoco``; tests/test_rl.py):
 
 - observations as a float64 (num_envs, 7) array, rewards as float32 (as
   ``DummyVecEnv``'s buffers), ``dones`` = terminated or truncated;
@@ -54,13 +55,9 @@ def make_sb3_vec_env(
 ) -> FlexSatVecEnv:
     """The adapter over ``gymnasium.make_vec(env_id, n_envs,
     vectorization_mode="vector_entry_point", backend="fe", **env_kwargs)``
-    with same-step autoreset; arguments as SB3's ``make_vec_env``."""
+    with same-step autoreset (``env_kwargs={"backend": "mujoco"}`` for
+    MuJoCo); arguments as SB3's ``make_vec_env``."""
     kwargs = {"backend": "fe", **(env_kwargs or {})}
-    if kwargs["backend"] != "fe":
-        raise ParameterError(
-            f"backend={kwargs['backend']!r}: the SB3 adapter batches the FE plant only; "
-            "use stable_baselines3's make_vec_env for backend='mujoco'"
-        )
     venv = gymnasium.make_vec(
         env_id,
         num_envs=n_envs,
@@ -83,7 +80,9 @@ class FlexSatVecEnv(VecEnv):
 
     def __init__(self, venv: FlexSatVectorEnv) -> None:
         if not isinstance(venv, FlexSatVectorEnv):
-            raise ParameterError(f"venv={venv!r} must be a FlexSatVectorEnv (the FE vector env)")
+            raise ParameterError(
+                f"venv={venv!r} must be a FlexSatVectorEnv (the batched vector env)"
+            )
         if venv.metadata["autoreset_mode"] != AutoresetMode.SAME_STEP:
             raise ParameterError(
                 f"venv's autoreset_mode={venv.metadata['autoreset_mode'].value!r} must be "
