@@ -1,26 +1,32 @@
-"""Speed of the batched FE vector environment against Gymnasium's SyncVectorEnv.
+"""Speed of the batched vector environment against Gymnasium's SyncVectorEnv.
 
-Usage: ``python benchmarks/gym_vector.py [--task slew] [--num-envs 64]
-[--steps 400] [--repeats 5] [--smoke]``; prints one JSON object.  Both vector
-environments hold ``num_envs`` FE episodes of ``mjsat/FlexSat-<Task>-v0``:
-``make_vec(..., vectorization_mode="vector_entry_point", backend="fe")``
-(:class:`mjsat.suite.gym_vector.FlexSatVectorEnv`, one matrix product per
-step) and ``make_vec(..., vectorization_mode="sync", backend="fe")`` (one
-``FlexSatEnv`` per episode, each driving its dm_control environment).
+Usage: ``python benchmarks/gym_vector.py [--backend fe] [--task slew]
+[--threads N] [--num-envs 64] [--steps 400] [--repeats 5] [--smoke]``; prints one JSON
+object.  Both vector environments hold ``num_envs`` episodes of
+``mjsat/FlexSat-<Task>-v0`` on the ``backend``'s plant (``fe`` or
+``mujoco``): ``make_vec(..., vectorization_mode="vector_entry_point")``
+(:class:`mjsat.suite.gym_vector.FlexSatVectorEnv`: on FE one matrix product
+per step, on MuJoCo one ``mujoco.rollout`` call on one thread per core) and
+``make_vec(..., vectorization_mode="sync")`` (one ``FlexSatEnv`` per
+episode, stepped one after another).
 Timed: ``steps`` calls of ``step`` with uniform random actions drawn
 beforehand, after a seeded ``reset`` (construction and reset not timed).
 Steps/s counts sub-environment steps (num_envs per call).  The two are
-timed in turn, ``repeats`` times each.  Reported: ``gym_vector_speedup`` =
-vector steps/s ÷ sync steps/s of the best repeat of each (other jobs on a
-shared machine only ever slow a repeat down), and the same ratio of the
-medians; target ≥ 10.  Set OPENBLAS_NUM_THREADS=1 on a shared machine (done
-here unless already set, benchmarks/harness.py).  Keys: ``benchmark``,
-``id``, ``num_envs``, ``steps``, ``repeats``, ``vector_steps_per_s``,
-``sync_steps_per_s``, ``gym_vector_speedup``, ``gym_vector_speedup_median``,
-``vector_steps_per_s_all``, ``sync_steps_per_s_all``, ``target``, ``pass``,
-``load_average``, ``smoke``; and by CPU time (this process's, steadier on a
-shared machine) ``vector_cpu_steps_per_s``, ``sync_cpu_steps_per_s`` (best
-repeats) and ``gym_vector_speedup_cpu``.
+timed in turn, ``repeats`` times each.  Reported: the speedup, vector
+steps/s ÷ sync steps/s of the best repeat of each (other jobs on a shared
+machine only ever slow a repeat down), as ``gym_vector_speedup`` for FE
+(target ≥ 10) or ``gym_vector_speedup_mujoco`` for MuJoCo (target ≥ 3; the
+other one null), and the same ratio of the medians.  Set
+OPENBLAS_NUM_THREADS=1 on a shared machine (done here unless already set,
+benchmarks/harness.py).  Keys: ``benchmark``, ``backend``, ``id``,
+``num_envs``, ``steps``, ``repeats``, ``vector_steps_per_s``,
+``sync_steps_per_s``, ``gym_vector_speedup``, ``gym_vector_speedup_mujoco``,
+``gym_vector_speedup_median``, ``vector_steps_per_s_all``,
+``sync_steps_per_s_all``, ``target``, ``pass``, ``load_average``, ``smoke``;
+and by CPU time (this process's, steadier on a shared machine)
+``vector_cpu_steps_per_s``, ``sync_cpu_steps_per_s`` (best repeats) and
+``gym_vector_speedup_cpu`` (CPU time of every thread: for MuJoCo's rollout
+threads it counts work, not waiting).
 """
 
 from __future__ import annotations
@@ -39,9 +45,13 @@ import numpy as np
 
 from mjsat.registration import GYM_IDS
 
-TARGET = 10.0
+#: Speedup targets by backend.
+TARGETS = {"fe": 10.0, "mujoco": 3.0}
+#: The headline key of each backend's run (the other's is null).
+SPEEDUP_KEYS = {"fe": "gym_vector_speedup", "mujoco": "gym_vector_speedup_mujoco"}
 KEYS = (
     "benchmark",
+    "backend",
     "id",
     "num_envs",
     "steps",
@@ -49,6 +59,7 @@ KEYS = (
     "vector_steps_per_s",
     "sync_steps_per_s",
     "gym_vector_speedup",
+    "gym_vector_speedup_mujoco",
     "gym_vector_speedup_median",
     "vector_steps_per_s_all",
     "sync_steps_per_s_all",
@@ -60,6 +71,7 @@ KEYS = (
     "sync_cpu_steps_per_s",
     "gym_vector_speedup_cpu",
 )
+OPTIONAL = {"gym_vector_speedup": None, "gym_vector_speedup_mujoco": None}
 
 
 def steps_per_second(envs, actions: np.ndarray) -> tuple[float, float]:
@@ -77,17 +89,28 @@ def steps_per_second(envs, actions: np.ndarray) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = harness.SizedParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--backend", default="fe", choices=sorted(TARGETS))
     parser.add_argument("--task", default="slew", choices=sorted(GYM_IDS))
+    parser.add_argument(
+        "--threads", type=int, default=None, help="MuJoCo rollout threads (default: one per core)"
+    )
     parser.add_size("--num-envs", 64, 4, "episodes in each vector environment")
     parser.add_size("--steps", 400, 20, "step calls per repeat")
     parser.add_size("--repeats", 5, 1, "timed runs of each vector environment")
     args = parser.parse_args(argv)
     env_id = GYM_IDS[args.task]
+    threads = {} if args.threads is None else {"threads": args.threads}
     envs = {
-        mode: gymnasium.make_vec(
-            env_id, num_envs=args.num_envs, vectorization_mode=mode, backend="fe"
-        )
-        for mode in ("vector_entry_point", "sync")
+        "vector_entry_point": gymnasium.make_vec(
+            env_id,
+            num_envs=args.num_envs,
+            vectorization_mode="vector_entry_point",
+            backend=args.backend,
+            **threads,
+        ),
+        "sync": gymnasium.make_vec(
+            env_id, num_envs=args.num_envs, vectorization_mode="sync", backend=args.backend
+        ),
     }
     actions = np.random.default_rng(0).uniform(-1.0, 1.0, (args.steps, args.num_envs, 1))
     rates: dict[str, list[float]] = {mode: [] for mode in envs}
@@ -100,26 +123,32 @@ def main(argv: list[str] | None = None) -> int:
     vector, sync = (max(rates[m]) for m in ("vector_entry_point", "sync"))
     vector_cpu, sync_cpu = (max(cpu_rates[m]) for m in ("vector_entry_point", "sync"))
     median = {m: statistics.median(r) for m, r in rates.items()}
+    target = TARGETS[args.backend]
+    speedups = {key: None for key in SPEEDUP_KEYS.values()}
+    speedups[SPEEDUP_KEYS[args.backend]] = vector / sync
     result = {
         "benchmark": "gym_vector",
+        "backend": args.backend,
         "id": env_id,
         "num_envs": args.num_envs,
         "steps": args.steps,
         "repeats": args.repeats,
         "vector_steps_per_s": vector,
         "sync_steps_per_s": sync,
-        "gym_vector_speedup": vector / sync,
+        **speedups,
         "gym_vector_speedup_median": median["vector_entry_point"] / median["sync"],
         "vector_steps_per_s_all": rates["vector_entry_point"],
         "sync_steps_per_s_all": rates["sync"],
-        "target": TARGET,
-        "pass": vector / sync >= TARGET,
+        "target": target,
+        "pass": vector / sync >= target,
         "load_average": os.getloadavg()[0],
         "smoke": args.smoke,
         "vector_cpu_steps_per_s": vector_cpu,
         "sync_cpu_steps_per_s": sync_cpu,
         "gym_vector_speedup_cpu": vector_cpu / sync_cpu,
     }
+    for env in envs.values():
+        env.close()
     json.dump(result, sys.stdout)
     sys.stdout.write("\n")
     return 0
