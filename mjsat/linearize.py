@@ -184,7 +184,7 @@ class LinearModel:
         ``control.ss(A, B, C, D, dt)`` with named signals (python-control is
         not an mjsat dependency: ``pip install control``)."""
         try:
-            import control  # type: ignore[import-not-found]
+            import control  # type: ignore[import-not-found,import-untyped,unused-ignore]
         except ImportError:
             raise ImportError(
                 "LinearModel.to_control needs python-control, which mjsat "

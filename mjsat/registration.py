@@ -4,8 +4,8 @@ Entry points are strings, so registering imports neither MuJoCo nor
 dm_control; ``gymnasium.make`` imports :mod:`mjsat.suite.gym_env` (one
 environment, ``backend="mujoco"`` or ``"fe"``) and ``gymnasium.make_vec``
 with ``vectorization_mode="vector_entry_point"`` imports
-:mod:`mjsat.suite.gym_vector` (many FE episodes as one matrix product; for
-MuJoCo, which cannot be batched so, a SyncVectorEnv).
+:mod:`mjsat.suite.gym_vector` (many episodes stepped at once: FE as one
+matrix product, MuJoCo as one ``mujoco.rollout`` call per control period).
 
 ``import mjsat`` does not import gymnasium either, because gymnasium imports
 NumPy and the ``mjsat`` command must set the BLAS thread count before NumPy

@@ -10,7 +10,7 @@ Modelled on ``dm_control.suite``: ``load``, ``ALL_TASKS``, ``BENCHMARKING``,
 ``TASKS_BY_DOMAIN``.  The domain and its conventions (action scaling,
 observations, reward) are documented in :mod:`mjsat.suite.flexsat`.  The
 same tasks are Gymnasium environments (:mod:`mjsat.suite.gym_env`, batched
-on the FE plant in :mod:`mjsat.suite.gym_vector`; ids in
+on either plant in :mod:`mjsat.suite.gym_vector`; ids in
 :mod:`mjsat.registration`).
 
 Importing this package imports neither dm_control nor MuJoCo: :func:`load`
