@@ -744,14 +744,18 @@ class MujocoBatch:
     def measure(self) -> Measurement:
         """The current measurements (:func:`measurement`), each field a (B,)
         array (time a float)."""
-        B, lay = self.episodes, self._layout
-        rel, R = np.empty((B, 3)), np.empty((B, 3, 3))
-        for i in range(B):
-            d = self._kinematics(i)
-            rel[i] = d.site_xpos[lay.tip_site] - d.xpos[lay.hub_body]
-            R[i] = d.xmat[lay.hub_body].reshape(3, 3)
-        tip = np.einsum("bji,bj->bi", R, rel)  # R.T @ rel: the tip in the hub frame
+        B, lay, m, d = self.episodes, self._layout, self._plant.model, self._scratch
         qpos = self._X[:, self._qpos : self._qvel]
+        tips, hubs, R = np.empty((B, 3)), np.empty((B, 3)), np.empty((B, 9))
+        # The per-episode loop is the measurement's Python cost: bind once.
+        q, kinematics = d.qpos, mujoco.mj_kinematics
+        site, body, frame = d.site_xpos[lay.tip_site], d.xpos[lay.hub_body], d.xmat[lay.hub_body]
+        for i in range(B):
+            q[:] = qpos[i]
+            kinematics(m, d)
+            tips[i], hubs[i], R[i] = site, body, frame
+        # R.T @ (tip - hub): the tip in the hub frame
+        tip = np.einsum("bji,bj->bi", R.reshape(B, 3, 3), tips - hubs)
         qvel = self._X[:, self._qvel : self._qvel + self._plant.model.nv]
         kappa, kappa_rate = _root_curvatures(self._plant.model, qpos, qvel, self._plant.params, lay)
         theta = qpos[:, lay.hub_qpos].copy()
