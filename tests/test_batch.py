@@ -9,11 +9,16 @@ import pytest
 from mjsat import batch, experiment, metrics, mjcf
 from mjsat.control.lyapunov import Lyapunov
 from mjsat.control.pd import PD
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.params import Params
-from mjsat.plants.base import MEASUREMENT_FIELDS
+from mjsat.plants.base import MEASUREMENT_FIELDS, Disturbance
 from mjsat.plants.fe import FEPlant
-from mjsat.plants.mujoco import MujocoPlant, mujoco_initial_states, rollout_mujoco
+from mjsat.plants.mujoco import (
+    MujocoBatch,
+    MujocoPlant,
+    mujoco_initial_states,
+    rollout_mujoco,
+)
 from tests.support import PATHS, assert_same_path
 
 FIELDS = [f for f in MEASUREMENT_FIELDS if f != "time"]
@@ -151,6 +156,49 @@ def test_rollout_rejects_bad_input():
         rollout_mujoco(models[0], X0, np.zeros((3, 5)), 10)
     with pytest.raises(ParameterError, match="finite"):
         rollout_mujoco(models[0], X0, np.full((2, 5), np.inf), 10)
+
+
+@pytest.mark.parametrize("kind", ["links", "flexcomp"])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_mujoco_batch_equals_single_plants_with_disturbances_and_restarts(kind, threads):
+    """MujocoBatch (one rollout call per period) against B MujocoPlants:
+    the physics states bit for bit (the same mj_step calls, disturbances
+    held over the period), the measurements and beam points to rounding
+    (kind 2, the vectorized measurement), after restarting some rows too."""
+    p = Params(mujoco_model=kind)
+    rng = np.random.default_rng(4)
+    plants = [MujocoPlant(p) for _ in range(4)]
+    mb = MujocoBatch(p, 4, threads=threads)
+    assert mb.params == (plants[0].params,) * 4
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for k in range(12):
+        if k == 5:
+            mb.reset_episodes([0, 2], tip_deflection=[0.05, -0.03], hub_rate=0.01)
+            plants[0].reset(tip_deflection=0.05, hub_rate=0.01)
+            plants[2].reset(tip_deflection=-0.03, hub_rate=0.01)
+        tau, hub, load = rng.normal(size=4), 0.1 * rng.normal(size=4), 0.05 * rng.normal(size=4)
+        meas = mb.step(tau, hub, load)
+        expected = [
+            plant.step(float(t), Disturbance(float(h), float(w)))
+            for plant, t, h, w in zip(plants, tau, hub, load, strict=True)
+        ]
+    for i, plant in enumerate(plants):
+        state = np.empty(mujoco.mj_stateSize(plant.model, spec))
+        mujoco.mj_getState(plant.model, plant.data, state, spec)
+        np.testing.assert_array_equal(mb.state[i, 1:], state[1:])  # time counts from reset
+        np.testing.assert_allclose(mb.beam_points(9)[i], plant.beam_points(9), rtol=0, atol=1e-14)
+    for name in FIELDS:
+        assert_same_path(getattr(meas, name), [getattr(m, name) for m in expected], err_msg=name)
+    with pytest.raises(ParameterError, match="episodes"):
+        mb.reset_episodes([4])
+    mb.close()
+    with pytest.raises(SimulationError, match="close"):
+        mb.step(0.0)
+
+
+def test_mujoco_batch_rejects_bad_threads():
+    with pytest.raises(ParameterError, match="threads=0"):
+        MujocoBatch(Params(), 2, threads=0)
 
 
 def test_fe_batch_restarts_single_episodes_and_draws_their_beams():
