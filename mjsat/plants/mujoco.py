@@ -20,6 +20,13 @@ The pure helpers :func:`measurement` and :func:`beam_points` take any
 (``MjModel``, ``MjData``) of a generated model, e.g. a dm_control Physics's,
 so the suite reads the same quantities as the plant.
 
+Many episodes at once go through ``mujoco.rollout`` (C, optionally on
+several threads): :func:`rollout_mujoco` steps open-loop torque sequences
+(from :func:`mujoco_initial_states`), bit for bit as the plant
+(tests/test_batch.py); :class:`MujocoBatch` steps B episodes one control
+period per call, for closed loops that choose each period's torques (the
+batched Gymnasium environment, :mod:`mjsat.suite.gym_vector`).
+
 Measurement choices (accuracy: tests/test_mujoco_plant.py, ``mjsat validate``):
 
 - tip deflection: the ``tip`` site in the hub frame, its y coordinate [m];
