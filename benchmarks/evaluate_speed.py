@@ -13,6 +13,10 @@ prints one JSON object, everything under the key ``evaluate``:
   ``--engine ray`` (a local Ray cluster started by the command);
   ``ray_vs_local`` = robustness_s / robustness_ray_s (target >= 0.9) and
   ``ray_rows_equal`` (1 when both scorecards' rows are equal, else 0);
+  ``ray_fixed_s``, what a local Ray cluster costs whatever it runs (a process
+  that imports ray, starts a 2-CPU cluster, warms two workers with the
+  episode code and shuts down), and ``ray_vs_local_steady`` = robustness_s /
+  (robustness_ray_s - ray_fixed_s): the episodes' rate on Ray against local;
 - ``second``: ``mjsat evaluate pd --track quick`` into the folder of the
   first, ``ran``, ``reused`` and ``baselines_reused`` (every baseline row
   reused: ``baselines_ran`` is 0);
@@ -42,6 +46,8 @@ KEYS = (
     "evaluate.robustness_ray_s",
     "evaluate.ray_vs_local",
     "evaluate.ray_rows_equal",
+    "evaluate.ray_fixed_s",
+    "evaluate.ray_vs_local_steady",
     "evaluate.second.ran",
     "evaluate.second.reused",
     "evaluate.second.baselines_reused",
@@ -65,6 +71,26 @@ def evaluate(out: str, *args: str) -> tuple[float, dict]:
     if done.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed ({done.returncode}): {done.stderr.strip()}")
     return wall, json.loads(done.stdout)
+
+
+RAY_FIXED = """
+import ray
+ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+warm = ray.remote(lambda: __import__("mjsat.sweep.worker") and 1)
+ray.get([warm.remote() for _ in range(2)])
+ray.shutdown()
+"""
+
+
+def ray_fixed() -> float:
+    """Wall time [s] of a process that only starts, warms and stops a local
+    Ray cluster of 2 CPUs."""
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-c", RAY_FIXED], check=True, capture_output=True,
+        env=harness.SUBPROCESS_ENV, cwd=harness.ROOT,
+    )  # fmt: skip
+    return time.perf_counter() - start
 
 
 def rows(out: str) -> list:
@@ -93,6 +119,7 @@ def main() -> None:
         local_s, _ = evaluate(os.path.join(tmp, "local"), *robust, *extra)
         ray_s, _ = evaluate(os.path.join(tmp, "ray"), *robust, "--engine", "ray", *extra)
         equal = rows(os.path.join(tmp, "local")) == rows(os.path.join(tmp, "ray"))
+        fixed = ray_fixed()
     result = {
         "evaluate": {
             "quick_s": quick_s,
@@ -101,6 +128,8 @@ def main() -> None:
             "robustness_ray_s": ray_s,
             "ray_vs_local": local_s / ray_s,
             "ray_rows_equal": int(equal),
+            "ray_fixed_s": fixed,
+            "ray_vs_local_steady": local_s / max(ray_s - fixed, 1e-9),
             "second": {
                 "ran": second["ran"],
                 "reused": second["reused"],

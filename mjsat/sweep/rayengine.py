@@ -102,16 +102,22 @@ class RayEngine:
         queue = collections.deque(tasks)
         self._warm_up(workers)
         pending: dict[Any, tuple[Task, float]] = {}
-        while queue or pending:
+
+        def refill() -> None:
             while queue and len(pending) < workers:
                 task = queue.popleft()
                 deadline = time.monotonic() + self.timeout if self.timeout else float("inf")
                 pending[remote.remote(*task)] = (task, deadline)
+
+        while queue or pending:
+            refill()
             first = min(deadline for _, deadline in pending.values())
             wait = None if first == float("inf") else max(0.0, first - time.monotonic())
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=wait)
-            for ref in ready:
-                yield self._row(ref, pending.pop(ref)[0])
+            done = [(ref, pending.pop(ref)[0]) for ref in ready]
+            refill()  # the next episodes before the rows are stored: no worker waits
+            for ref, task in done:
+                yield self._row(ref, task)
             now = time.monotonic()
             for ref in [r for r, (_, deadline) in pending.items() if deadline <= now]:
                 ray.cancel(ref, force=True)
