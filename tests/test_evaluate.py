@@ -326,3 +326,14 @@ def test_evaluate_on_ray_gives_the_local_rows(quick, tmp_path):
         return [{k: v for k, v in r.items() if k not in timing} for r in card["rows"]]
 
     assert rows(tmp_path) == rows(out)
+
+
+def test_a_controller_given_twice_is_one_row(quick):
+    """A built-in under a label of its own is that baseline: it is run (and shown) once."""
+    out, _ = quick
+    result = command.evaluate(
+        "pd", ["quick"], out=str(out), baselines=["pd", "none"], label="mine", progress=False
+    )
+    card = json.loads((out / "scorecard.json").read_text())
+    assert [r["controller"] for r in card["rows"]] == ["mine", "none"]
+    assert result["episodes"] == 6

@@ -119,10 +119,11 @@ def evaluate(
     candidate = entrant(controller, label) if controller is not None else None
     others = [entrant(path) for path in extra]
     pool = [Entrant(name, {"controller": name}) for name in baselines]
-    if candidate is not None:
-        # a built-in evaluated as it is: the candidate is that baseline, one row
-        pool = [b for b in pool if b != candidate]
-    everyone = ([candidate] if candidate else []) + others + pool
+    everyone: list[Entrant] = []
+    for who in ([candidate] if candidate else []) + others + pool:
+        # one controller given twice (a built-in evaluated as it is is that baseline): one row
+        if all(who.fields != e.fields for e in everyone):
+            everyone.append(who)
     if len({e.label for e in everyone}) != len(everyone):
         labels = [e.label for e in everyone]
         twice = next(x for x in labels if labels.count(x) > 1)
@@ -143,7 +144,7 @@ def evaluate(
         notify=notify,
     )
     by_folder = {folder: r for (_, folder), r in zip(longest_first, results, strict=True)}
-    card = scorecard(chosen, items, candidate, by_folder)
+    card = scorecard(chosen, items, candidate)
     written = cards.write(card, out, cards.figures(card))
     return _summary(card, candidate, items, by_folder, written, plants, out)
 
@@ -179,7 +180,6 @@ def scorecard(
     chosen: list[tracks.Track],
     items: list[tuple[Entrant, str, specfile.Study, str]],
     candidate: Entrant | None,
-    results: dict[str, dict[str, Any]],
 ) -> dict[str, Any]:
     """The card (see :mod:`mjsat.evaluate.card`) of the stored rows."""
     by_track = {t.label: t for t in chosen}
@@ -190,10 +190,6 @@ def scorecard(
         track = by_track[study.name.split("/")[0]]
         stored = _stored(folder)
         is_candidate = candidate is not None and who.label == candidate.label
-        if not is_candidate and candidate is not None:
-            same = _candidate_folder(items, candidate, track, plant)
-            if same == folder:
-                continue  # the candidate is this baseline: one row
         row = {
             "track": track.name,
             "version": track.version,
@@ -248,13 +244,6 @@ def _stored(folder: str) -> list[dict[str, Any]]:
     """Every stored row of one study, with its diagnostics."""
     with Store(folder) as store:
         return store.rows()
-
-
-def _candidate_folder(items, candidate: Entrant, track: tracks.Track, plant: str) -> str | None:
-    for who, p, study, folder in items:
-        if who.label == candidate.label and p == plant and study.name.startswith(track.label + "/"):
-            return folder
-    return None
 
 
 def _pct(value: float | None) -> float | None:
