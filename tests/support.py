@@ -60,3 +60,27 @@ def assert_same_path(actual, expected, tol: float = PATHS, err_msg: str = "") ->
     a, e = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
     assert a.shape == e.shape, f"{err_msg}: shape {a.shape} != {e.shape}"
     np.testing.assert_allclose(a, e, rtol=0, atol=tol * scale_of(e), err_msg=err_msg)
+
+
+#: A table shown to four significant digits (the leaderboard, a scorecard): a value that
+#: moves by its kind's tolerance can still cross a rounding boundary and change the last
+#: shown digit by one unit, 1e-3 of the value at most; a real change moves it by more.
+SHOWN_RTOL = 1e-3
+
+
+def assert_same_table(actual: list[dict], expected: list[dict], drop: tuple = ()) -> None:
+    """Two tables of shown values (rows of {header: cell}) agree: the same rows in the
+    same order, text cells equal, number cells within :data:`SHOWN_RTOL`; the headers in
+    ``drop`` (timings) are not compared."""
+    assert len(actual) == len(expected), (actual, expected)
+    for a, e in zip(actual, expected, strict=True):
+        assert set(a) == set(e), (a, e)
+        for key in a:
+            if key in drop:
+                continue
+            try:
+                x, y = float(a[key]), float(e[key])
+            except ValueError:
+                assert a[key] == e[key], (key, a, e)
+                continue
+            assert abs(x - y) <= SHOWN_RTOL * abs(y) + 1e-12, (key, a, e)

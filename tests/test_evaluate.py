@@ -20,6 +20,7 @@ from mjsat.errors import ParameterError
 from mjsat.evaluate import command, leaderboard, scoring, tracks
 from mjsat.plugins import controller_factory
 from mjsat.spec import RunSpec
+from tests.support import assert_same_table
 
 DATA = Path(__file__).resolve().parent / "data"
 LEADERBOARD = Path(__file__).resolve().parent.parent / "docs" / "leaderboard.md"
@@ -271,11 +272,8 @@ def test_leaderboard_quick_rows_match_docs(tmp_path):
     docs = leaderboard.parse_table(LEADERBOARD.read_text(), heading)
     builtin = [r for r in docs if r["controller"].strip("`") in command.BASELINES]
 
-    def strip(rows):  # the ranks count controllers the page adds (the trained policy)
-        drop = (*leaderboard.TIMING_COLUMNS, "rank")
-        return [{k: v for k, v in r.items() if k not in drop} for r in rows]
-
-    assert strip(ours) == strip(builtin)
+    # the ranks count controllers the page adds (the trained policy)
+    assert_same_table(ours, builtin, drop=(*leaderboard.TIMING_COLUMNS, "rank"))
 
 
 # -- the command line -----------------------------------------------------------------

@@ -28,7 +28,7 @@ from mjsat.errors import ParameterError  # noqa: E402
 from mjsat.params import Params  # noqa: E402
 from mjsat.registration import GYM_IDS, SCALED_GYM_IDS  # noqa: E402
 from mjsat.suite.sb3 import FlexSatVecEnv, make_sb3_vec_env  # noqa: E402
-from tests.support import PATHS  # noqa: E402
+from tests.support import PATHS, assert_same_table  # noqa: E402
 
 #: A light, soft plant whose tip passes L/2 within a few steps of full torque.
 DIVERGING = Params(EI=2.0, J=1.0, rho=2.0)
@@ -222,7 +222,7 @@ def test_the_trained_policys_leaderboard_row_is_recomputed(tmp_path):
     heading = "quick@1 on fe"
 
     def ppo(text):
-        (row,) = [r for r in leaderboard.parse_table(text, heading) if "ppo" in r["controller"]]
-        return {k: v for k, v in row.items() if k not in leaderboard.TIMING_COLUMNS}
+        return [r for r in leaderboard.parse_table(text, heading) if "ppo" in r["controller"]]
 
-    assert ppo((tmp_path / "page.md").read_text()) == ppo(page.read_text())
+    recomputed, shown = ppo((tmp_path / "page.md").read_text()), ppo(page.read_text())
+    assert_same_table(recomputed, shown, drop=leaderboard.TIMING_COLUMNS)

@@ -122,7 +122,12 @@ def markdown(card: dict[str, Any], command_line: str = "mjsat leaderboard") -> s
 
 def table(rows: list[dict[str, Any]], score: str) -> list[str]:
     """The ranked Markdown table of one track's rows on one plant."""
-    ranked = sorted(rows, key=lambda r: (bool(scoring.gate(r)), _score(r, score), r["controller"]))
+    # Ranked by the score as shown (four digits), then by name: two controllers within
+    # rounding of each other (lqg and mpc without active bounds are the same law) keep
+    # one order on every CPU, whose BLAS kernels move the last bits.
+    ranked = sorted(
+        rows, key=lambda r: (bool(scoring.gate(r)), _shown(_score(r, score)), r["controller"])
+    )
     lines = [
         "| " + " | ".join(h for h, _ in COLUMNS) + " |",
         "|" + "---|" * len(COLUMNS),
@@ -166,6 +171,11 @@ def parse_table(text: str, heading: str) -> list[dict[str, str]]:
 def _score(row: dict[str, Any], score: str) -> float:
     value = _modal_total(row) if score == "vibration" else row.get("cost_median")
     return math.inf if value is None else float(value)
+
+
+def _shown(value: float) -> float:
+    """``value`` rounded as the table shows it (∞ stays ∞)."""
+    return float(cards.number(value)) if math.isfinite(value) else math.inf
 
 
 def _modal_total(row: dict[str, Any]) -> float | None:
