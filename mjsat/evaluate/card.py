@@ -23,6 +23,7 @@ import io
 import json
 import math
 import os
+import warnings
 from typing import Any
 
 SCHEMA = "mjsat-scorecard/1"
@@ -203,13 +204,23 @@ def figures(card: dict[str, Any]) -> dict[str, bytes]:
     """PNG figures of the card (none without matplotlib, the ``plot``
     extra): the median cost and the residual modal energy of every
     controller, one panel per track and plant."""
-    try:
-        import matplotlib
+    # An older matplotlib (3.8, the floor) calls pyparsing's deprecated names as it is
+    # imported and as it draws: warnings about matplotlib's code, not mjsat's, that the
+    # command would print.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            import matplotlib
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return {}
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+        except ImportError:
+            return {}
+        return _draw(card, plt)
+
+
+def _draw(card: dict[str, Any], plt: Any) -> dict[str, bytes]:
+    """The figures of :func:`figures`, drawn with ``plt`` (matplotlib.pyplot)."""
     tables = groups(card)
     out = {}
     for name, fields, label in (
