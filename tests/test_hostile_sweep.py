@@ -294,8 +294,10 @@ def test_a_hanging_episode_times_out_on_ray(tmp_path, monkeypatch):
     pytest.importorskip("ray")
     spec, keys = _hang_one(tmp_path, monkeypatch)
     out = tmp_path / "out"
+    # 20 s: a short episode on Ray took more than 8 s when CI's other jobs held the load
+    # near 20 (Ray's own processes then wait for a core too); the hang still ends in 20 s.
     proc = run(["sweep", spec, "--out", str(out), "--engine", "ray", "--workers", "2",
-                "--timeout", "8", "--json"])  # fmt: skip
+                "--timeout", "20", "--json"])  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     rows = {r["key"]: r for r in json.loads(proc.stdout)["rows"]}
     assert rows[keys[0]]["status"] == "error" and "timed out" in rows[keys[0]]["message"]
@@ -360,7 +362,7 @@ def test_a_killed_driver_leaves_nothing_of_its_local_ray_cluster(tmp_path):
     # The agents that outlived a killed driver (ray::DashboardAgent, ray::RuntimeEnvAgent on
     # Ray 2.61) are named otherwise, or started later, by other Ray releases (2.40): wait for
     # the episodes to run, then for the tree to stop growing, and require that all of it dies.
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 180  # a local cluster took over 60 s to start at load 20
     tree: dict[int, str] = {}
     while time.monotonic() < deadline:
         tree = descendants({proc.pid: ""})

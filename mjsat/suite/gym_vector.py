@@ -448,7 +448,7 @@ class FlexSatVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the MuJoCo batch's rollout threads."""
-        close = getattr(self._batch, "close", None)
+        close = getattr(getattr(self, "_batch", None), "close", None)  # also half-built
         if close is not None:
             close()
 
