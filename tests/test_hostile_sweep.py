@@ -54,9 +54,10 @@ def mjsat(*args):
     return [sys.executable, "-m", "mjsat", *args]
 
 
-def run(argv, **kwargs):
+def run(argv, limit=120, **kwargs):
+    """The command line's result; ``limit`` [s] ends a run that hangs."""
     return subprocess.run(
-        mjsat(*argv), capture_output=True, text=True, timeout=120, check=False, **kwargs
+        mjsat(*argv), capture_output=True, text=True, timeout=limit, check=False, **kwargs
     )
 
 
@@ -261,16 +262,18 @@ def test_a_hanging_episode_times_out_as_an_error_row_and_the_study_goes_on(
     spec, keys = _hang_one(tmp_path, monkeypatch)
     out = tmp_path / "out"
     clock = time.monotonic()
-    argv = ["sweep", spec, "--out", str(out), "--workers", "2", "--timeout", "2", "--json"]
+    # 5 s: the other episode takes 0.19 s on a quiet machine and needed more than 2 s when
+    # CI's load reached 20 on two cores; 25 times its quiet time.
+    argv = ["sweep", spec, "--out", str(out), "--workers", "2", "--timeout", "5", "--json"]
     assert cli.main(argv) == 0
     wall = time.monotonic() - clock
     result = json.loads(capsys.readouterr().out)
     rows = {r["key"]: r for r in result["rows"]}
     assert rows[keys[0]]["status"] == "error"
-    assert rows[keys[0]]["message"].startswith("timed out") and "2 s" in rows[keys[0]]["message"]
-    assert rows[keys[1]]["status"] == "ok"
-    assert (result["ran"], result["failed"], result["timeout"]) == (2, 1, 2.0)
-    assert wall < 30  # start-up, 2 s of hang, a replaced worker: not a hang
+    assert rows[keys[0]]["message"].startswith("timed out") and "5 s" in rows[keys[0]]["message"]
+    assert rows[keys[1]]["status"] == "ok", rows[keys[1]]
+    assert (result["ran"], result["failed"], result["timeout"]) == (2, 1, 5.0)
+    assert wall < 60  # start-up, 5 s of hang, a replaced worker: not a hang
 
 
 def test_timeout_in_the_spec_file_and_bad_timeouts(tmp_path, capsys):
@@ -296,8 +299,10 @@ def test_a_hanging_episode_times_out_on_ray(tmp_path, monkeypatch):
     out = tmp_path / "out"
     # 20 s: a short episode on Ray took more than 8 s when CI's other jobs held the load
     # near 20 (Ray's own processes then wait for a core too); the hang still ends in 20 s.
+    # The whole run then took more than 120 s (a cluster's start-up, 60 s and more at that
+    # load, is in it): 300 s.
     proc = run(["sweep", spec, "--out", str(out), "--engine", "ray", "--workers", "2",
-                "--timeout", "20", "--json"])  # fmt: skip
+                "--timeout", "20", "--json"], limit=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     rows = {r["key"]: r for r in json.loads(proc.stdout)["rows"]}
     assert rows[keys[0]]["status"] == "error" and "timed out" in rows[keys[0]]["message"]
