@@ -26,19 +26,9 @@ from typing import Any
 
 from mjsat.errors import MissingExtraError, ParameterError, SweepFailure
 from mjsat.spec import canonical_json
-from mjsat.sweep.store import Store
+from mjsat.sweep.store import RUN_FIELDS, Store
 
 FORMATS = {".csv": "csv", ".parquet": "parquet"}
-RUN_FIELDS = (
-    "plant",
-    "controller",
-    "scenario",
-    "preset",
-    "seed",
-    "reference",
-    "duration",
-    "impulse",
-)
 INSTALL_HINT = "install the parquet extra: pip install 'mjsat[parquet]'"
 
 

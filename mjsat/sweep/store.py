@@ -47,8 +47,8 @@ FILENAME = "results.sqlite"
 SCHEMA = 2
 #: Seconds a connection waits for another one's lock before it gives up.
 LOCK_TIMEOUT = 30.0
-#: Keys a stored spec must have for the readers (the rest they pass through).
-SPEC_KEYS = (
+#: A run's own fields of a stored spec (the columns of an export).
+RUN_FIELDS = (
     "plant",
     "controller",
     "scenario",
@@ -57,8 +57,9 @@ SPEC_KEYS = (
     "reference",
     "duration",
     "impulse",
-    "params",
 )
+#: Keys a stored spec must have for the readers (the rest they pass through).
+SPEC_KEYS = (*RUN_FIELDS, "params")
 
 _TABLES = """
 CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
