@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -188,14 +189,19 @@ def test_scorecard_checker_passes_fixture(session):
     assert open_scorecard(session, DATA / "scorecard.html") == []
 
 
-def test_scorecard_checker_reports_wrong_cell(session):
-    """scorecard_wrong.html shows row 2's hub_min as 2.002 for the JSON's 2.0 (1e-3
+GOOD = (DATA / "scorecard.html").read_text(encoding="utf-8")
+
+
+def test_scorecard_checker_reports_wrong_cell(session, tmp_path):
+    """The correct page served with row 2's hub_min shown as 2.002 for the JSON's 2.0 (1e-3
     relative, twice what 4 significant digits allow): that cell, and only it, is reported."""
-    found = open_scorecard(session, DATA / "scorecard_wrong.html")
+    old, new = '"hub_min">2<', '"hub_min">2.002<'
+    assert GOOD.count(old) == 1, old
+    (tmp_path / "scorecard_wrong.html").write_text(GOOD.replace(old, new), encoding="utf-8")
+    shutil.copy(DATA / "scorecard.json", tmp_path / "scorecard.json")
+    found = open_scorecard(session, tmp_path / "scorecard_wrong.html")
     assert found == ["cell row 2 hub_min: shows '2.002', the JSON has 2.0"]
 
-
-GOOD = (DATA / "scorecard.html").read_text(encoding="utf-8")
 
 #: Edits of the correct scorecard.html, and the problem each must bring.
 WRONG = {
