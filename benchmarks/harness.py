@@ -134,6 +134,18 @@ def timed(fn: Callable[[], Any], repeats: int) -> dict:
     return {"s": statistics.median(walls), "cpu_s": statistics.median(cpus), "runs": walls}
 
 
+def spread(timing: dict) -> dict:
+    """A :func:`timed` result as a benchmark's ``min_s``, ``median_s``, ``max_s`` (wall
+    time [s]) and ``median_cpu_s`` (CPU time [s])."""
+    runs = timing["runs"]
+    return {
+        "min_s": min(runs),
+        "median_s": timing["s"],
+        "max_s": max(runs),
+        "median_cpu_s": timing["cpu_s"],
+    }
+
+
 def wall(cmd: list[str], repeats: int, env: dict | None = None) -> dict:
     """Median wall time [s] of a subprocess (output discarded), run in
     ``env`` (default: the environment the benchmarks were started in), and

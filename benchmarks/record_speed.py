@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
 import sys
 import tempfile
-import time
 
 import harness  # first: one BLAS thread, this checkout's mjsat
 
@@ -48,28 +46,20 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     spec = make_spec(plant="fe", controller="none", duration=150.0, impulse=5.0)
     traj = experiment.run(spec).trajectory
-    times, cpus = [], []
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "run.rrd")
         record.record_run(traj, path)  # warm-up: imports, first-call setup
-        for _ in range(args.repeats):
-            cpu, start = time.process_time(), time.perf_counter()
-            record.record_run(traj, path)
-            times.append(time.perf_counter() - start)
-            cpus.append(time.process_time() - cpu)
+        timing = harness.timed(lambda: record.record_run(traj, path), args.repeats)
         size = os.path.getsize(path)
     result = {
         "benchmark": "record_run",
         "steps": len(traj),
         "beam_points": int(traj.beam_points.shape[1]),
         "repeats": args.repeats,
-        "min_s": min(times),
-        "median_s": statistics.median(times),
-        "max_s": max(times),
-        "median_cpu_s": statistics.median(cpus),
+        **harness.spread(timing),
         "file_bytes": size,
         "target_s": TARGET_S,
-        "pass": statistics.median(times) < TARGET_S,
+        "pass": timing["s"] < TARGET_S,
         "smoke": args.smoke,
     }
     json.dump(result, sys.stdout)

@@ -16,9 +16,7 @@ time, steadier on a shared machine), ``return`` (the first episode's),
 from __future__ import annotations
 
 import json
-import statistics
 import sys
-import time
 
 import harness  # first: one BLAS thread, this checkout's mjsat
 
@@ -52,27 +50,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     env = suite.load("flexsat", "slew", environment_kwargs={"plant": args.plant})
     policy = policies.ControllerPolicy.for_environment(PD(), env)
-    times, cpus, returns, steps = [], [], [], 0
-    for _ in range(args.repeats):
-        cpu, start = time.process_time(), time.perf_counter()
-        total, steps = policies.run_episode(env, policy)
-        times.append(time.perf_counter() - start)
-        cpus.append(time.process_time() - cpu)
-        returns.append(total)
+    episodes = []  # (return, steps) of each timed episode
+    timing = harness.timed(lambda: episodes.append(policies.run_episode(env, policy)), args.repeats)
     result = {
         "benchmark": "suite_slew_episode",
         "plant": args.plant,
         "policy": "pd(kp=20, kd=200)",
-        "steps": steps,
+        "steps": episodes[-1][1],
         "episode_seconds": 150.0,
         "repeats": args.repeats,
-        "min_s": min(times),
-        "median_s": statistics.median(times),
-        "max_s": max(times),
-        "median_cpu_s": statistics.median(cpus),
-        "return": returns[0],
+        **harness.spread(timing),
+        "return": episodes[0][0],
         "target_s": TARGET_S,
-        "pass": statistics.median(times) < TARGET_S,
+        "pass": timing["s"] < TARGET_S,
         "smoke": args.smoke,
     }
     json.dump(result, sys.stdout)
