@@ -1,4 +1,4 @@
-"""Constants and comparisons shared by the test modules.
+"""Constants, comparisons and helpers shared by the test modules.
 
 The tolerance policy (tests/README.md) is written here once: every numeric comparison in
 the suite is one of four kinds, and each kind has its tolerance below, with its reason.
@@ -6,9 +6,14 @@ the suite is one of four kinds, and each kind has its tolerance below, with its 
 
 from __future__ import annotations
 
+import sqlite3
+import subprocess
+import sys
+
 import numpy as np
 
 from mjsat.params import Params
+from mjsat.sweep.store import Store
 
 #: Parameter sets besides the paper's, used where a result must hold generally.
 OTHER_PARAMS = [
@@ -84,3 +89,51 @@ def assert_same_table(actual: list[dict], expected: list[dict], drop: tuple = ()
                 assert a[key] == e[key], (key, a, e)
                 continue
             assert abs(x - y) <= SHOWN_RTOL * abs(y) + 1e-12, (key, a, e)
+
+
+# -- the command line in a subprocess, and a sweep's folder ------------------------------
+
+
+def mjsat_command(*args: str) -> list[str]:
+    """The argv of ``python -m mjsat ARGS`` (the child finds this checkout through
+    PYTHONPATH)."""
+    return [sys.executable, "-m", "mjsat", *args]
+
+
+def run_mjsat(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProcess:
+    """Run ``python -m mjsat ARGS``, its output captured as text; ``timeout`` [s] ends a
+    run that hangs, ``kwargs`` (``cwd``, ``env``, ...) go to :func:`subprocess.run`."""
+    return subprocess.run(
+        mjsat_command(*args), capture_output=True, text=True, timeout=timeout, **kwargs
+    )
+
+
+def write(folder, text: str, name: str = "study.toml") -> str:
+    """Write ``text`` to ``folder``/``name``; returns the file's path."""
+    path = folder / name
+    path.write_text(text)
+    return str(path)
+
+
+def stored(folder) -> dict:
+    """key -> (status, metrics) of every row of the sweep store in ``folder``."""
+    with Store(str(folder)) as store:
+        return {r["key"]: (r["status"], r["metrics"]) for r in store.rows()}
+
+
+def count_rows(db) -> int:
+    """The episodes stored in the sweep database ``db`` so far (0 before its tables)."""
+    try:
+        with sqlite3.connect(db) as conn:
+            return conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie has exited)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False

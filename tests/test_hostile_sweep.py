@@ -26,6 +26,7 @@ from mjsat import cli
 from mjsat.sweep import driver, specfile, worker
 from mjsat.sweep.reaper import descendants
 from mjsat.sweep.store import Store
+from tests.support import alive, count_rows, mjsat_command, run_mjsat, stored, write
 
 #: 2 episodes of 1 s: a valid store to damage or read.
 TINY = '[base]\nplant = "fe"\nduration = 1.0\n[grid]\ncontroller = ["pd", "lyapunov"]\n'
@@ -43,35 +44,28 @@ J = [300.0, 600.0]
 """
 
 
-def write(folder, text, name="study.toml"):
-    path = folder / name
-    path.write_text(text)
-    return str(path)
-
-
-def mjsat(*args):
-    """The command line in a subprocess (it finds this checkout through PYTHONPATH)."""
-    return [sys.executable, "-m", "mjsat", *args]
-
-
 def run(argv, limit=120, **kwargs):
     """The command line's result; ``limit`` [s] ends a run that hangs."""
-    return subprocess.run(
-        mjsat(*argv), capture_output=True, text=True, timeout=limit, check=False, **kwargs
+    return run_mjsat(*argv, timeout=limit, **kwargs)
+
+
+def start_busy(tmp_path):
+    """A sweep of BUSY into ``tmp_path``/out on 2 workers, started in a subprocess with
+    its output piped: (spec path, out folder, process)."""
+    spec = write(tmp_path, BUSY)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        mjsat_command("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
+    return spec, out, proc
 
 
 def one_line(stderr):
     """Whether ``stderr`` is one line, without a traceback."""
     return stderr.count("\n") == 1 and "Traceback" not in stderr
-
-
-def count_rows(db):
-    try:
-        with sqlite3.connect(db) as conn:
-            return conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
-    except sqlite3.OperationalError:  # not created yet
-        return 0
 
 
 def wait_for_rows(db, n, proc, limit=60.0):
@@ -81,15 +75,6 @@ def wait_for_rows(db, n, proc, limit=60.0):
             return
         time.sleep(0.05)
     raise AssertionError(f"fewer than {n} rows in {db}")
-
-
-def alive(pid):
-    """Whether process ``pid`` runs (a zombie has exited)."""
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def cmdline(pid):
@@ -104,11 +89,6 @@ def pool_workers(pid):
     """Pids of the local engine's worker processes under driver ``pid``."""
     tree = descendants({pid: ""})
     return [p for p in tree if p != pid and "spawn_main" in cmdline(p)]
-
-
-def stored(folder):
-    with Store(str(folder)) as store:
-        return {r["key"]: (r["status"], r["metrics"]) for r in store.rows()}
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +122,7 @@ def readonly(folder, argv):
     if probe.returncode != 0:
         pytest.skip(f"no read-only mount here: {probe.stderr.decode().strip()}")
     return subprocess.run(
-        ["unshare", "-m", "sh", "-c", script, "sh", str(folder), *mjsat(*argv)],
+        ["unshare", "-m", "sh", "-c", script, "sh", str(folder), *mjsat_command(*argv)],
         capture_output=True,
         text=True,
         timeout=120,
@@ -152,15 +132,8 @@ def readonly(folder, argv):
 
 # -- item 2: a burst of killed workers -------------------------------------------------
 def test_a_burst_of_killed_workers_costs_only_their_own_episodes(tmp_path):
-    spec = write(tmp_path, BUSY)
-    out = tmp_path / "out"
+    spec, out, proc = start_busy(tmp_path)
     db = out / "results.sqlite"
-    proc = subprocess.Popen(
-        mjsat("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
     wait_for_rows(db, 1, proc)
     kills = 0
     while kills < 6 and proc.poll() is None:
@@ -311,15 +284,8 @@ def test_a_hanging_episode_times_out_on_ray(tmp_path, monkeypatch):
 
 # -- item 8: one Ctrl-C ----------------------------------------------------------------
 def test_one_ctrl_c_stops_a_busy_sweep_at_once_and_a_rerun_resumes(tmp_path):
-    spec = write(tmp_path, BUSY)
-    out = tmp_path / "out"
+    spec, out, proc = start_busy(tmp_path)
     db = out / "results.sqlite"
-    proc = subprocess.Popen(
-        mjsat("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
     wait_for_rows(db, 3, proc)
     workers = pool_workers(proc.pid)
     assert workers
@@ -359,7 +325,9 @@ def test_a_killed_driver_leaves_nothing_of_its_local_ray_cluster(tmp_path):
     for e in specfile.load(spec).episodes:
         (faults / e.key).write_text("hang")  # busy for good
     proc = subprocess.Popen(
-        mjsat("sweep", spec, "--out", str(tmp_path / "out"), "--engine", "ray", "--workers", "2"),
+        mjsat_command(
+            "sweep", spec, "--out", str(tmp_path / "out"), "--engine", "ray", "--workers", "2"
+        ),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         env={**os.environ, worker.FAULT_ENV: str(faults)},
@@ -463,7 +431,7 @@ def test_a_file_that_is_no_store_is_refused(tmp_path, capsys):
 def test_two_drivers_started_together_both_succeed_with_right_counts(tmp_path):
     # the race itself (both find the folder fresh) is hammered below, in threads
     spec, out = write(tmp_path, TINY), str(tmp_path / "out")
-    argv = mjsat("sweep", spec, "--out", out, "--workers", "1", "--json")
+    argv = mjsat_command("sweep", spec, "--out", out, "--workers", "1", "--json")
     procs = [
         subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for _ in range(2)
@@ -535,14 +503,7 @@ def test_a_write_that_fails_midway_is_exit_1_and_leaves_nothing(copy_of, tmp_pat
     def small_files():  # files of at most 64 KiB (SQLite's WAL index takes 32): no CSV
         resource.setrlimit(resource.RLIMIT_FSIZE, (65536, 65536))
 
-    proc = subprocess.run(
-        mjsat("sweep", "export", str(copy_of), "-o", str(target)),
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-        preexec_fn=small_files,
-    )
+    proc = run(["sweep", "export", str(copy_of), "-o", str(target)], preexec_fn=small_files)
     assert proc.returncode == 1 and one_line(proc.stderr), proc.stderr
     assert "failed" in proc.stderr and str(target) in proc.stderr
     assert os.listdir(tmp_path) == ["copy"]  # neither the file nor a part of it
@@ -554,13 +515,8 @@ def test_a_store_that_cannot_grow_stops_the_sweep_with_exit_1_and_keeps_its_rows
     def small_files():  # files of at most 96 KiB: the store fills up after a few rows
         resource.setrlimit(resource.RLIMIT_FSIZE, (98304, 98304))
 
-    proc = subprocess.run(
-        mjsat("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-        preexec_fn=small_files,
+    proc = run(
+        ["sweep", spec, "--out", str(out), "--workers", "2", "--json"], preexec_fn=small_files
     )
     assert proc.returncode == 1 and one_line(proc.stderr), proc.stderr
     assert "could not be read or written" in proc.stderr and proc.stdout == ""

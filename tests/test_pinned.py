@@ -21,115 +21,48 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from tests.support import PIN_ATOL, PIN_RTOL
+from tests.support import PIN_ATOL, PIN_RTOL, run_mjsat
 
 DATA = Path(__file__).parent / "data" / "pinned_cli.json"
 
-#: Command lines whose --json output is pinned (``score`` reads the file the
-#: ``run ... --save`` before it wrote).
+#: Command lines (split at spaces) whose --json output is pinned (``score`` reads the
+#: file the ``run ... --save`` before it wrote).
 CASES = {
-    "run-fe-none-impulse": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "none",
-        "--impulse",
-        "5",
-        "--duration",
-        "20",
-    ],
-    "run-fe-pd": ["run", "--plant", "fe", "--controller", "pd", "--duration", "60"],
-    "run-fe-lyapunov-uncertainty": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "lyapunov",
-        "--scenario",
-        "uncertainty",
-    ],
-    "run-mujoco-lyapunov": ["run", "--plant", "mujoco", "--controller", "lyapunov"],
-    "run-fe-lyapunov-params": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "lyapunov",
-        "--scenario",
-        "noise",
-        "--param",
-        "J=800",
-        "--reference",
-        "0.2",
-        "--seed",
-        "3",
-        "--duration",
-        "80",
-    ],
-    "run-fe-deepc-noise": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "deepc",
-        "--scenario",
-        "noise",
-        "--seed",
-        "1",
-    ],
-    "run-fe-deepc-nominal-data": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "deepc",
-        "--scenario",
-        "uncertainty",
-        "--data-from",
-        "nominal",
-    ],
-    "run-fe-deepc-as-written": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "deepc",
-        "--preset",
-        "as_written",
-        "--duration",
-        "30",
-    ],
-    "run-fe-lyapunov-save": [
-        "run",
-        "--plant",
-        "fe",
-        "--controller",
-        "lyapunov",
-        "--duration",
-        "40",
-        "--save",
-        "{tmp}/saved.npz",
-    ],
-    "score-saved": ["score", "{tmp}/saved.npz"],
-    "validate": ["validate"],
-    "table": ["table"],
+    "run-fe-none-impulse": "run --plant fe --controller none --impulse 5 --duration 20",
+    "run-fe-pd": "run --plant fe --controller pd --duration 60",
+    "run-fe-lyapunov-uncertainty": "run --plant fe --controller lyapunov --scenario uncertainty",
+    "run-mujoco-lyapunov": "run --plant mujoco --controller lyapunov",
+    "run-fe-lyapunov-params": (
+        "run --plant fe --controller lyapunov --scenario noise --param J=800 --reference 0.2"
+        " --seed 3 --duration 80"
+    ),
+    "run-fe-deepc-noise": "run --plant fe --controller deepc --scenario noise --seed 1",
+    "run-fe-deepc-nominal-data": (
+        "run --plant fe --controller deepc --scenario uncertainty --data-from nominal"
+    ),
+    "run-fe-deepc-as-written": (
+        "run --plant fe --controller deepc --preset as_written --duration 30"
+    ),
+    "run-fe-lyapunov-save": (
+        "run --plant fe --controller lyapunov --duration 40 --save {tmp}/saved.npz"
+    ),
+    "score-saved": "score {tmp}/saved.npz",
+    "validate": "validate",
+    "table": "table",
 }
 
 
-def run_case(args: list[str], tmp: str) -> dict:
-    """The parsed --json output of ``mjsat ARGS`` (a subprocess)."""
-    argv = [a.replace("{tmp}", tmp) for a in args] + ["--json"]
+def run_case(line: str, tmp: str) -> dict:
+    """The parsed --json output of ``mjsat LINE`` (a subprocess), ``{tmp}`` in it the
+    folder ``tmp``."""
+    argv = [a.replace("{tmp}", tmp) for a in line.split()] + ["--json"]
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-    out = subprocess.run(
-        [sys.executable, "-m", "mjsat", *argv], capture_output=True, text=True, timeout=600, env=env
-    )
+    out = run_mjsat(*argv, timeout=600, env=env)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 

@@ -21,6 +21,7 @@ from mjsat.errors import ParameterError, SimulationError
 from mjsat.plants.base import Measurement
 from mjsat.spec import RunSpec, make_spec
 from mjsat.sweep import driver
+from tests.support import run_mjsat
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_SRC = ROOT / "examples" / "controller_plugin" / "src"
@@ -61,13 +62,7 @@ def cli(*args: str, path: list[Path]) -> subprocess.CompletedProcess:
     """``python -m mjsat ARGS`` with ``path`` in front of PYTHONPATH."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([*map(str, path), env.get("PYTHONPATH", "")])
-    return subprocess.run(
-        [sys.executable, "-m", "mjsat", *args],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
+    return run_mjsat(*args, env=env)
 
 
 # -- resolution -------------------------------------------------------------------

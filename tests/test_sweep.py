@@ -13,7 +13,6 @@ import os
 import signal
 import sqlite3
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -23,6 +22,7 @@ from mjsat import cli
 from mjsat.spec import RunSpec, make_spec
 from mjsat.sweep import driver, export, specfile, summary, worker
 from mjsat.sweep.store import Store
+from tests.support import alive, count_rows, mjsat_command, run_mjsat, stored, write
 
 #: Three plant samples × (pd, lyapunov, deepc) on the FE plant, 6 s each.
 STUDY = """
@@ -56,27 +56,6 @@ samples = 4
 seed = 3
 J = [300.0, 600.0]
 """
-
-
-def write(tmp_path, text, name="study.toml"):
-    path = tmp_path / name
-    path.write_text(text)
-    return str(path)
-
-
-def stored(directory):
-    """key -> (status, metrics) of every stored row."""
-    with Store(str(directory)) as store:
-        return {r["key"]: (r["status"], r["metrics"]) for r in store.rows()}
-
-
-def alive(pid):
-    """Whether process ``pid`` runs (a zombie has exited)."""
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 @pytest.fixture(scope="module")
@@ -197,18 +176,7 @@ def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     spec = write(tmp_path, MANY)
     killed = tmp_path / "killed"
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mjsat",
-            "sweep",
-            spec,
-            "--out",
-            str(killed),
-            "--workers",
-            "2",
-            "--json",
-        ],
+        mjsat_command("sweep", spec, "--out", str(killed), "--workers", "2", "--json"),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
     )
@@ -218,11 +186,7 @@ def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     while count < 5 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)
         if db.exists():
-            with sqlite3.connect(db) as conn:
-                try:
-                    count = conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
-                except sqlite3.OperationalError:  # tables not created yet
-                    pass
+            count = count_rows(db)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     with sqlite3.connect(db) as conn:
@@ -291,27 +255,8 @@ def test_cli_ray_engine_starts_its_own_cluster_and_keeps_stdout_json(pairs, tmp_
     (faults / keys[0]).write_text("once")
     (faults / keys[4]).write_text("always")
     out = tmp_path / "ray"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "mjsat",
-            "sweep",
-            spec,
-            "--out",
-            str(out),
-            "--engine",
-            "ray",
-            "--workers",
-            "2",
-            "--json",
-        ],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, worker.FAULT_ENV: str(faults)},
-    )
+    argv = ["sweep", spec, "--out", str(out), "--engine", "ray", "--workers", "2", "--json"]
+    proc = run_mjsat(*argv, timeout=300, env={**os.environ, worker.FAULT_ENV: str(faults)})
     assert proc.returncode == 0, proc.stderr
     # Ray reports the killed workers, on stderr: stdout is the JSON object alone
     assert "worker died" in proc.stderr
