@@ -24,6 +24,7 @@ from mjsat import budget, cli, mjcf
 from mjsat.params import RANGES, Params
 from mjsat.spec import CONTROLLERS, MAX_SPEC_BYTES, PLANTS, PRESETS, make_spec
 from mjsat.sweep import specfile
+from tests.support import mjsat_command, run_mjsat
 
 
 def run_main(*args: str) -> tuple[int, str, str]:
@@ -38,14 +39,21 @@ def run_main(*args: str) -> tuple[int, str, str]:
 
 
 def run_process(*args: str, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "mjsat", *args], capture_output=True, text=True, timeout=60, **kwargs
-    )
+    return run_mjsat(*args, timeout=60, **kwargs)
 
 
 def assert_one_line(err: str) -> None:
     assert err.count("\n") == 1 and err.endswith("\n"), err
     assert "Traceback" not in err and "internal error" not in err, err
+
+
+def refused(*args: str) -> str:
+    """The stderr of ``mjsat ARGS`` run in this process, which must exit 2 with one line
+    and no traceback."""
+    status, _, err = run_main(*args)
+    assert status == 2
+    assert_one_line(err)
+    return err
 
 
 def write_json(path, data) -> str:
@@ -91,9 +99,7 @@ def test_save_writes_exactly_the_path_and_score_reads_it(tmp_path):
 
 @pytest.mark.parametrize("flag", ["--save", "--rerun"])
 def test_empty_output_path_is_refused(flag):
-    status, _, err = run_main("run", "--duration", "1", flag, "")
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--duration", "1", flag, "")
     assert f"{flag} path is empty" in err
 
 
@@ -116,16 +122,12 @@ def test_a_run_beyond_the_budget_is_refused_with_its_estimate(args, what):
 
 def test_data_samples_from_a_spec_file_are_budgeted(tmp_path):
     path = write_json(tmp_path / "big.json", {"controller": "deepc", "data": {"samples": 10**12}})
-    status, _, err = run_main("run", "--spec", path)
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--spec", path)
     assert "mostly data" in err
 
 
 def test_modes_count_is_budgeted():
-    status, _, err = run_main("modes", "--count", "1000000")
-    assert status == 2
-    assert_one_line(err)
+    err = refused("modes", "--count", "1000000")
     assert "--count 1000000" in err
 
 
@@ -205,18 +207,14 @@ def test_endless_spec_file_is_refused_unread():
 
 def test_long_values_are_cut_in_the_message(tmp_path):
     path = write_json(tmp_path / "long.json", {"plant": "x" * 500_000})
-    status, _, err = run_main("run", "--spec", path)
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--spec", path)
     assert len(err) < cli.MAX_MESSAGE + 100 and "unknown plant 'xxx" in err
 
 
 def test_deeply_nested_spec_is_refused(tmp_path):
     path = tmp_path / "deep.json"
     path.write_text('{"a":' * 100_000 + "1" + "}" * 100_000)
-    status, _, err = run_main("run", "--spec", str(path))
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--spec", str(path))
     assert "nests deeper" in err
 
 
@@ -224,9 +222,7 @@ def test_deeply_nested_spec_is_refused(tmp_path):
 def test_json_errors_name_the_file(tmp_path, text):
     path = tmp_path / "broken.json"
     path.write_text(text)
-    status, _, err = run_main("run", "--spec", str(path))
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--spec", str(path))
     assert "broken.json" in err and "not valid JSON" in err
 
 
@@ -234,9 +230,7 @@ def test_json_errors_name_the_file(tmp_path, text):
 @pytest.mark.parametrize("plant", PLANTS)
 @pytest.mark.parametrize("item", ["EI=1e308", "control_dt=1e308", "L=1e308", "J=-1e308"])
 def test_extreme_parameters_name_their_range(plant, item):
-    status, _, err = run_main("run", "--plant", plant, "--duration", "1", "--param", item)
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--plant", plant, "--duration", "1", "--param", item)
     name = item.partition("=")[0]
     lo, hi, unit = RANGES[name]
     assert f"{name}=" in err and f"[{lo:g}, {hi:g}]" in err and unit in err
@@ -246,18 +240,14 @@ def test_extreme_parameters_name_their_range(plant, item):
     "flag,value,unit", [("--reference", "1e308", "rad"), ("--impulse", "-1e12", "N·m")]
 )
 def test_extreme_reference_and_impulse_name_their_range(flag, value, unit):
-    status, _, err = run_main("run", "--duration", "1", f"{flag}={value}", "--json")
-    assert status == 2
-    assert_one_line(err)
+    err = refused("run", "--duration", "1", f"{flag}={value}", "--json")
     assert "outside its accepted range" in err and unit in err
 
 
 def test_linearize_is_budgeted(monkeypatch):
     # 300 links at the auto step: 2173 products of 602 x 602 matrices (137 s measured).
     monkeypatch.setenv("MJSAT_MAX_SECONDS", "60")
-    status, _, err = run_main("linearize", "--plant", "mujoco", "--param", "segments=300")
-    assert status == 2
-    assert_one_line(err)
+    err = refused("linearize", "--plant", "mujoco", "--param", "segments=300")
     assert "linearizing the mujoco plant" in err
 
 
@@ -322,9 +312,7 @@ def saved(tmp_path):
 def test_score_refuses_hand_edited_trajectories(tmp_path, saved, change, message):
     path = tmp_path / "edited.npz"
     np.savez(path, **(saved | change))
-    status, _, err = run_main("score", str(path))
-    assert status == 2
-    assert_one_line(err)
+    err = refused("score", str(path))
     assert message in err
 
 
@@ -339,9 +327,7 @@ def test_score_refuses_a_device():
 def test_score_refuses_a_text_file_named_npz(tmp_path):
     path = tmp_path / "text.npz"
     path.write_text("hello\n")
-    status, _, err = run_main("score", str(path))
-    assert status == 2
-    assert_one_line(err)
+    err = refused("score", str(path))
     assert "not a .npz archive" in err and "pickle" not in err
 
 
@@ -349,14 +335,14 @@ def test_score_refuses_a_text_file_named_npz(tmp_path):
 def test_stdout_full_or_closed_is_one_line_and_exit_1():
     with open("/dev/full", "w") as full:
         out = subprocess.run(
-            [sys.executable, "-m", "mjsat", "modes", "--json"],
+            mjsat_command("modes", "--json"),
             stdout=full, stderr=subprocess.PIPE, text=True, timeout=60,
         )  # fmt: skip
     assert out.returncode == 1
     assert_one_line(out.stderr)
     assert "No space left" in out.stderr
     closed = subprocess.run(
-        [sys.executable, "-m", "mjsat", "modes"],
+        mjsat_command("modes"),
         capture_output=True,
         text=True,
         timeout=60,
@@ -384,9 +370,7 @@ def test_many_analytic_modes_warn_nothing():
 def test_figures_on_a_file_says_it_is_a_file(tmp_path):
     path = tmp_path / "afile"
     path.write_text("")
-    status, _, err = run_main("figures", str(path))
-    assert status == 2
-    assert_one_line(err)
+    err = refused("figures", str(path))
     assert "is a file, not a folder" in err
 
 
@@ -416,7 +400,7 @@ def test_an_error_that_follows_a_ctrl_c_is_the_interrupt(monkeypatch, capsys, er
 )
 def test_ctrl_c_stops_a_command_within_a_second(args):
     process = subprocess.Popen(
-        [sys.executable, "-m", "mjsat", *args],
+        mjsat_command(*args),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     time.sleep(2.0)  # imports done, the run under way
