@@ -20,6 +20,16 @@ def make(data, control_dt, osqp_settings=None, **config):
     return DeePC.build(data, control_dt, DeePCConfig(**config), osqp_settings)
 
 
+#: A short DeePC (T_ini = N = 10 samples) that starts from rest.
+FROM_REST = dict(t_ini=10, horizon=10, start="rest")
+
+
+def at_rest(ctrl, steps=5):
+    """The torques [N·m] of ``ctrl`` over ``steps`` control periods of DT s of a plant
+    that stays at rest, the reference 0.1 rad."""
+    return [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(steps)]
+
+
 def lti(segments=2, dt=DT):
     """An exactly (ZOH) discretized FE hub-beam model with output
     θ + y(L)/L (the linearized tip angle): (Ad, Bd, C), state size n."""
@@ -162,16 +172,9 @@ def test_not_persistently_exciting_data_raise():
 
 def test_solver_failure_falls_back_and_is_counted():
     sys, data = lti_data(T=300)
-    ctrl = make(
-        data,
-        DT,
-        t_ini=10,
-        horizon=10,
-        start="rest",
-        solver="osqp",
-        osqp_settings={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12},
-    )
-    torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
+    stopped = {"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12}
+    ctrl = make(data, DT, **FROM_REST, solver="osqp", osqp_settings=stopped)
+    torques = at_rest(ctrl)
     assert all(np.isfinite(torques))
     assert ctrl.solver_failures == 5 and torques == [0.0] * 5
     assert ctrl.diagnostics()["solver_failures"] == 5
@@ -179,10 +182,10 @@ def test_solver_failure_falls_back_and_is_counted():
 
 def test_torque_bounds_hold():
     sys, data = lti_data(T=300)
-    free = make(data, DT, t_ini=10, horizon=10, start="rest")
+    free = make(data, DT, **FROM_REST)
     u0 = free.plan(np.zeros(10), np.zeros(10), 0.1)
     bound = 0.5 * np.abs(u0).max()
-    ctrl = make(data, DT, t_ini=10, horizon=10, start="rest", torque_bounds=(-bound, bound))
+    ctrl = make(data, DT, **FROM_REST, torque_bounds=(-bound, bound))
     plan = ctrl.plan(np.zeros(10), np.zeros(10), 0.1)
     assert np.abs(plan).max() <= bound * (1 + 1e-4)
     assert np.abs(plan).max() == pytest.approx(bound, rel=1e-3)
@@ -228,8 +231,7 @@ def test_paper_size_problem_and_solve_time():
 def test_linear_solver_equals_osqp_and_refuses_bounds():
     """Without inequalities the QP's optimum is a linear map (solver='linear')."""
     sys, data = lti_data(T=300)
-    kw = dict(t_ini=10, horizon=10, start="rest")
-    a, b = make(data, DT, **kw), make(data, DT, solver="linear", **kw)
+    a, b = make(data, DT, **FROM_REST), make(data, DT, solver="linear", **FROM_REST)
     rng = np.random.default_rng(3)
     for _ in range(5):
         u_ini, y_ini, r = rng.standard_normal(10), rng.standard_normal(10), rng.uniform(-1, 1)
@@ -237,9 +239,9 @@ def test_linear_solver_equals_osqp_and_refuses_bounds():
             b.plan(u_ini, y_ini, r), a.plan(u_ini, y_ini, r), rtol=1e-5, atol=1e-7
         )
     with pytest.raises(ParameterError, match="torque_bounds"):
-        make(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **kw)
+        make(data, DT, solver="linear", torque_bounds=(-1.0, 1.0), **FROM_REST)
     with pytest.raises(ParameterError, match="valid choices: auto, osqp, linear"):
-        make(data, DT, solver="qpoases", **kw)
+        make(data, DT, solver="qpoases", **FROM_REST)
 
 
 TIGHT = {"eps_abs": 1e-11, "eps_rel": 1e-11, "polishing": True, "max_iter": 200000}
@@ -306,16 +308,9 @@ def test_auto_failure_on_an_active_bound_step_is_handled():
     sys, data = lti_data(T=300)
     free = DeePCProblem(data, DT, DeePCConfig(t_ini=10, horizon=10))
     peak = np.abs(free.solve(np.zeros(10), np.zeros(10), 0.1)).max()
-    ctrl = make(
-        data,
-        DT,
-        t_ini=10,
-        horizon=10,
-        start="rest",
-        torque_bounds=(-0.5 * peak, 0.5 * peak),
-        osqp_settings={"max_iter": 1},
-    )
-    torques = [ctrl(Measurement(k * DT, 0, 0, 0, 0.0, 0, 0), 0.1) for k in range(5)]
+    bounds = (-0.5 * peak, 0.5 * peak)
+    ctrl = make(data, DT, **FROM_REST, torque_bounds=bounds, osqp_settings={"max_iter": 1})
+    torques = at_rest(ctrl)
     assert all(np.isfinite(torques)) and torques == [0.0] * 5
     diagnostics = ctrl.diagnostics()
     assert diagnostics["solver_failures"] == 5 == diagnostics["solves_qp"]

@@ -17,6 +17,7 @@ from rerun.chunk import RrdReader
 from mjsat import experiment, metrics, record
 from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params
+from mjsat.plants.base import MEASUREMENT_FIELDS
 from mjsat.spec import make_spec
 from mjsat.trajectory import Trajectory
 
@@ -37,18 +38,8 @@ def make_traj(K=37, n=7, seed=0, **settings) -> Trajectory:
     """A hand-made trajectory with distinct random values in every field."""
     rng = np.random.default_rng(seed)
     time = 0.05 * np.arange(K)
-    fields = {
-        name: rng.normal(size=K)
-        for name in (
-            "hub_angle",
-            "hub_rate",
-            "tip_deflection",
-            "tip_angle",
-            "root_curvature",
-            "root_curvature_rate",
-            "torque",
-        )
-    }
+    # Every measured signal after the time, and the torque.
+    fields = {name: rng.normal(size=K) for name in (*MEASUREMENT_FIELDS[1:], "torque")}
     beam = rng.normal(size=(K, n, 3))
     base = {"plant": "fe", "controller": "deepc", "scenario": "nominal"}
     return Trajectory(
