@@ -31,7 +31,6 @@ threads it counts work, not waiting).
 
 from __future__ import annotations
 
-import json
 import os
 import statistics
 import sys
@@ -149,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     for env in envs.values():
         env.close()
-    json.dump(result, sys.stdout)
-    sys.stdout.write("\n")
+    print(harness.to_json(result))
     return 0
 
 

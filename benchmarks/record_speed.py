@@ -13,7 +13,6 @@ target is met (a benchmark reports, it does not gate).
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import tempfile
@@ -62,8 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         "pass": timing["s"] < TARGET_S,
         "smoke": args.smoke,
     }
-    json.dump(result, sys.stdout)
-    sys.stdout.write("\n")
+    print(harness.to_json(result))
     return 0
 
 

@@ -15,7 +15,6 @@ time, steadier on a shared machine), ``return`` (the first episode's),
 
 from __future__ import annotations
 
-import json
 import sys
 
 import harness  # first: one BLAS thread, this checkout's mjsat
@@ -65,8 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         "pass": timing["s"] < TARGET_S,
         "smoke": args.smoke,
     }
-    json.dump(result, sys.stdout)
-    sys.stdout.write("\n")
+    print(harness.to_json(result))
     return 0
 
 
