@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import operator
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg
@@ -48,7 +48,39 @@ MODES = 2
 OUTPUTS_DEFAULT = ("hub_angle", "hub_rate", "tip_deflection")
 
 
-def _check_weights(owner: str, config: Any) -> None:
+@dataclasses.dataclass(frozen=True)
+class DesignConfig:
+    """The fields of an LQG design, LQG's and MPC's (module docstring).
+
+    Attributes:
+        modes: Flexible modes of the design model (besides the rigid one).
+        q: Weight on the tip-angle error [1/rad²] (the paper's 1000).
+        r: Weight on the torque [1/(N·m)²] (the paper's 0.25e-3).
+        outputs: Measured outputs of the Kalman filter (names of
+            :data:`mjsat.linearize.OUTPUTS`).
+        process_noise: Std of the hub-torque disturbance of the Kalman
+            design [N·m] (> 0).
+        model_noise: Std of a white disturbance on every state of the
+            design model per control period (its mass-normalized modal
+            units, > 0): the model's error, which keeps the filter
+            correcting the flexible modes' estimates (without it the second
+            mode's estimate decays at ζ ≈ 0.02).
+        oracle: Design on the TRUE plant's parameters instead of the
+            assumed ones (what knowing the plant is worth).
+    """
+
+    modes: int = MODES
+    q: float = 1000.0
+    r: float = 0.25e-3
+    outputs: tuple[str, ...] = OUTPUTS_DEFAULT
+    process_noise: float = 0.05
+    model_noise: float = 1e-4
+    oracle: bool = False
+
+
+def _check_weights(owner: str, config: DesignConfig) -> None:
+    """ParameterError unless ``config``'s design fields are valid; the weights are made
+    floats and ``outputs`` a tuple (named ``owner`` in the messages)."""
     for name in ("q", "r", "process_noise", "model_noise"):
         value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -69,34 +101,10 @@ def _check_weights(owner: str, config: Any) -> None:
 
 
 @dataclasses.dataclass(frozen=True)
-class LQGConfig:
-    """The LQG design (module docstring).
-
-    Attributes:
-        modes: Flexible modes of the design model (besides the rigid one).
-        q: Weight on the tip-angle error [1/rad²] (the paper's 1000).
-        r: Weight on the torque [1/(N·m)²] (the paper's 0.25e-3).
-        outputs: Measured outputs of the Kalman filter (names of
-            :data:`mjsat.linearize.OUTPUTS`).
-        process_noise: Std of the hub-torque disturbance of the Kalman
-            design [N·m] (> 0).
-        model_noise: Std of a white disturbance on every state of the
-            design model per control period (its mass-normalized modal
-            units, > 0): the model's error, which keeps the filter
-            correcting the flexible modes' estimates (without it the second
-            mode's estimate decays at ζ ≈ 0.02).
-        oracle: Design on the TRUE plant's parameters instead of the
-            assumed ones (what knowing the plant is worth).
-    """
+class LQGConfig(DesignConfig):
+    """The LQG design (module docstring); its fields are :class:`DesignConfig`'s."""
 
     KIND: ClassVar[str] = "lqg config"
-    modes: int = MODES
-    q: float = 1000.0
-    r: float = 0.25e-3
-    outputs: tuple[str, ...] = OUTPUTS_DEFAULT
-    process_noise: float = 0.05
-    model_noise: float = 1e-4
-    oracle: bool = False
 
     def __post_init__(self) -> None:
         _check_weights("LQG", self)
@@ -135,7 +143,7 @@ class Design:
     tip: np.ndarray
 
 
-def design(model: LinearModel, config: Any) -> Design:
+def design(model: LinearModel, config: DesignConfig) -> Design:
     """The LQR and Kalman gains of ``config`` (an LQGConfig or MPCConfig)
     on ``model`` (module docstring)."""
     A, B = model.A, model.B
@@ -222,7 +230,7 @@ class LQG(Observer):
         return out
 
 
-def design_model(context: Context, config: Any) -> LinearModel:
+def design_model(context: Context, config: DesignConfig) -> LinearModel:
     """The assumed (or, with ``config.oracle``, the true) reduced model."""
     if config.oracle:
         return context.oracle_model(config.modes)

@@ -29,7 +29,7 @@ import numpy as np
 
 from mjsat.control.base import Controller
 from mjsat.control.boxqp import METHODS, BoxQP
-from mjsat.control.lqg import MODES, OUTPUTS_DEFAULT, Design, Observer, _check_weights, design
+from mjsat.control.lqg import Design, DesignConfig, Observer, _check_weights, design
 from mjsat.control.lqg import design_model as _design_model
 from mjsat.control.protocol import Context, controller_factory
 from mjsat.errors import ParameterError, check_choice
@@ -45,12 +45,12 @@ HORIZON = 100
 
 
 @dataclasses.dataclass(frozen=True)
-class MPCConfig:
+class MPCConfig(DesignConfig):
     """Linear MPC (module docstring); the design fields are LQG's.
 
     Attributes:
         modes, q, r, outputs, process_noise, model_noise, oracle: As
-            :class:`mjsat.control.lqg.LQGConfig`.
+            :class:`mjsat.control.lqg.DesignConfig`.
         horizon: N, control periods planned (>= 1).
         terminal: ``lqr`` (terminal weight P of the LQR) or ``none``.
         torque_bounds: (lo, hi) [N·m] on the planned inputs, or None: ±
@@ -60,13 +60,6 @@ class MPCConfig:
     """
 
     KIND: ClassVar[str] = "mpc config"
-    modes: int = MODES
-    q: float = 1000.0
-    r: float = 0.25e-3
-    outputs: tuple[str, ...] = OUTPUTS_DEFAULT
-    process_noise: float = 0.05
-    model_noise: float = 1e-4
-    oracle: bool = False
     horizon: int = HORIZON
     terminal: str = "lqr"
     torque_bounds: tuple[float, float] | None = None
