@@ -108,6 +108,24 @@ def run_mjsat(*args: str, timeout: float = 300, **kwargs) -> subprocess.Complete
     )
 
 
+def start_sweep(spec: str, out, **kwargs) -> subprocess.Popen:
+    """``mjsat sweep SPEC --out OUT --workers 2 --json`` started in a subprocess;
+    ``kwargs`` (its pipes) go to :class:`subprocess.Popen`."""
+    return subprocess.Popen(
+        mjsat_command("sweep", spec, "--out", str(out), "--workers", "2", "--json"), **kwargs
+    )
+
+
+def fault_folder(tmp_path, faults: dict[str, str]):
+    """``tmp_path``/faults holding a worker's fault file (``worker.FAULT_ENV``) per episode
+    key of ``faults``, with its fault ("once", "always", "raise", "warn", "hang")."""
+    folder = tmp_path / "faults"
+    folder.mkdir()
+    for key, fault in faults.items():
+        (folder / key).write_text(fault)
+    return folder
+
+
 def write(folder, text: str, name: str = "study.toml") -> str:
     """Write ``text`` to ``folder``/``name``; returns the file's path."""
     path = folder / name

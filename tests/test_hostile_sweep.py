@@ -26,7 +26,16 @@ from mjsat import cli
 from mjsat.sweep import driver, specfile, worker
 from mjsat.sweep.reaper import descendants
 from mjsat.sweep.store import Store
-from tests.support import alive, count_rows, mjsat_command, run_mjsat, stored, write
+from tests.support import (
+    alive,
+    count_rows,
+    fault_folder,
+    mjsat_command,
+    run_mjsat,
+    start_sweep,
+    stored,
+    write,
+)
 
 #: 2 episodes of 1 s: a valid store to damage or read.
 TINY = '[base]\nplant = "fe"\nduration = 1.0\n[grid]\ncontroller = ["pd", "lyapunov"]\n'
@@ -54,12 +63,7 @@ def start_busy(tmp_path):
     its output piped: (spec path, out folder, process)."""
     spec = write(tmp_path, BUSY)
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        mjsat_command("sweep", spec, "--out", str(out), "--workers", "2", "--json"),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = start_sweep(spec, out, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return spec, out, proc
 
 
@@ -222,9 +226,7 @@ def test_a_row_added_by_hand_is_ignored_and_reported(copy_of, capsys):
 def _hang_one(tmp_path, monkeypatch, text=TINY):
     spec = write(tmp_path, text)
     keys = [e.key for e in specfile.load(spec).episodes]
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    (faults / keys[0]).write_text("hang")
+    faults = fault_folder(tmp_path, {keys[0]: "hang"})
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     return spec, keys
 
@@ -320,10 +322,8 @@ def test_a_ray_address_where_nothing_answers_fails_in_seconds(tmp_path):
 def test_a_killed_driver_leaves_nothing_of_its_local_ray_cluster(tmp_path):
     pytest.importorskip("ray")
     spec = write(tmp_path, TINY)
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    for e in specfile.load(spec).episodes:
-        (faults / e.key).write_text("hang")  # busy for good
+    # every episode hangs: the sweep is busy for good
+    faults = fault_folder(tmp_path, {e.key: "hang" for e in specfile.load(spec).episodes})
     proc = subprocess.Popen(
         mjsat_command(
             "sweep", spec, "--out", str(tmp_path / "out"), "--engine", "ray", "--workers", "2"
@@ -530,10 +530,7 @@ def test_a_store_that_cannot_grow_stops_the_sweep_with_exit_1_and_keeps_its_rows
 def test_figures_of_an_all_failed_store_and_worker_warnings_stay_off_stderr(tmp_path, monkeypatch):
     spec = write(tmp_path, TINY)
     keys = [e.key for e in specfile.load(spec).episodes]
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    (faults / keys[0]).write_text("raise")
-    (faults / keys[1]).write_text("warn")
+    faults = fault_folder(tmp_path, {keys[0]: "raise", keys[1]: "warn"})
     out = tmp_path / "out"
     env = {**os.environ, worker.FAULT_ENV: str(faults)}
     proc = run(["sweep", spec, "--out", str(out), "--workers", "2", "--json"], env=env)

@@ -22,7 +22,15 @@ from mjsat import cli
 from mjsat.spec import RunSpec, make_spec
 from mjsat.sweep import driver, export, specfile, summary, worker
 from mjsat.sweep.store import Store
-from tests.support import alive, count_rows, mjsat_command, run_mjsat, stored, write
+from tests.support import (
+    alive,
+    count_rows,
+    fault_folder,
+    run_mjsat,
+    start_sweep,
+    stored,
+    write,
+)
 
 #: Three plant samples × (pd, lyapunov, deepc) on the FE plant, 6 s each.
 STUDY = """
@@ -175,11 +183,7 @@ def test_store_refuses_another_study_but_not_a_new_comment(pairs, tmp_path, caps
 def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     spec = write(tmp_path, MANY)
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(
-        mjsat_command("sweep", spec, "--out", str(killed), "--workers", "2", "--json"),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
+    proc = start_sweep(spec, killed, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     db = killed / "results.sqlite"
     deadline = time.monotonic() + 120
     count = 0
@@ -216,10 +220,7 @@ def test_worker_killed_mid_episode_is_retried(pairs, tmp_path, monkeypatch, engi
         request.getfixturevalue("ray_cluster")
     spec, local, _ = pairs
     keys = [e.key for e in specfile.load(spec).episodes]
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    for key in keys[1:3]:
-        (faults / key).write_text("once")
+    faults = fault_folder(tmp_path, {key: "once" for key in keys[1:3]})
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     out = tmp_path / engine
     result = driver.run_sweep(spec, str(out), engine=engine, workers=2, progress=False)
@@ -233,9 +234,7 @@ def test_a_worker_that_always_dies_is_an_error_row_and_spares_the_others(
 ):
     spec, local, _ = pairs
     keys = [e.key for e in specfile.load(spec).episodes]
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    (faults / keys[4]).write_text("always")
+    faults = fault_folder(tmp_path, {keys[4]: "always"})
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     out = tmp_path / "out"
     result = driver.run_sweep(spec, str(out), workers=2, progress=False)
@@ -250,10 +249,7 @@ def test_a_worker_that_always_dies_is_an_error_row_and_spares_the_others(
 def test_cli_ray_engine_starts_its_own_cluster_and_keeps_stdout_json(pairs, tmp_path):
     spec, local, _ = pairs
     keys = [e.key for e in specfile.load(spec).episodes]
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    (faults / keys[0]).write_text("once")
-    (faults / keys[4]).write_text("always")
+    faults = fault_folder(tmp_path, {keys[0]: "once", keys[4]: "always"})
     out = tmp_path / "ray"
     argv = ["sweep", spec, "--out", str(out), "--engine", "ray", "--workers", "2", "--json"]
     proc = run_mjsat(*argv, timeout=300, env={**os.environ, worker.FAULT_ENV: str(faults)})
@@ -292,9 +288,7 @@ def test_an_exception_in_an_episode_is_an_error_row_and_param_sets_base(
     text = '[base]\nplant = "fe"\nduration = 1.0\n[grid]\nseed = [0, 1]\n'
     spec = write(tmp_path, text)
     keys = [e.key for e in specfile.load(spec, {"J": 500.0}).episodes]
-    faults = tmp_path / "faults"
-    faults.mkdir()
-    (faults / keys[1]).write_text("raise")  # the episode raises in its worker
+    faults = fault_folder(tmp_path, {keys[1]: "raise"})  # the episode raises in its worker
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     argv = [
         "sweep",
