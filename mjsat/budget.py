@@ -24,7 +24,7 @@ import os
 
 from mjsat.errors import ParameterError
 from mjsat.params import Params
-from mjsat.scenarios import make_scenario
+from mjsat.scenarios import Scenario
 from mjsat.spec import RunSpec
 
 #: Longest estimated time of one run [s] (environment: ``MJSAT_MAX_SECONDS``).
@@ -104,9 +104,11 @@ def limits() -> tuple[float, float]:
     )
 
 
-def check_budget(spec: RunSpec) -> Estimate:
-    """The estimate of ``spec``; a ParameterError giving it when it exceeds the limits."""
-    cost = estimate(spec)
+def check_budget(spec: RunSpec, scenario: Scenario | None = None) -> Estimate:
+    """The estimate of ``spec`` (in its world ``scenario``, default
+    :meth:`Scenario.from_spec` of ``spec``); a ParameterError giving it when it
+    exceeds the limits."""
+    cost = estimate(spec, scenario)
     seconds, memory = limits()
     if cost.seconds > seconds or cost.memory > memory:
         raise ParameterError(
@@ -173,16 +175,16 @@ def check_params(
         check_budget(spec)
 
 
-def estimate(spec: RunSpec) -> Estimate:
-    """The time and memory of ``spec`` (module docstring; no plant is built)."""
-    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
+def estimate(spec: RunSpec, scenario: Scenario | None = None) -> Estimate:
+    """The time and memory of ``spec`` in its world ``scenario`` (default
+    :meth:`Scenario.from_spec` of ``spec``; module docstring; no plant is built)."""
+    scenario = scenario or Scenario.from_spec(spec)
     steps = spec.steps
     plant_build, plant_step, plant_bytes = plant_cost(spec.plant, scenario.plant_params)
     parts = {"plant": plant_build, "steps": steps * (STEP_SECONDS + plant_step)}
     memory = BASE_BYTES + plant_bytes + steps * STEP_BYTES
     if spec.controller == "deepc":
-        # The data come from the plant (source "own") or from the nominal plant.
-        p = scenario.plant_params if spec.data.source == "own" else spec.params
+        p = scenario.for_data(spec.data.source).plant_params
         build, step, size = plant_cost(spec.plant, p)
         data_seconds, data_bytes, hold, rows = _data_cost(spec, p, step, size)
         data_seconds += build

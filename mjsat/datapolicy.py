@@ -1,9 +1,10 @@
 """Which data a run's DeePC (or any controller's ``context.collect``) gets,
 and the process's one cache of them.
 
-A run's data come from its plant, in the scenario's environment (``own``)
-or the nominal plant without noise or limit (``nominal``;
-:attr:`mjsat.spec.DataSpec.source`), sampled every ``sample_period`` [s]
+A run's data come from the world :meth:`mjsat.scenarios.Scenario.for_data`
+gives: its plant, in the scenario's environment (``own``) or the nominal
+plant without noise or limit (``nominal``; :attr:`mjsat.spec.DataSpec.source`),
+sampled every ``sample_period`` [s]
 (``auto``: :func:`mjsat.pulse.auto_sample_period`), with seeds derived from
 the run's.  Both the collected data sets (:data:`CACHE`) and the automatic
 sample periods (:data:`PERIODS`) are kept per process by one rule
@@ -23,17 +24,9 @@ import numpy as np
 from mjsat.collection import collect
 from mjsat.control.hankel import Dataset, hold_steps
 from mjsat.errors import ParameterError
-from mjsat.params import Params
 from mjsat.plants import make_plant
 from mjsat.pulse import auto_sample_period
-from mjsat.scenarios import (
-    STREAM_DATA,
-    STREAM_DATA_NOISE,
-    STREAM_DATA_SENSOR,
-    make_scenario,
-    process_noise,
-    sensor_noise,
-)
+from mjsat.scenarios import STREAM_DATA, Scenario
 from mjsat.spec import DataSpec, RunSpec
 
 _T = TypeVar("_T")
@@ -44,75 +37,65 @@ CACHE_SIZE = 32
 CACHE_BYTES = 64 * 2**20
 
 
-def data_params(
-    spec: RunSpec, data: DataSpec | None = None
-) -> tuple[Params, bool, bool, float | None]:
-    """(parameters, noisy, sensed, actuator limit [N·m]) of the plant DeePC's
-    data come from: the plant DeePC controls, in the scenario's environment,
-    through its sensors and actuator (``own``), or the nominal plant without
-    noise or limit (``nominal``); ``data`` (default ``spec.data``) says which."""
-    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
-    if (data or spec.data).source == "own":
-        return scenario.plant_params, scenario.noisy, scenario.sensed, scenario.torque_limit
-    return scenario.assumed_params, False, False, None
-
-
-def deepc_data(spec: RunSpec) -> Dataset:
-    """DeePC's data for the DeePC run ``spec``, sampled every
+def deepc_data(spec: RunSpec, scenario: Scenario | None = None) -> Dataset:
+    """DeePC's data for the DeePC run ``spec`` in its world ``scenario``
+    (default :meth:`Scenario.from_spec` of ``spec``), sampled every
     ``spec.config.sample_period`` [s] (``auto``: :func:`cached_sample_period`);
     collected once per process for the same plant, parameters, noise,
     actuator limit, seed and data spec (:data:`CACHE`)."""
-    return run_data(spec, spec.data, spec.config.sample_period)
+    return run_data(spec, spec.data, spec.config.sample_period, scenario)
 
 
-def run_data(spec: RunSpec, data_spec: DataSpec, sample_period: float | str) -> Dataset:
-    """The data experiment ``data_spec`` for the run ``spec`` (its plant,
-    scenario and seed), sampled every ``sample_period`` [s] (``auto``:
-    :func:`cached_sample_period`): what :func:`deepc_data` gives DeePC, and
-    what any controller's ``context.collect`` gets (cached alike)."""
+def run_data(
+    spec: RunSpec,
+    data_spec: DataSpec,
+    sample_period: float | str,
+    scenario: Scenario | None = None,
+) -> Dataset:
+    """The data experiment ``data_spec`` for the run ``spec`` (its plant) in
+    its world ``scenario`` (default :meth:`Scenario.from_spec` of ``spec``),
+    sampled every ``sample_period`` [s] (``auto``: :func:`cached_sample_period`):
+    what :func:`deepc_data` gives DeePC, and what any controller's
+    ``context.collect`` gets (cached alike)."""
     if not isinstance(data_spec, DataSpec):
         raise ParameterError(f"data spec {data_spec!r} must be a DataSpec")
-    params, noisy, sensed, limit = data_params(spec, data_spec)
+    world = (scenario or Scenario.from_spec(spec)).for_data(data_spec.source)
+    params = world.plant_params
     period = sample_period
     if period == "auto":
         period = cached_sample_period(
-            spec.plant, params, noisy, spec.seed, data_spec.pulse_duration, sensed
+            spec.plant, params, world.noisy, world.seed, data_spec.pulse_duration, world.sensed
         )
     elif isinstance(period, str):
         raise ParameterError(f"sample_period={period!r} must be a number [s] or 'auto'")
     hold = hold_steps(period, params.control_dt)
-    key = (spec.plant, params, noisy, sensed, limit, hold, spec.seed, data_spec.key)
+    key = (
+        spec.plant,
+        params,
+        world.noisy,
+        world.sensed,
+        world.torque_limit,
+        hold,
+        world.seed,
+        data_spec.key,
+    )
     data = CACHE.get(key)
     if data is None:
-        data = CACHE.put(
-            key,
-            _collect_for(spec.plant, params, (noisy, sensed), limit, hold, spec.seed, data_spec),
-        )
+        data = CACHE.put(key, _collect_for(spec.plant, world, hold, data_spec))
     return data
 
 
-def _collect_for(
-    plant: str,
-    params: Params,
-    environment: tuple[bool, bool],
-    limit: float | None,
-    hold: int,
-    seed: int,
-    spec: DataSpec,
-) -> Dataset:
-    """:func:`mjsat.collection.collect` on a fresh plant; ``environment`` =
-    (process noise, sensor noise)."""
-    noisy, sensed = environment
+def _collect_for(plant: str, world: Scenario, hold: int, spec: DataSpec) -> Dataset:
+    """:func:`mjsat.collection.collect` on a fresh ``plant`` of the data's
+    world (:meth:`Scenario.for_data`), with its noise and sensors."""
     steps = spec.samples * hold
-    dist = process_noise(steps, seed, STREAM_DATA_NOISE) if noisy else None
-    sensor = sensor_noise(steps + 1, seed, STREAM_DATA_SENSOR) if sensed else None
     return collect(
-        make_plant(plant, params, limit),
+        make_plant(plant, world.plant_params, world.torque_limit),
         spec,
         hold=hold,
-        seed=data_seed(seed),
-        disturbances=dist,
-        sensor=sensor,
+        seed=data_seed(world.seed),
+        disturbances=world.disturbances(steps, "data"),
+        sensor=world.sensor_errors(steps + 1, "data"),
     )
 
 

@@ -25,12 +25,12 @@ from mjsat.control.builtin import deepc_config
 from mjsat.control.deepc import DeePC
 from mjsat.control.hankel import excitation_report
 from mjsat.control.protocol import Context, build
-from mjsat.datapolicy import data_params, run_data
+from mjsat.datapolicy import run_data
 from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
 from mjsat.plants import check_plant, make_plant
 from mjsat.plants.base import Plant
-from mjsat.scenarios import Scenario, make_scenario, process_noise, sensor_noise
+from mjsat.scenarios import Scenario
 from mjsat.sensors import NoisySensors
 from mjsat.spec import DeePCConfig, LyapunovConfig, NoneConfig, PDConfig, RunSpec, steps_for
 from mjsat.trajectory import Trajectory
@@ -143,14 +143,15 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         SimulationError: When the run diverges (the time is in the message).
     """
     t0 = time.perf_counter()
-    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
+    scenario = Scenario.from_spec(spec)
     controller, context = build_for(spec, scenario)
     plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
     plant.reset()
-    disturbances = process_noise(spec.steps, spec.seed) if scenario.noisy else None
+    disturbances = scenario.disturbances(spec.steps)
     timings: list[int] = []
     timed = Timed(controller, timings)
-    policy = NoisySensors(timed, sensor_noise(spec.steps, spec.seed)) if scenario.sensed else timed
+    errors = scenario.sensor_errors(spec.steps)
+    policy = timed if errors is None else NoisySensors(timed, errors)
     asked: list[float] | None = [] if scenario.torque_limit is not None else None
     traj = simulate(
         plant,
@@ -197,8 +198,9 @@ def make_context(spec: RunSpec, scenario: Scenario | None = None) -> Context:
     """The plug-in context of the run ``spec`` (:mod:`mjsat.control.protocol`):
     its control period, the limit the controller is told, the reference, the
     assumed parameters, data collection on the true plant, a seeded generator
-    (and the true parameters, for the oracle baselines alone)."""
-    scenario = scenario or make_scenario(spec.scenario, spec.params, spec.torque_limit)
+    (and the true parameters, for the oracle baselines alone).  ``scenario``
+    is the run's world (default :meth:`Scenario.from_spec` of ``spec``)."""
+    scenario = scenario or Scenario.from_spec(spec)
     return Context(
         control_period=scenario.assumed_params.control_dt,
         torque_limit=scenario.torque_limit,
@@ -207,7 +209,7 @@ def make_context(spec: RunSpec, scenario: Scenario | None = None) -> Context:
         plant=spec.plant,
         seed=spec.seed,
         data_spec=spec.data,
-        collector=functools.partial(run_data, spec),
+        collector=functools.partial(run_data, spec, scenario=scenario),
         truth=scenario.plant_params,
     )
 
@@ -232,7 +234,7 @@ def step_times(timings_ns: list[int]) -> dict[str, float | None]:
     }
 
 
-def check(spec: RunSpec) -> None:
+def check(spec: RunSpec, scenario: Scenario | None = None) -> None:
     """ParameterError for a spec that :func:`run` would refuse before it
     simulates, found without running it (cheap: no data collection, no
     plant built but where a MuJoCo step must be checked against the model):
@@ -240,20 +242,21 @@ def check(spec: RunSpec) -> None:
     them (a plug-in's config was checked by its own dataclass, and its
     design, e.g. a Riccati equation, is not cheap), and the parameters of
     the plant run and of the plant the data come from, for a controller
-    that collects data (:func:`mjsat.plants.check_plant`)."""
-    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
+    that collects data (:func:`mjsat.plants.check_plant`).  ``scenario``
+    is the run's world (default :meth:`Scenario.from_spec` of ``spec``)."""
+    scenario = scenario or Scenario.from_spec(spec)
     plants = {scenario.plant_params}
     if isinstance(spec.config, DeePCConfig):
         deepc_config(spec.config, scenario.torque_limit)
     elif isinstance(spec.config, (NoneConfig, PDConfig, LyapunovConfig)):
         build_controller(spec.config, scenario.assumed_params, None, scenario.torque_limit)
     if plugins.resolve(spec.controller).uses_data:
-        plants.add(data_params(spec)[0])
+        plants.add(scenario.for_data(spec.data.source).plant_params)
     for params in plants:
         check_plant(spec.plant, params)
 
 
-def _record(spec: RunSpec, scenario) -> dict[str, Any]:
+def _record(spec: RunSpec, scenario: Scenario) -> dict[str, Any]:
     """What the trajectory file keeps of its spec (to score and label it)."""
     return {
         "plant": spec.plant,

@@ -34,6 +34,17 @@
   pulse response behind its ``auto`` sample period, are taken through the
   same sensors (independent streams).
 
+A :class:`Scenario` is a run's whole world, built once from its spec
+(:meth:`Scenario.from_spec`) and handed down: the true and the assumed
+parameters, the actuator limit, and the noise the run, its data and the
+pulse behind the ``auto`` sample period meet, each from its own named
+random stream of the run's seed (:meth:`Scenario.disturbances`,
+:meth:`Scenario.sensor_errors`); :meth:`Scenario.for_data` is the world the
+data come from, and :meth:`Scenario.episode_noise` and
+:meth:`Scenario.episode_sensors` are the lazy per-episode noise of the
+suite's tasks.  :func:`sensed` is the one place where a measurement meets
+its sensor errors.
+
 The paper gives no noise model or size.  The sizes here are our choice: the
 hub torque's std is about 4 % of the Lyapunov law's peak torque (1.28 N·m)
 and the beam load's std puts a root moment ρ-independent of order
@@ -44,13 +55,19 @@ effect on the cost.
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.plants.base import check_torque_limit
-from mjsat.spec import SCENARIOS
+from mjsat.plants.base import Disturbance, Measurement, check_torque_limit
+from mjsat.spec import DATA_SOURCES, SCENARIOS
+
+if TYPE_CHECKING:
+    from mjsat.spec import RunSpec
 
 #: The actuator limit of the saturation scenario [N·m].
 SATURATION_LIMIT = 0.5
@@ -70,6 +87,8 @@ SENSOR_NOISE = {
     "root_curvature": 8e-5,
     "root_curvature_rate": 4e-5,
 }
+#: The measured signals, in the column order of :func:`sensor_noise`.
+SENSED = tuple(SENSOR_NOISE)
 #: Factor on ρ and J of the plant in the uncertainty scenario [-].
 UNCERTAINTY_FACTOR = 2.0
 
@@ -82,10 +101,23 @@ STREAM_RUN_SENSOR = 5
 STREAM_DATA_SENSOR = 6
 STREAM_PERIOD_SENSOR = 7
 
+#: What a run's noise is drawn for -> its (process-noise, sensor-noise)
+#: streams: the run itself, its data collection, the pulse response behind
+#: the ``auto`` sample period.
+PURPOSES = {
+    "run": (STREAM_RUN_NOISE, STREAM_RUN_SENSOR),
+    "data": (STREAM_DATA_NOISE, STREAM_DATA_SENSOR),
+    "period": (STREAM_PERIOD_NOISE, STREAM_PERIOD_SENSOR),
+}
+
+#: Length of one stretch of the suite's per-episode noise [s] when the
+#: episode has no end (the suite's default time limit).
+STRETCH_DURATION = 150.0
+
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """What a scenario means for one run.
+    """One run's world.
 
     Attributes:
         name: One of :data:`SCENARIOS`.
@@ -95,6 +127,7 @@ class Scenario:
         torque_limit: The actuator's limit [N·m], or None (unlimited).
         sensed: Whether the measurements carry sensor noise (in the run and
             in DeePC's data).
+        seed: The run's seed, from which every noise stream is drawn.
     """
 
     name: str
@@ -103,6 +136,51 @@ class Scenario:
     noisy: bool
     torque_limit: float | None = None
     sensed: bool = False
+    seed: int = 0
+
+    @classmethod
+    def from_spec(cls, spec: RunSpec) -> Scenario:
+        """The world of the run ``spec``: its scenario around its parameters,
+        its actuator limit and its seed."""
+        return make_scenario(spec.scenario, spec.params, spec.torque_limit, spec.seed)
+
+    def disturbances(self, steps: int, purpose: str = "run") -> np.ndarray | None:
+        """(steps, 2) process noise (hub torque [N·m], beam load [N/m]) for
+        ``purpose`` (:data:`PURPOSES`), or None without process noise."""
+        stream = _streams(purpose)[0]
+        return process_noise(steps, self.seed, stream) if self.noisy else None
+
+    def sensor_errors(self, steps: int, purpose: str = "run") -> np.ndarray | None:
+        """(steps, 6) measurement errors (columns :data:`SENSED`, their units)
+        for ``purpose`` (:data:`PURPOSES`), or None with exact sensors."""
+        stream = _streams(purpose)[1]
+        return sensor_noise(steps, self.seed, stream) if self.sensed else None
+
+    def for_data(self, source: str) -> Scenario:
+        """The world DeePC's data come from (``source``,
+        :attr:`mjsat.spec.DataSpec.source`): this one (``own``: the plant
+        controlled, its noise, sensors and actuator) or the assumed plant
+        without noise or limit (``nominal``)."""
+        check_choice("data source", source, DATA_SOURCES)
+        if source == "own":
+            return self
+        nominal = self.assumed_params
+        return Scenario("nominal", nominal, nominal, noisy=False, seed=self.seed)
+
+    def episode_noise(self, duration: float = STRETCH_DURATION) -> ScenarioNoise | None:
+        """The suite's per-episode process noise (stretches ``duration`` [s]
+        long), or None without process noise."""
+        return ScenarioNoise(duration) if self.noisy else None
+
+    def episode_sensors(self, duration: float = STRETCH_DURATION) -> ScenarioSensors | None:
+        """The suite's per-episode sensor errors (stretches ``duration`` [s]
+        long), or None with exact sensors."""
+        return ScenarioSensors(duration) if self.sensed else None
+
+
+def _streams(purpose: str) -> tuple[int, int]:
+    """The (process-noise, sensor-noise) streams of ``purpose``."""
+    return PURPOSES[check_choice("noise purpose", purpose, tuple(PURPOSES))]
 
 
 def check_scenario(name: str) -> str:
@@ -111,11 +189,14 @@ def check_scenario(name: str) -> str:
 
 
 def make_scenario(
-    name: str, params: Params | None = None, torque_limit: float | None = None
+    name: str,
+    params: Params | None = None,
+    torque_limit: float | None = None,
+    seed: int = 0,
 ) -> Scenario:
     """The scenario ``name`` around the nominal ``params`` (default: the
     paper's); ``torque_limit`` [N·m], if given, is the actuator's limit
-    instead of the scenario's."""
+    instead of the scenario's; ``seed`` is the run's (its noise streams)."""
     check_scenario(name)
     nominal = params or Params()
     plant = nominal
@@ -132,7 +213,15 @@ def make_scenario(
         noisy=name == "noise",
         torque_limit=check_torque_limit(torque_limit),
         sensed=name == "sensor_noise",
+        seed=_check_count("seed", seed, 0),
     )
+
+
+def _check_count(name: str, value: int, low: int) -> int:
+    """``value`` as an int if it is an integer >= ``low``, else a ParameterError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ParameterError(f"{name}={value!r} must be an integer >= {low}")
+    return int(value)
 
 
 def process_noise(
@@ -144,11 +233,8 @@ def process_noise(
 ) -> np.ndarray:
     """(steps, 2) disturbances (hub torque [N·m], beam load [N/m]) of the
     noise model, from ``numpy.random.default_rng([seed, stream])``."""
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ParameterError(f"steps={steps!r} must be an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed={seed!r} must be an integer >= 0")
-    rng = np.random.default_rng([int(seed), int(stream)])
+    steps, seed = _check_count("steps", steps, 1), _check_count("seed", seed, 0)
+    rng = np.random.default_rng([seed, int(stream)])
     noise = rng.standard_normal((steps, 2))
     return noise * np.array([hub_torque, beam_load])
 
@@ -157,15 +243,135 @@ def sensor_noise(steps: int, seed: int, stream: int = STREAM_RUN_SENSOR) -> np.n
     """(steps, 6) measurement errors, one row per control step, in the order
     of :data:`SENSED` (std :data:`SENSOR_NOISE`), from
     ``numpy.random.default_rng([seed, stream])``."""
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ParameterError(f"steps={steps!r} must be an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed={seed!r} must be an integer >= 0")
-    rng = np.random.default_rng([int(seed), int(stream)])
+    steps, seed = _check_count("steps", steps, 1), _check_count("seed", seed, 0)
+    rng = np.random.default_rng([seed, int(stream)])
     return rng.standard_normal((steps, len(SENSED))) * np.array(
         [SENSOR_NOISE[name] for name in SENSED]
     )
 
 
-#: The measured signals, in the column order of :func:`sensor_noise`.
-SENSED = tuple(SENSOR_NOISE)
+# -- the sensors --------------------------------------------------------------
+def sensed(measurement: Measurement, errors: np.ndarray) -> Measurement:
+    """``measurement`` as the sensors give it: with ``errors`` (one per
+    signal of :data:`SENSED`, in its units) added."""
+    return dataclasses.replace(
+        measurement,
+        **{
+            name: getattr(measurement, name) + float(error)
+            for name, error in zip(SENSED, errors, strict=True)
+        },
+    )
+
+
+def signal_errors(errors: np.ndarray, name: str) -> np.ndarray:
+    """The errors on the measured signal ``name`` (one of :data:`SENSED`)
+    from rows of sensor errors (..., 6): their column, in its units."""
+    return np.asarray(errors)[..., SENSED.index(check_choice("sensed signal", name, SENSED))]
+
+
+# -- the suite's per-episode noise ---------------------------------------------
+def _stretch_steps(duration: float, params: Params) -> int:
+    """Control steps in ``duration`` [s] (at least one)."""
+    return max(1, int(math.ceil(duration / params.control_dt - 1e-9)))
+
+
+def _episode_seed(random: np.random.RandomState) -> int:
+    """A stretch's seed, drawn from the episode's ``random``: in [0, 2³¹)."""
+    return int(random.randint(0, 2**31 - 1))
+
+
+class ScenarioNoise:
+    """Process noise of the ``noise`` scenario in an episode of the suite:
+    the sequence :func:`process_noise` gives (white Gaussian hub torque and
+    uniform beam load, held per control period), one :class:`Disturbance`
+    per control step.
+
+    Each episode draws the realization's seed from the task's ``random``
+    (an integer in [0, 2³¹)), so the realization changes from episode to
+    episode and is fixed by the task's seed.
+
+    Args:
+        duration: Episode length [s] the sequence is generated for at once;
+            past it (an infinite time limit) further stretches of the same
+            length follow, each with a freshly drawn seed.
+    """
+
+    def __init__(self, duration: float = STRETCH_DURATION) -> None:
+        self.duration = duration if math.isfinite(duration) else STRETCH_DURATION
+
+    def start(self, random: np.random.RandomState, params: Params) -> Iterator[Disturbance]:
+        """An endless iterator of Disturbances for one episode."""
+        for stretch in self.stretches(random, params):
+            for hub_torque, beam_load in stretch:
+                yield Disturbance(float(hub_torque), float(beam_load))
+
+    def stretches(self, random: np.random.RandomState, params: Params) -> Iterator[np.ndarray]:
+        """The same sequence as :meth:`start`, one (steps, 2) array (hub
+        torque [N·m], beam load [N/m]) per stretch.  Lazy, as ``start``: a
+        stretch's seed is drawn from ``random`` when it is first needed."""
+        steps = self.stretch_steps(params)
+        while True:
+            yield process_noise(steps, _episode_seed(random))
+
+    def stretch_steps(self, params: Params) -> int:
+        """Control steps of one stretch of noise (``duration`` long)."""
+        return _stretch_steps(self.duration, params)
+
+
+class ScenarioSensors:
+    """Measurement noise of the ``sensor_noise`` scenario in an episode of
+    the suite: the errors :func:`sensor_noise` gives (white Gaussian, one
+    row per control step), added to the measured signals the task observes.
+
+    Each episode draws the realization's seed from the task's ``random``
+    (an integer in [0, 2³¹)) when its first observation is made.
+
+    Args:
+        duration: Episode length [s]; a stretch of errors covers its steps + 1
+            observations (the reset's and one per step).  Past it (an
+            infinite time limit) further stretches of the same length follow,
+            each with a freshly drawn seed.
+    """
+
+    def __init__(self, duration: float = STRETCH_DURATION) -> None:
+        self.duration = duration if math.isfinite(duration) else STRETCH_DURATION
+
+    def start(self, random: np.random.RandomState, params: Params) -> SensorErrors:
+        """The errors of one episode, by control step (drawn lazily)."""
+        return SensorErrors(self.stretches(random, params), self.stretch_rows(params))
+
+    def stretches(self, random: np.random.RandomState, params: Params) -> Iterator[np.ndarray]:
+        """The episode's errors, one (rows, 6) array per stretch (columns in
+        the order of :data:`SENSED`); a stretch's seed is drawn from
+        ``random`` when it is first needed."""
+        rows = self.stretch_rows(params)
+        while True:
+            yield sensor_noise(rows, _episode_seed(random))
+
+    def stretch_rows(self, params: Params) -> int:
+        """Observations one stretch covers: ``duration``'s control steps + 1."""
+        return _stretch_steps(self.duration, params) + 1
+
+
+class SensorErrors:
+    """One episode's measurement errors: ``errors[k]`` is the (6,) row of
+    control step k (stretch k // rows, row k % rows); a stretch is drawn
+    when a step of it is first asked for.  Steps go forward only (the
+    current stretch is kept, earlier ones are dropped)."""
+
+    def __init__(self, stretches: Iterator[np.ndarray], rows: int) -> None:
+        self._stretches, self.rows = stretches, rows
+        self._index = -1
+        self._current: np.ndarray = np.empty((0, len(SENSED)))
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        stretch = k // self.rows
+        if k < 0 or stretch < self._index:
+            raise ParameterError(
+                f"sensor errors of step {k} are gone (the episode is at "
+                f"stretch {self._index} of {self.rows} steps)"
+            )
+        while self._index < stretch:
+            self._current = next(self._stretches)
+            self._index += 1
+        return self._current[k % self.rows]

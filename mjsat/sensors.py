@@ -3,30 +3,20 @@
 The controller sees each measured signal plus a measurement error (the
 ``sensor_noise`` scenario's model, :func:`mjsat.scenarios.sensor_noise`);
 the plant, the recorded trajectory and the metrics stay the true ones.
+The errors are added by :func:`mjsat.scenarios.sensed`, the one place a
+measurement meets its sensors (re-exported here).
 """
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 
 from mjsat.control.base import Controller
 from mjsat.errors import ParameterError
 from mjsat.plants.base import Measurement
-from mjsat.scenarios import SENSED
+from mjsat.scenarios import SENSED, sensed
 
-
-def sensed(measurement: Measurement, errors: np.ndarray) -> Measurement:
-    """``measurement`` with ``errors`` (one per signal of
-    :data:`mjsat.scenarios.SENSED`, in its units) added."""
-    return dataclasses.replace(
-        measurement,
-        **{
-            name: getattr(measurement, name) + float(error)
-            for name, error in zip(SENSED, errors, strict=True)
-        },
-    )
+__all__ = ["NoisySensors", "sensed"]
 
 
 class NoisySensors(Controller):

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from mjsat import metrics
+from mjsat import metrics, scenarios
 from mjsat.errors import ParameterError
 from mjsat.experiment import run as run_spec
 from mjsat.params import Params
-from mjsat.scenarios import make_scenario, process_noise
+from mjsat.scenarios import Scenario, make_scenario, process_noise, sensor_noise
 from mjsat.spec import make_spec
 from tests.support import OTHER_PARAMS
 
@@ -52,6 +52,54 @@ def test_scenarios():
     a, b = process_noise(100, 4), process_noise(100, 4)
     assert np.array_equal(a, b) and not np.array_equal(a, process_noise(100, 5))
     assert a.std(axis=0) == pytest.approx([0.05, 0.01], rel=0.2)
+
+
+def test_a_scenario_is_its_spec_s_world():
+    spec = make_spec(scenario="saturation", params=Params(EI=60.0), seed=7)
+    world = Scenario.from_spec(spec)
+    assert world == make_scenario("saturation", Params(EI=60.0), None, 7)
+    assert (world.name, world.seed, world.torque_limit) == ("saturation", 7, 0.5)
+    limited = Scenario.from_spec(make_spec(scenario="noise", torque_limit=0.3))
+    assert limited.torque_limit == 0.3 and limited.noisy
+
+
+@pytest.mark.parametrize(
+    "purpose, noise, sensor",
+    [
+        ("run", scenarios.STREAM_RUN_NOISE, scenarios.STREAM_RUN_SENSOR),
+        ("data", scenarios.STREAM_DATA_NOISE, scenarios.STREAM_DATA_SENSOR),
+        ("period", scenarios.STREAM_PERIOD_NOISE, scenarios.STREAM_PERIOD_SENSOR),
+    ],
+)
+def test_a_scenario_s_noise_is_the_noise_model_s_stream(purpose, noise, sensor):
+    noisy, sensed = make_scenario("noise", seed=5), make_scenario("sensor_noise", seed=5)
+    assert np.array_equal(noisy.disturbances(30, purpose), process_noise(30, 5, noise))
+    assert np.array_equal(sensed.sensor_errors(31, purpose), sensor_noise(31, 5, sensor))
+    assert noisy.sensor_errors(30, purpose) is None and sensed.disturbances(30, purpose) is None
+    quiet = make_scenario("nominal", seed=5)
+    assert quiet.disturbances(30, purpose) is None and quiet.sensor_errors(30, purpose) is None
+
+
+def test_a_scenario_refuses_an_unknown_purpose_or_a_bad_seed():
+    with pytest.raises(ParameterError, match="'rehearsal'"):
+        make_scenario("noise").disturbances(10, "rehearsal")
+    with pytest.raises(ParameterError, match="seed=-2"):
+        make_scenario("noise", seed=-2)
+    with pytest.raises(ParameterError, match="'elsewhere'"):
+        make_scenario("noise").for_data("elsewhere")
+
+
+@pytest.mark.parametrize("name", ["nominal", "uncertainty", "noise", "saturation", "sensor_noise"])
+def test_the_data_world(name):
+    """``own``: the run's world; ``nominal``: the assumed plant, no noise,
+    no limit, the same seed."""
+    world = make_scenario(name, Params(EI=60.0), seed=3)
+    assert world.for_data("own") == world
+    nominal = world.for_data("nominal")
+    assert nominal.plant_params == nominal.assumed_params == world.assumed_params
+    assert not nominal.noisy and not nominal.sensed and nominal.torque_limit is None
+    assert nominal.seed == 3
+    assert nominal.disturbances(10, "data") is None and nominal.sensor_errors(10, "data") is None
 
 
 def test_noise_is_the_same_for_every_controller():

@@ -24,9 +24,13 @@ import numpy as np
 from mjsat import metrics
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.plants.base import Disturbance
-from mjsat.scenarios import SENSED, make_scenario, process_noise, sensor_noise
-from mjsat.sensors import sensed
+from mjsat.scenarios import (  # noqa: F401  (ScenarioNoise, SensorErrors: re-exported)
+    ScenarioNoise,
+    ScenarioSensors,
+    SensorErrors,
+    make_scenario,
+    sensed,
+)
 
 DOMAIN = "flexsat"
 PLANTS = ("mujoco", "fe")
@@ -335,106 +339,6 @@ class Track(Slew):
         low, high = TRACK_REFERENCE_RANGE
         magnitude = self.random.uniform(low, high)
         return float(magnitude if self.random.rand() < 0.5 else -magnitude)
-
-
-class ScenarioNoise:
-    """Process noise of the study's ``noise`` scenario: the sequence
-    :func:`mjsat.scenarios.process_noise` gives (white Gaussian hub torque and
-    uniform beam load, held per control period; sizes documented there), one
-    :class:`Disturbance` per control step.
-
-    Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)), so the realization changes from episode to
-    episode and is fixed by the task's seed.
-
-    Args:
-        duration: Episode length [s] the sequence is generated for at once;
-            past it (an infinite time limit) further stretches of the same
-            length follow, each with a freshly drawn seed.
-    """
-
-    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
-        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
-
-    def start(self, random: np.random.RandomState, params: Params):
-        """An endless iterator of Disturbances for one episode."""
-        for stretch in self.stretches(random, params):
-            for hub_torque, beam_load in stretch:
-                yield Disturbance(float(hub_torque), float(beam_load))
-
-    def stretches(self, random: np.random.RandomState, params: Params):
-        """The same sequence as :meth:`start`, one (steps, 2) array (hub
-        torque [N·m], beam load [N/m]) per stretch.  Lazy, as ``start``: a
-        stretch's seed is drawn from ``random`` when it is first needed."""
-        steps = self.stretch_steps(params)
-        while True:
-            seed = int(random.randint(0, 2**31 - 1))
-            yield process_noise(steps, seed)
-
-    def stretch_steps(self, params: Params) -> int:
-        """Control steps of one stretch of noise (``duration`` long)."""
-        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
-
-
-class ScenarioSensors:
-    """Measurement noise of the study's ``sensor_noise`` scenario: the
-    errors :func:`mjsat.scenarios.sensor_noise` gives (white Gaussian, one
-    row per control step, sizes documented there), added to the measured
-    signals the task observes.
-
-    Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)) when its first observation is made.
-
-    Args:
-        duration: Episode length [s]; a stretch of errors covers its steps + 1
-            observations (the reset's and one per step).  Past it (an
-            infinite time limit) further stretches of the same length follow,
-            each with a freshly drawn seed.
-    """
-
-    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
-        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
-
-    def start(self, random: np.random.RandomState, params: Params) -> SensorErrors:
-        """The errors of one episode, by control step (drawn lazily)."""
-        return SensorErrors(self.stretches(random, params), self.stretch_rows(params))
-
-    def stretches(self, random: np.random.RandomState, params: Params):
-        """The episode's errors, one (rows, 6) array per stretch (columns in
-        the order of :data:`mjsat.scenarios.SENSED`); a stretch's seed is
-        drawn from ``random`` when it is first needed."""
-        rows = self.stretch_rows(params)
-        while True:
-            seed = int(random.randint(0, 2**31 - 1))
-            yield sensor_noise(rows, seed)
-
-    def stretch_rows(self, params: Params) -> int:
-        """Observations one stretch covers: ``duration``'s control steps + 1."""
-        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9))) + 1
-
-
-class SensorErrors:
-    """One episode's measurement errors: ``errors[k]`` is the (6,) row of
-    control step k (stretch k // rows, row k % rows); a stretch is drawn
-    when a step of it is first asked for.  Steps go forward only (the
-    current stretch is kept, earlier ones are dropped)."""
-
-    def __init__(self, stretches, rows: int) -> None:
-        self._stretches, self.rows = stretches, rows
-        self._index = -1
-        self._current: np.ndarray = np.empty((0, len(SENSED)))
-
-    def __getitem__(self, k: int) -> np.ndarray:
-        stretch = k // self.rows
-        if k < 0 or stretch < self._index:
-            raise ParameterError(
-                f"sensor errors of step {k} are gone (the episode is at "
-                f"stretch {self._index} of {self.rows} steps)"
-            )
-        while self._index < stretch:
-            self._current = next(self._stretches)
-            self._index += 1
-        return self._current[k % self.rows]
 
 
 # -- factories ----------------------------------------------------------------
