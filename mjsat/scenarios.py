@@ -144,6 +144,10 @@ class Scenario:
         its actuator limit and its seed."""
         return make_scenario(spec.scenario, spec.params, spec.torque_limit, spec.seed)
 
+    def seeded(self, seed: int) -> Scenario:
+        """This world with the noise streams of the run seeded ``seed``."""
+        return dataclasses.replace(self, seed=_check_count("seed", seed, 0))
+
     def disturbances(self, steps: int, purpose: str = "run") -> np.ndarray | None:
         """(steps, 2) process noise (hub torque [N·m], beam load [N/m]) for
         ``purpose`` (:data:`PURPOSES`), or None without process noise."""

@@ -447,7 +447,7 @@ def test_scaled_vector_env_equals_single_scaled_envs(mode, backend):
 def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch, backend):
     """With sensor-noise stretches of 5 observations (a 0.2 s default
     duration), rows cross several stretches and autoresets: still equal."""
-    monkeypatch.setattr(tasks, "DEFAULT_TIME_LIMIT", 0.2)
+    monkeypatch.setattr(scenarios, "STRETCH_DURATION", 0.2)
     vector, sync = make_pair("slew_sensor_noise", 8, max_episode_steps=9, backend=backend)
     assert vector.unwrapped._sensor_stretches.shape[1] == 5
     actions = np.random.default_rng(8).uniform(-1, 1, (25, 8, 1))

@@ -390,6 +390,42 @@ def test_suite_spec_maps_each_task_to_its_scenario(plant):
         assert policies.suite_spec("pd", load(task, plant)).scenario == scenario
 
 
+@pytest.mark.parametrize("plant", PLANTS)
+def test_each_task_carries_the_scenario_its_name_says(plant):
+    """The task is built from its scenario: the plant runs its parameters,
+    the controller is told its assumed ones, the noise is its noise."""
+    params = Params(EI=60.0)
+    for task, name in flexsat.tasks.TASK_SCENARIOS.items():
+        env = suite.load(
+            "flexsat", task, task_kwargs={"params": params}, environment_kwargs={"plant": plant}
+        )
+        world = env.task.scenario
+        assert world == scenarios.make_scenario(name, params)
+        assert env.task.nominal_params == world.assumed_params == params
+        assert env.task.noisy == world.noisy and env.task.sensed == world.sensed
+        physics = env.physics.params.replace(mujoco_timestep=params.mujoco_timestep)
+        assert physics == world.plant_params
+
+
+def test_a_task_built_without_a_scenario_gets_the_nominal_world_of_its_noise():
+    for noise, sensors, name in [
+        (None, None, "nominal"),
+        (flexsat.ScenarioNoise(1.0), None, "noise"),
+        (None, flexsat.ScenarioSensors(1.0), "sensor_noise"),
+    ]:
+        task = flexsat.Slew(noise=noise, sensors=sensors)
+        env = flexsat.make_environment(task, Params(EI=60.0), 1.0, {"plant": "fe"})
+        assert env.task.scenario == scenarios.make_scenario(name, Params(EI=60.0))
+        assert policies.suite_spec("pd", env).scenario == name
+
+
+def test_suite_spec_refuses_a_task_without_a_scenario():
+    env = load("slew", "fe")
+    env.task.scenario = None
+    with pytest.raises(ParameterError, match="carries no scenario"):
+        policies.suite_spec("pd", env)
+
+
 # -- actions ---------------------------------------------------------------------
 @pytest.mark.parametrize("plant", PLANTS)
 def test_actions_scale_and_clip_to_max_torque(plant):

@@ -271,19 +271,18 @@ def make_environment(
     params: Params | None,
     time_limit: float,
     environment_kwargs: dict | None,
-    nominal: Params | None = None,
 ) -> control.Environment:
     """A ``control.Environment`` of ``task`` on the plant named by
     ``environment_kwargs["plant"]`` (default ``mujoco``) with ``params``; the
     other keys go to ``control.Environment`` (e.g. ``flat_observation``).
-    ``nominal`` (default ``params``) is recorded as ``task.nominal_params``:
-    what a model-based controller is told the plant is."""
+    A task built without a scenario gets the nominal world of ``params``
+    (:func:`mjsat.suite.tasks.scenario_for`)."""
     kwargs = dict(environment_kwargs or {})
     plant = kwargs.pop("plant", "mujoco")
     params = params or Params()
     if not isinstance(params, Params):
         raise ParameterError(f"params={params!r} must be an mjsat Params")
-    task.nominal_params = nominal or params
+    task.scenario = tasks.scenario_for(task, params)
     kwargs.setdefault("control_timestep", params.control_dt)
     physics = make_physics(plant, params)
     return control.Environment(physics, task, time_limit=_check_time_limit(time_limit), **kwargs)
@@ -294,16 +293,17 @@ def make_task(
     time_limit: float = DEFAULT_TIME_LIMIT,
     random: Any = None,
     params: Params | None = None,
-) -> tuple[Slew, Params, Params]:
+) -> Slew:
     """:func:`mjsat.suite.tasks.make_task` with the suite's task classes."""
-    task, plant_params, nominal = tasks.make_task(name, time_limit, random, params, KINDS)
+    task = tasks.make_task(name, time_limit, random, params, KINDS)
     assert isinstance(task, Slew)
-    return task, plant_params, nominal
+    return task
 
 
 def _environment(name, time_limit, random, params, environment_kwargs):
-    task, plant_params, nominal = make_task(name, time_limit, random, params)
-    return make_environment(task, plant_params, time_limit, environment_kwargs, nominal=nominal)
+    task = make_task(name, time_limit, random, params)
+    assert task.scenario is not None
+    return make_environment(task, task.scenario.plant_params, time_limit, environment_kwargs)
 
 
 @SUITE.add("benchmarking")

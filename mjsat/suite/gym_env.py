@@ -85,6 +85,7 @@ from gymnasium.error import ResetNeeded
 
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
+from mjsat.scenarios import Scenario
 from mjsat.suite import tasks
 from mjsat.suite.fe_env import FEBackend
 from mjsat.suite.render import check_size, top_view
@@ -232,9 +233,8 @@ class FlexSatEnv(gymnasium.Env):
             render_mode,
             camera,
         )
-        self.task, plant_params, nominal = tasks.make_task(task, math.inf, None, params)
-        self.task.nominal_params = nominal
-        self.physics = make_backend(backend, plant_params)
+        self.task = tasks.make_task(task, math.inf, None, params)
+        self.physics = make_backend(backend, self.scenario.plant_params)
         self.params = self.physics.params
         self.observation_space, self.action_space = spaces_for(self.params, self.scaled)
         self._high = observation_bounds(self.params)
@@ -279,6 +279,14 @@ class FlexSatEnv(gymnasium.Env):
             False,
             {"cost": float(self.task.last_cost or 0.0), "torque": float(self.task.torque)},
         )
+
+    @property
+    def scenario(self) -> Scenario:
+        """The task's world (:class:`mjsat.scenarios.Scenario`): its plant's
+        and its nominal parameters, its noise and sensors."""
+        scenario = self.task.scenario
+        assert scenario is not None  # make_task gives every task one
+        return scenario
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (height, width, 3) of the current state, or None

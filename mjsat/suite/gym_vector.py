@@ -72,7 +72,7 @@ from gymnasium.vector.utils import batch_space
 from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.scenarios import SENSED
+from mjsat.scenarios import SENSED, Scenario
 from mjsat.suite import tasks
 from mjsat.suite.gym_env import (
     RENDER_POINTS,
@@ -209,10 +209,10 @@ class FlexSatVectorEnv(VectorEnv):
         self.num_envs = _check_count("num_envs", num_envs)
         self.max_episode_steps = _check_steps(max_episode_steps)
         self.render_mode, self._size = render_mode, check_size(width, height)
-        built = [tasks.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
-        self._tasks = [t for t, _, _ in built]
+        self._tasks = [tasks.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]
         self.backend = backend
-        self._batch = make_batch(backend, built[0][1], self.num_envs, threads)
+        plant_params = self.scenario.plant_params
+        self._batch = make_batch(backend, plant_params, self.num_envs, threads)
         self.params = self._batch.params[0]  # as simulated (MuJoCo's time step resolved)
         self.single_observation_space, self.single_action_space = spaces_for(
             self.params, self.scaled
@@ -249,6 +249,14 @@ class FlexSatVectorEnv(VectorEnv):
         self._sensor_stretches = np.zeros((n, rows, len(SENSED)))
         self._sensor_index = np.full(n, -1, dtype=np.int64)
         self._sensed_columns = np.array([tasks.OBSERVATIONS.index(name) for name in SENSED])
+
+    @property
+    def scenario(self) -> Scenario:
+        """The task's world (:class:`mjsat.scenarios.Scenario`): its plant's
+        and its nominal parameters, its noise and sensors."""
+        scenario = self._tasks[0].scenario
+        assert scenario is not None  # make_task gives every task one
+        return scenario
 
     # -- reset ----------------------------------------------------------
     def reset(

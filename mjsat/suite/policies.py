@@ -25,7 +25,7 @@ from mjsat.control.base import Controller
 from mjsat.errors import MjsatError, ParameterError
 from mjsat.experiment import build_for
 from mjsat.plants.base import Measurement
-from mjsat.scenarios import make_scenario
+from mjsat.scenarios import Scenario
 from mjsat.spec import DEFAULT_PRESET, RunSpec, make_spec
 from mjsat.suite.flexsat import MAX_TORQUE, stage_cost
 
@@ -145,34 +145,31 @@ def run_episode(env: dm_env.Environment, policy: Policy) -> tuple[float, int]:
 def suite_spec(
     name: str, env, seed: int = 0, preset: str | None = None, options: dict | None = None
 ) -> RunSpec:
-    """The RunSpec of the study that matches ``env``: its plant kind, the
-    task's nominal parameters, and the scenario the task is (``slew_heavy``:
-    uncertainty; process noise: noise; sensor noise: sensor_noise;
-    otherwise nominal)."""
-    task, params = env.task, env.physics.params
-    nominal = getattr(task, "nominal_params", None) or params
-    noisy = getattr(task, "noisy", False)
-    sensed = getattr(task, "sensed", False)
-    # The physics holds its resolved MuJoCo step; the task's parameters may say "auto".
-    params = params.replace(mujoco_timestep=nominal.mujoco_timestep)
-    if params == nominal:
-        scenario = "noise" if noisy else "sensor_noise" if sensed else "nominal"
-    elif params == make_scenario("uncertainty", nominal).plant_params and not noisy and not sensed:
-        scenario = "uncertainty"
-    else:
-        raise ParameterError(
-            f"the environment's plant {params} is no scenario of its nominal parameters {nominal}"
-        )
+    """The RunSpec of the study that matches ``env``: its plant kind and the
+    world its task carries (``env.task.scenario``: the scenario's name and
+    its nominal parameters; :data:`mjsat.suite.tasks.TASK_SCENARIOS`)."""
+    scenario = _task_scenario(env)
     fields = {"config": options} if options else {}
     return make_spec(
         plant=env.physics.plant.name,
         controller=name,
-        scenario=scenario,
-        params=nominal,
+        scenario=scenario.name,
+        params=scenario.assumed_params,
         seed=seed,
         preset=preset or DEFAULT_PRESET,
         **fields,
     )
+
+
+def _task_scenario(env) -> Scenario:
+    """The world of ``env``'s task; a ParameterError for a task without one."""
+    scenario = getattr(env.task, "scenario", None)
+    if not isinstance(scenario, Scenario):
+        raise ParameterError(
+            f"the environment's task {env.task!r} carries no scenario; build it with "
+            "mjsat.suite.load or mjsat.suite.flexsat.make_environment"
+        )
+    return scenario
 
 
 def make_controller(
@@ -192,7 +189,7 @@ def make_controller(
     would be on the real system.
     """
     spec = suite_spec(name, env, seed, preset, options)
-    return build_for(spec)[0]
+    return build_for(spec, _task_scenario(env).seeded(seed))[0]
 
 
 def evaluate(env, policy: Policy) -> dict:

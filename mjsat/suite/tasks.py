@@ -25,6 +25,7 @@ from mjsat import metrics
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.scenarios import (  # noqa: F401  (ScenarioNoise, SensorErrors: re-exported)
+    Scenario,
     ScenarioNoise,
     ScenarioSensors,
     SensorErrors,
@@ -74,6 +75,16 @@ REWARD_GAIN = 4.0
 
 #: The task names, as in ``SUITE``.
 TASKS = ("slew", "slew_heavy", "slew_noisy", "slew_sensor_noise", "stabilize", "track")
+#: The scenario (:data:`mjsat.spec.SCENARIOS`) each task's world is: its
+#: plant, what a model-based controller is told, its noise and sensors.
+TASK_SCENARIOS = {
+    "slew": "nominal",
+    "slew_heavy": "uncertainty",
+    "slew_noisy": "noise",
+    "slew_sensor_noise": "sensor_noise",
+    "stabilize": "nominal",
+    "track": "nominal",
+}
 
 OBSERVATIONS = (
     "tip_angle",
@@ -170,6 +181,9 @@ class Slew:
             :class:`ScenarioSensors`); None for exact observations.
         max_torque: Torque at action ±1 [N·m].
         random: Seed, RandomState or Generator: the only source of randomness.
+        scenario: The task's world (:func:`make_task` gives it; the
+            environment factory gives a task built without one the nominal
+            world of its plant, :func:`scenario_for`).
     """
 
     def __init__(
@@ -179,6 +193,7 @@ class Slew:
         max_torque: float = MAX_TORQUE,
         random: Any = None,
         sensors=None,
+        scenario: Scenario | None = None,
     ) -> None:
         for name, value in (("reference", reference), ("max_torque", max_torque)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -192,12 +207,17 @@ class Slew:
         self._noise = noise
         self._sensors = sensors
         self._sensor_errors = None
-        #: What a model-based controller is told the plant is (set by the
-        #: factory; the plant's own parameters unless the task says otherwise).
-        self.nominal_params: Params | None = None
+        #: The task's world: its plant's and its nominal parameters, its noise.
+        self.scenario = scenario
         self._disturbances = None
         self._last_cost: float | None = None
         self._torque = 0.0
+
+    @property
+    def nominal_params(self) -> Params | None:
+        """What a model-based controller is told the plant is (the
+        scenario's assumed parameters), or None without a scenario."""
+        return None if self.scenario is None else self.scenario.assumed_params
 
     @property
     def random(self) -> np.random.RandomState:
@@ -314,10 +334,11 @@ class Slew:
 class Stabilize(Slew):
     """Start from a random vibration (tip deflection and tip rate uniform in
     ±STABILIZE_TIP_DEFLECTION [m], ±STABILIZE_TIP_RATE [m/s], hub at rest at
-    0) and bring the appendage to rest with the tip at the held angle 0."""
+    0) and bring the appendage to rest with the tip at the held angle 0.
+    ``world``: Slew's ``noise``, ``sensors`` and ``scenario``."""
 
-    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
-        super().__init__(reference=0.0, max_torque=max_torque, random=random)
+    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None, **world: Any) -> None:
+        super().__init__(reference=0.0, max_torque=max_torque, random=random, **world)
 
     def initial_state(self) -> dict[str, float]:
         return {
@@ -330,10 +351,11 @@ class Stabilize(Slew):
 
 class Track(Slew):
     """Slew from rest to a reference drawn per episode: |r| uniform in
-    TRACK_REFERENCE_RANGE [rad], random sign."""
+    TRACK_REFERENCE_RANGE [rad], random sign.  ``world``: Slew's ``noise``,
+    ``sensors`` and ``scenario``."""
 
-    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
-        super().__init__(reference=SLEW_REFERENCE, max_torque=max_torque, random=random)
+    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None, **world: Any) -> None:
+        super().__init__(reference=SLEW_REFERENCE, max_torque=max_torque, random=random, **world)
 
     def episode_reference(self) -> float:
         low, high = TRACK_REFERENCE_RANGE
@@ -363,31 +385,36 @@ def make_task(
     random: Any = None,
     params: Params | None = None,
     kinds: dict[str, type[Slew]] | None = None,
-) -> tuple[Slew, Params, Params]:
-    """The task ``name`` (one of TASKS) without a physics.
+) -> Slew:
+    """The task ``name`` (one of TASKS) without a physics, built from its
+    scenario (:data:`TASK_SCENARIOS`) around the nominal ``params`` (default
+    the paper's), which it carries as ``task.scenario``: the plant to run it
+    on is ``task.scenario.plant_params``.
 
     ``kinds`` maps ``slew``, ``stabilize`` and ``track`` to the classes to
     build (default :data:`KINDS`, these; the dm_control suite passes its
     ``base.Task`` subclasses).
-
-    Returns:
-        (task, plant_params, nominal_params): the task, the parameters of
-        the plant it runs on and those a model-based controller is told
-        (both ``params``, default the paper's, except for ``slew_heavy``).
     """
     check_choice("task", name, TASKS)
     if params is not None and not isinstance(params, Params):
         raise ParameterError(f"params={params!r} must be an mjsat Params")
-    params = params or Params()
-    kinds = KINDS if kinds is None else kinds
-    slew = kinds["slew"]
-    if name == "slew_heavy":
-        scenario = make_scenario("uncertainty", params)
-        return slew(random=random), scenario.plant_params, scenario.assumed_params
-    if name == "slew_noisy":
-        task = slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
-    elif name == "slew_sensor_noise":
-        task = slew(sensors=ScenarioSensors(_check_time_limit(time_limit)), random=random)
-    else:
-        task = kinds[name](random=random)
-    return task, params, params
+    limit = _check_time_limit(time_limit)
+    scenario = make_scenario(TASK_SCENARIOS[name], params)
+    kind = (KINDS if kinds is None else kinds)[name if name in KINDS else "slew"]
+    return kind(
+        random=random,
+        noise=scenario.episode_noise(limit),
+        sensors=scenario.episode_sensors(limit),
+        scenario=scenario,
+    )
+
+
+def scenario_for(task: Slew, params: Params) -> Scenario:
+    """The world of ``task`` on a plant of ``params``: its own scenario, or
+    for a task built without one the nominal world around ``params`` with
+    the task's own noise (process noise: ``noise``; sensor noise:
+    ``sensor_noise``; else ``nominal``)."""
+    if task.scenario is not None:
+        return task.scenario
+    name = "noise" if task.noisy else "sensor_noise" if task.sensed else "nominal"
+    return make_scenario(name, params)
