@@ -267,6 +267,16 @@ def sensed(measurement: Measurement, errors: np.ndarray) -> Measurement:
     )
 
 
+def sensed_columns(values: np.ndarray, errors: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+    """Rows of signals as the sensors give them: ``values`` (..., len(names)),
+    column j the signal ``names[j]``, with each measured signal's error from
+    ``errors`` (..., 6; columns :data:`SENSED`) added, the other columns
+    (e.g. a reference) as they are; a new array."""
+    measured = np.array(values, dtype=float)
+    measured[..., [names.index(name) for name in SENSED]] += errors
+    return measured
+
+
 def signal_errors(errors: np.ndarray, name: str) -> np.ndarray:
     """The errors on the measured signal ``name`` (one of :data:`SENSED`)
     from rows of sensor errors (..., 6): their column, in its units."""

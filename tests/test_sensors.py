@@ -11,7 +11,14 @@ from mjsat.errors import ParameterError
 from mjsat.loop import drive
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
-from mjsat.scenarios import SENSED, SENSOR_NOISE, make_scenario, sensor_noise
+from mjsat.scenarios import (
+    SENSED,
+    SENSOR_NOISE,
+    make_scenario,
+    sensed_columns,
+    sensor_noise,
+    signal_errors,
+)
 from mjsat.sensors import NoisySensors, sensed
 from mjsat.spec import DataSpec, make_spec
 from tests.support import assert_same_path
@@ -88,6 +95,27 @@ def test_controller_sees_measurement_plus_error():
         assert seen[k].time == truth[k].time
     with pytest.raises(ParameterError, match="sensor errors of shape"):
         NoisySensors(Spy(), np.zeros((3, 2)))
+
+
+def test_one_rule_adds_the_errors_to_a_measurement_and_to_rows_of_signals():
+    """sensed (a Measurement), sensed_columns (rows of named signals, as the
+    vector environment observes them) and signal_errors (one signal's column)
+    add the same error to the same signal."""
+    plant = FEPlant(Params())
+    plant.reset(tip_deflection=0.01)
+    m = plant.measure()
+    errors = sensor_noise(4, 1)
+    names = ("reference", *reversed(SENSED))
+    values = np.array([[0.1, *(getattr(m, n) for n in reversed(SENSED))]] * 4)
+    rows = sensed_columns(values, errors, names)
+    assert np.array_equal(rows[:, 0], values[:, 0]) and rows is not values
+    for k in range(4):
+        seen = sensed(m, errors[k])
+        for name in SENSED:
+            assert rows[k, names.index(name)] == getattr(seen, name)
+            assert getattr(seen, name) == getattr(m, name) + signal_errors(errors, name)[k]
+    with pytest.raises(ParameterError, match="'time'"):
+        signal_errors(errors, "time")
 
 
 def _sensed_collection(spec: DataSpec, hold: int, seed: int, errors: np.ndarray):

@@ -72,7 +72,7 @@ from gymnasium.vector.utils import batch_space
 from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.scenarios import SENSED, Scenario
+from mjsat.scenarios import SENSED, Scenario, sensed_columns
 from mjsat.suite import tasks
 from mjsat.suite.gym_env import (
     RENDER_POINTS,
@@ -248,7 +248,6 @@ class FlexSatVectorEnv(VectorEnv):
         self._sensor_iters: list = [None] * n
         self._sensor_stretches = np.zeros((n, rows, len(SENSED)))
         self._sensor_index = np.full(n, -1, dtype=np.int64)
-        self._sensed_columns = np.array([tasks.OBSERVATIONS.index(name) for name in SENSED])
 
     @property
     def scenario(self) -> Scenario:
@@ -442,7 +441,7 @@ class FlexSatVectorEnv(VectorEnv):
                 self._sensor_stretches[i] = next(self._sensor_iters[i])
                 self._sensor_index[i] += 1
         errors = self._sensor_stretches[rows, k % size]
-        obs[np.ix_(rows, self._sensed_columns)] += errors
+        obs[rows] = sensed_columns(obs[rows], errors, tasks.OBSERVATIONS)
 
     def _observe(self, m) -> np.ndarray:
         """(num_envs, 7) observations from the batch's measurement ``m``."""
