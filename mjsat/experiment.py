@@ -144,14 +144,17 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     """
     t0 = time.perf_counter()
     scenario = Scenario.from_spec(spec)
-    controller, context = build_for(spec, scenario)
-    plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
-    plant.reset()
+    # The world's draws first, then the pieces from the highest layer down:
+    # each layer is entered once.
     disturbances = scenario.disturbances(spec.steps)
+    errors = scenario.sensor_errors(spec.steps)
+    settings = _record(spec, scenario)
+    controller, context = _build(spec, scenario)
     timings: list[int] = []
     timed = Timed(controller, timings)
-    errors = scenario.sensor_errors(spec.steps)
     policy = timed if errors is None else NoisySensors(timed, errors)
+    plant = make_plant(spec.plant, scenario.plant_params, scenario.torque_limit)
+    plant.reset()
     asked: list[float] | None = [] if scenario.torque_limit is not None else None
     traj = simulate(
         plant,
@@ -161,9 +164,21 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
         impulse=spec.impulse,
         disturbances=disturbances,
         progress=progress,
-        settings=_record(spec, scenario),
+        settings=settings,
         asked=asked,
     )
+    over = over_limit_steps(asked, scenario.torque_limit)
+    diagnostics = _diagnostics(controller, context, timings, over)
+    diagnostics["wall_time"] = time.perf_counter() - t0
+    return RunResult(spec, traj, metrics.summary(traj), diagnostics)
+
+
+def _diagnostics(
+    controller: Controller, context: Context, timings: list[int], over: int
+) -> dict[str, Any]:
+    """A run's diagnostics but its wall time (:class:`RunResult`), from its
+    controller, its context, the controller's times [ns] and the steps over
+    the limit."""
     diagnostics: dict[str, Any] = {}
     own = getattr(controller, "diagnostics", None)
     if callable(own):
@@ -175,12 +190,9 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
             "excitation": excitation_report(data, controller.problem.depth),
         }
     diagnostics.update(
-        step_times(timings),
-        data_samples=context.data_samples,
-        over_limit_steps=over_limit_steps(asked, scenario.torque_limit),
+        step_times(timings), data_samples=context.data_samples, over_limit_steps=over
     )
-    diagnostics["wall_time"] = time.perf_counter() - t0
-    return RunResult(spec, traj, metrics.summary(traj), diagnostics)
+    return diagnostics
 
 
 def over_limit_steps(asked: list[float] | None, limit: float | None) -> int:
@@ -195,12 +207,23 @@ def over_limit_steps(asked: list[float] | None, limit: float | None) -> int:
 
 
 def make_context(spec: RunSpec, scenario: Scenario | None = None) -> Context:
-    """The plug-in context of the run ``spec`` (:mod:`mjsat.control.protocol`):
+    """The plug-in context of the run ``spec`` (:mod:`mjsat.control.protocol`)
+    in its world ``scenario`` (default :meth:`Scenario.from_spec` of ``spec``):
     its control period, the limit the controller is told, the reference, the
     assumed parameters, data collection on the true plant, a seeded generator
-    (and the true parameters, for the oracle baselines alone).  ``scenario``
-    is the run's world (default :meth:`Scenario.from_spec` of ``spec``)."""
-    scenario = scenario or Scenario.from_spec(spec)
+    (and the true parameters, for the oracle baselines alone)."""
+    return _context(spec, scenario or Scenario.from_spec(spec))
+
+
+def build_for(spec: RunSpec, scenario: Scenario | None = None) -> tuple[Controller, Context]:
+    """(controller, its context) of the run ``spec`` in its world ``scenario``
+    (default :meth:`Scenario.from_spec` of ``spec``), built by the
+    controller's factory (:func:`mjsat.control.protocol.build`)."""
+    return _build(spec, scenario or Scenario.from_spec(spec))
+
+
+def _context(spec: RunSpec, scenario: Scenario) -> Context:
+    """:func:`make_context` in the world ``scenario``."""
     return Context(
         control_period=scenario.assumed_params.control_dt,
         torque_limit=scenario.torque_limit,
@@ -214,10 +237,9 @@ def make_context(spec: RunSpec, scenario: Scenario | None = None) -> Context:
     )
 
 
-def build_for(spec: RunSpec, scenario: Scenario | None = None) -> tuple[Controller, Context]:
-    """(controller, its context) of the run ``spec``, built by the
-    controller's factory (:func:`mjsat.control.protocol.build`)."""
-    context = make_context(spec, scenario)
+def _build(spec: RunSpec, scenario: Scenario) -> tuple[Controller, Context]:
+    """:func:`build_for` in the world ``scenario``."""
+    context = _context(spec, scenario)
     return build(spec.controller, context, spec.config), context
 
 

@@ -142,7 +142,8 @@ class Scenario:
     def from_spec(cls, spec: RunSpec) -> Scenario:
         """The world of the run ``spec``: its scenario around its parameters,
         its actuator limit and its seed."""
-        return make_scenario(spec.scenario, spec.params, spec.torque_limit, spec.seed)
+        # The spec checked its scenario, parameters, limit and seed.
+        return _world(spec.scenario, spec.params, spec.torque_limit, spec.seed)
 
     def seeded(self, seed: int) -> Scenario:
         """This world with the noise streams of the run seeded ``seed``."""
@@ -202,7 +203,12 @@ def make_scenario(
     paper's); ``torque_limit`` [N·m], if given, is the actuator's limit
     instead of the scenario's; ``seed`` is the run's (its noise streams)."""
     check_scenario(name)
-    nominal = params or Params()
+    limit = check_torque_limit(torque_limit)
+    return _world(name, params or Params(), limit, _check_count("seed", seed, 0))
+
+
+def _world(name: str, nominal: Params, torque_limit: float | None, seed: int) -> Scenario:
+    """The scenario ``name`` around ``nominal`` from checked arguments."""
     plant = nominal
     if name == "uncertainty":
         plant = nominal.replace(
@@ -215,9 +221,9 @@ def make_scenario(
         plant,
         nominal,
         noisy=name == "noise",
-        torque_limit=check_torque_limit(torque_limit),
+        torque_limit=torque_limit,
         sensed=name == "sensor_noise",
-        seed=_check_count("seed", seed, 0),
+        seed=seed,
     )
 
 
