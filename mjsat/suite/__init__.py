@@ -7,8 +7,9 @@ env = suite.load("flexsat", "slew", environment_kwargs={"plant": "fe"})  # FE
 ```
 
 Modelled on ``dm_control.suite``: ``load``, ``ALL_TASKS``, ``BENCHMARKING``,
-``TASKS_BY_DOMAIN``.  The domain and its conventions (action scaling,
-observations, reward) are documented in :mod:`mjsat.suite.flexsat`.  The
+``TASKS_BY_DOMAIN``.  The domain is :mod:`mjsat.suite.flexsat`; its tasks
+and their conventions (action scaling, observations, reward) are documented
+in :mod:`mjsat.suite.tasks`.  The
 same tasks are Gymnasium environments (:mod:`mjsat.suite.gym_env`, batched
 on either plant in :mod:`mjsat.suite.gym_vector`; ids in
 :mod:`mjsat.registration`).

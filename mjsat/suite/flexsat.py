@@ -9,62 +9,9 @@ the FE plant (:mod:`mjsat.suite.fe_env`) when ``environment_kwargs`` holds
 ``plant="fe"``: the task logic only talks to the physics through the small
 backend interface of :mod:`mjsat.suite.backend`, which both physics classes
 implement.  The same tasks are Gymnasium environments too
-(:mod:`mjsat.suite.gym_env`).
-
-Tasks (all tagged ``benchmarking``; time limit 150 s = 3000 control steps of
-0.05 s unless ``time_limit`` is given):
-
-=================  =================================================  =============
-task               what                                               random
-=================  =================================================  =============
-slew               tip angle from rest at 0 to 0.1 rad (the paper's)  nothing
-slew_heavy         slew with ρ and J doubled (the uncertainty plant)  nothing
-slew_noisy         slew under the study's process noise               noise
-slew_sensor_noise  slew seen through the study's noisy sensors        sensor noise
-stabilize          damp a random vibration, hold the tip at 0 rad     initial state
-track              slew from rest to a random reference               reference
-=================  =================================================  =============
-
-Conventions, the same in every task:
-
-- Action: one number a in [−1, 1]; the hub torque is τ = a · ``MAX_TORQUE``
-  (10 N·m), clipped outside [−1, 1].  Chosen from the peak torques the
-  study's controllers ask for over full episodes of every task on both
-  plants (``python -m mjsat.suite.policies --task TASK --controllers
-  pd,lyapunov,deepc``, preset ``reproduce``, seed 0; its ``peak_torque``):
-  Lyapunov ≤ 1.59 N·m, DeePC ≤ 3.69 N·m, PD ≤ 2.1 N·m, so none saturates
-  (``saturated_steps`` 0); 10 N·m leaves a margin of about 3 without making
-  uniform random actions needlessly violent.  (The ``as_written`` Lyapunov
-  law diverges and then saturates at any bound.)
-- Observations (an OrderedDict of float64 arrays of shape (1,)): the
-  measurement's ``tip_angle``, ``hub_angle``, ``hub_rate``,
-  ``tip_deflection``, ``root_curvature``, ``root_curvature_rate`` and the
-  ``reference`` tip angle; SI units ([rad], [rad/s], [m], [1/m], [1/(m·s)]).
-  In ``slew_sensor_noise`` the six measured signals carry the scenario's
-  measurement errors (:class:`ScenarioSensors`); the reward, like the
-  plant, stays the true one.
-- Reward for the step from state s_k under torque τ_k, with e_k the tip
-  angle error in s_k and c_k = Q e_k² + R τ_k² the paper's stage cost
-  (Q = 1000, R = 0.25e-3, :mod:`mjsat.metrics`):
-
-      r_k = 1 − c_k / C   (0 once c_k ≥ C),   C = Q · ERROR_MARGIN²,
-
-  built with ``rewards.tolerance(√c_k, margin=√C, sigmoid="quadratic",
-  value_at_margin=0)``.  So an episode of K steps that keeps c_k < C (tip
-  angle error below ERROR_MARGIN) returns exactly K − J / C, J the paper's
-  cost of that episode (``metrics.cost`` of its trajectory): a lower paper
-  cost is a higher return.  Only steps with c_k ≥ C (far off the reference)
-  are clipped at 0.
-- Control timestep ``params.control_dt`` (0.05 s); discount 1.
-- Randomness comes only from the task's ``random`` (a seed, a RandomState
-  or a Generator); the MuJoCo and FE environments draw the same numbers.
-- The ``reference`` observation is constant within an episode (so
-  dm_control's "no constant observation" check does not apply to it).
-- Rendering (``physics.render``) needs an OpenGL backend, chosen by
-  dm_control from ``MUJOCO_GL`` (mjsat never sets it): without a display set
-  ``MUJOCO_GL=egl`` (GPU or Mesa) or ``MUJOCO_GL=osmesa`` (software) before
-  starting Python; a frame that cannot be rendered raises a
-  :class:`~mjsat.errors.SimulationError` saying so.
+(:mod:`mjsat.suite.gym_env`).  The tasks, their scenarios and the
+conventions every task shares (action, observations, reward, randomness,
+rendering) are described in :mod:`mjsat.suite.tasks`.
 """
 
 from __future__ import annotations
@@ -115,9 +62,7 @@ from mjsat.suite.tasks import (  # noqa: F401  (re-exported)
     ScenarioNoise,
     ScenarioSensors,
     SensorErrors,
-    _action_value,
     _check_time_limit,
-    _random_state,
     reward_from_cost,
     rewards_from_costs,
     stage_cost,
