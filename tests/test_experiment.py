@@ -102,6 +102,23 @@ def test_the_data_world(name):
     assert nominal.disturbances(10, "data") is None and nominal.sensor_errors(10, "data") is None
 
 
+def test_a_run_builds_its_world_once(monkeypatch):
+    """run builds the Scenario from the spec once and hands it down: the
+    context, DeePC's data collection and its auto sample period get it."""
+    calls = []
+    original = Scenario.from_spec.__func__
+
+    def counted(cls, spec):
+        calls.append(spec)
+        return original(cls, spec)
+
+    monkeypatch.setattr(Scenario, "from_spec", classmethod(counted))
+    spec = make_spec(plant="fe", controller="deepc", scenario="noise", duration=2.0, seed=11)
+    spec = make_spec(spec, **QUICK)
+    run_spec(spec)
+    assert calls == [spec]
+
+
 def test_noise_is_the_same_for_every_controller():
     # Zero torque: the response is the noise's alone; identical for two runs.
     a = run("fe", "none", "noise", duration=10.0, seed=2)
