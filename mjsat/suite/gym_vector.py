@@ -432,7 +432,7 @@ class FlexSatVectorEnv(VectorEnv):
     def _sense(self, obs: np.ndarray, rows: np.ndarray) -> None:
         """Add to ``obs``'s measured signals in ``rows`` the sensor errors of
         each row's step (its ``_elapsed``); a row entering a new stretch
-        draws it, lazily, as tasks.SensorErrors does."""
+        draws it, lazily, as mjsat.scenarios.SensorErrors does."""
         k = self._elapsed[rows]
         size = self._sensor_stretches.shape[1]
         due = self._sensor_index[rows] < k // size

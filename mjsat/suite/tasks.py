@@ -230,10 +230,10 @@ class Slew:
         reference: Tip-angle reference [rad] (the paper's 0.1).
         noise: Optional process noise with ``start(random, params)`` returning
             an iterator of :class:`Disturbance`, one per control step (see
-            :class:`ScenarioNoise`); None for none.
+            :class:`mjsat.scenarios.ScenarioNoise`); None for none.
         sensors: Optional measurement noise with ``start(random, params)``
             returning the episode's errors, indexed by control step (see
-            :class:`ScenarioSensors`); None for exact observations.
+            :class:`mjsat.scenarios.ScenarioSensors`); None for exact observations.
         max_torque: Torque at action ±1 [N·m].
         random: Seed, RandomState or Generator: the only source of randomness.
         scenario: The task's world (:func:`make_task` gives it; the
