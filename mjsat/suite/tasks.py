@@ -8,9 +8,64 @@ the dm_control suite (:mod:`mjsat.suite.flexsat`, which adds dm_control's
 (:mod:`mjsat.suite.gym_env`) and, row by row, in the batched vector
 environment (:mod:`mjsat.suite.gym_vector`).  This module imports NumPy and
 mjsat's physics-free modules only: neither MuJoCo, nor dm_control, nor any
-OpenGL library (so a Gymnasium FE environment loads none of them).  The
-conventions (action scaling, observations, reward) are documented in
-:mod:`mjsat.suite.flexsat`.
+OpenGL library (so a Gymnasium FE environment loads none of them).  Each
+task is built from its scenario (:data:`TASK_SCENARIOS`,
+:mod:`mjsat.scenarios`) and carries it (``task.scenario``).
+
+Tasks (all tagged ``benchmarking``; time limit 150 s = 3000 control steps of
+0.05 s unless ``time_limit`` is given):
+
+=================  =================================================  ============  =============
+task               what                                               scenario      random
+=================  =================================================  ============  =============
+slew               tip angle from rest at 0 to 0.1 rad (the paper's)  nominal       nothing
+slew_heavy         slew with ρ and J doubled (the uncertainty plant)  uncertainty   nothing
+slew_noisy         slew under the study's process noise               noise         noise
+slew_sensor_noise  slew seen through the study's noisy sensors        sensor_noise  sensor noise
+stabilize          damp a random vibration, hold the tip at 0 rad     nominal       initial state
+track              slew from rest to a random reference               nominal       reference
+=================  =================================================  ============  =============
+
+Conventions, the same in every task:
+
+- Action: one number a in [−1, 1]; the hub torque is τ = a · ``MAX_TORQUE``
+  (10 N·m), clipped outside [−1, 1].  Chosen from the peak torques the
+  study's controllers ask for over full episodes of every task on both
+  plants (``python -m mjsat.suite.policies --task TASK --controllers
+  pd,lyapunov,deepc``, preset ``reproduce``, seed 0; its ``peak_torque``):
+  Lyapunov ≤ 1.59 N·m, DeePC ≤ 3.69 N·m, PD ≤ 2.1 N·m, so none saturates
+  (``saturated_steps`` 0); 10 N·m leaves a margin of about 3 without making
+  uniform random actions needlessly violent.  (The ``as_written`` Lyapunov
+  law diverges and then saturates at any bound.)
+- Observations (an OrderedDict of float64 arrays of shape (1,)): the
+  measurement's ``tip_angle``, ``hub_angle``, ``hub_rate``,
+  ``tip_deflection``, ``root_curvature``, ``root_curvature_rate`` and the
+  ``reference`` tip angle; SI units ([rad], [rad/s], [m], [1/m], [1/(m·s)]).
+  In ``slew_sensor_noise`` the six measured signals carry the scenario's
+  measurement errors (:class:`mjsat.scenarios.ScenarioSensors`); the
+  reward, like the plant, stays the true one.
+- Reward for the step from state s_k under torque τ_k, with e_k the tip
+  angle error in s_k and c_k = Q e_k² + R τ_k² the paper's stage cost
+  (Q = 1000, R = 0.25e-3, :mod:`mjsat.metrics`):
+
+      r_k = 1 − c_k / C   (0 once c_k ≥ C),   C = Q · ERROR_MARGIN²,
+
+  built with ``rewards.tolerance(√c_k, margin=√C, sigmoid="quadratic",
+  value_at_margin=0)``.  So an episode of K steps that keeps c_k < C (tip
+  angle error below ERROR_MARGIN) returns exactly K − J / C, J the paper's
+  cost of that episode (``metrics.cost`` of its trajectory): a lower paper
+  cost is a higher return.  Only steps with c_k ≥ C (far off the reference)
+  are clipped at 0.
+- Control timestep ``params.control_dt`` (0.05 s); discount 1.
+- Randomness comes only from the task's ``random`` (a seed, a RandomState
+  or a Generator); the MuJoCo and FE environments draw the same numbers.
+- The ``reference`` observation is constant within an episode (so
+  dm_control's "no constant observation" check does not apply to it).
+- Rendering (``physics.render``) needs an OpenGL backend, chosen by
+  dm_control from ``MUJOCO_GL`` (mjsat never sets it): without a display set
+  ``MUJOCO_GL=egl`` (GPU or Mesa) or ``MUJOCO_GL=osmesa`` (software) before
+  starting Python; a frame that cannot be rendered raises a
+  :class:`~mjsat.errors.SimulationError` saying so.
 """
 
 from __future__ import annotations
@@ -24,9 +79,14 @@ import numpy as np
 from mjsat import metrics
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.plants.base import Disturbance
-from mjsat.scenarios import SENSED, make_scenario, process_noise, sensor_noise
-from mjsat.sensors import sensed
+from mjsat.scenarios import (  # noqa: F401  (ScenarioNoise, SensorErrors: re-exported)
+    Scenario,
+    ScenarioNoise,
+    ScenarioSensors,
+    SensorErrors,
+    make_scenario,
+    sensed,
+)
 
 DOMAIN = "flexsat"
 PLANTS = ("mujoco", "fe")
@@ -70,6 +130,16 @@ REWARD_GAIN = 4.0
 
 #: The task names, as in ``SUITE``.
 TASKS = ("slew", "slew_heavy", "slew_noisy", "slew_sensor_noise", "stabilize", "track")
+#: The scenario (:data:`mjsat.spec.SCENARIOS`) each task's world is: its
+#: plant, what a model-based controller is told, its noise and sensors.
+TASK_SCENARIOS = {
+    "slew": "nominal",
+    "slew_heavy": "uncertainty",
+    "slew_noisy": "noise",
+    "slew_sensor_noise": "sensor_noise",
+    "stabilize": "nominal",
+    "track": "nominal",
+}
 
 OBSERVATIONS = (
     "tip_angle",
@@ -160,12 +230,15 @@ class Slew:
         reference: Tip-angle reference [rad] (the paper's 0.1).
         noise: Optional process noise with ``start(random, params)`` returning
             an iterator of :class:`Disturbance`, one per control step (see
-            :class:`ScenarioNoise`); None for none.
+            :class:`mjsat.scenarios.ScenarioNoise`); None for none.
         sensors: Optional measurement noise with ``start(random, params)``
             returning the episode's errors, indexed by control step (see
-            :class:`ScenarioSensors`); None for exact observations.
+            :class:`mjsat.scenarios.ScenarioSensors`); None for exact observations.
         max_torque: Torque at action ±1 [N·m].
         random: Seed, RandomState or Generator: the only source of randomness.
+        scenario: The task's world (:func:`make_task` gives it; the
+            environment factory gives a task built without one the nominal
+            world of its plant, :func:`scenario_for`).
     """
 
     def __init__(
@@ -175,6 +248,7 @@ class Slew:
         max_torque: float = MAX_TORQUE,
         random: Any = None,
         sensors=None,
+        scenario: Scenario | None = None,
     ) -> None:
         for name, value in (("reference", reference), ("max_torque", max_torque)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -188,12 +262,17 @@ class Slew:
         self._noise = noise
         self._sensors = sensors
         self._sensor_errors = None
-        #: What a model-based controller is told the plant is (set by the
-        #: factory; the plant's own parameters unless the task says otherwise).
-        self.nominal_params: Params | None = None
+        #: The task's world: its plant's and its nominal parameters, its noise.
+        self.scenario = scenario
         self._disturbances = None
         self._last_cost: float | None = None
         self._torque = 0.0
+
+    @property
+    def nominal_params(self) -> Params | None:
+        """What a model-based controller is told the plant is (the
+        scenario's assumed parameters), or None without a scenario."""
+        return None if self.scenario is None else self.scenario.assumed_params
 
     @property
     def random(self) -> np.random.RandomState:
@@ -310,10 +389,11 @@ class Slew:
 class Stabilize(Slew):
     """Start from a random vibration (tip deflection and tip rate uniform in
     ±STABILIZE_TIP_DEFLECTION [m], ±STABILIZE_TIP_RATE [m/s], hub at rest at
-    0) and bring the appendage to rest with the tip at the held angle 0."""
+    0) and bring the appendage to rest with the tip at the held angle 0.
+    ``world``: Slew's ``noise``, ``sensors`` and ``scenario``."""
 
-    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
-        super().__init__(reference=0.0, max_torque=max_torque, random=random)
+    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None, **world: Any) -> None:
+        super().__init__(reference=0.0, max_torque=max_torque, random=random, **world)
 
     def initial_state(self) -> dict[str, float]:
         return {
@@ -326,115 +406,16 @@ class Stabilize(Slew):
 
 class Track(Slew):
     """Slew from rest to a reference drawn per episode: |r| uniform in
-    TRACK_REFERENCE_RANGE [rad], random sign."""
+    TRACK_REFERENCE_RANGE [rad], random sign.  ``world``: Slew's ``noise``,
+    ``sensors`` and ``scenario``."""
 
-    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None) -> None:
-        super().__init__(reference=SLEW_REFERENCE, max_torque=max_torque, random=random)
+    def __init__(self, max_torque: float = MAX_TORQUE, random: Any = None, **world: Any) -> None:
+        super().__init__(reference=SLEW_REFERENCE, max_torque=max_torque, random=random, **world)
 
     def episode_reference(self) -> float:
         low, high = TRACK_REFERENCE_RANGE
         magnitude = self.random.uniform(low, high)
         return float(magnitude if self.random.rand() < 0.5 else -magnitude)
-
-
-class ScenarioNoise:
-    """Process noise of the study's ``noise`` scenario: the sequence
-    :func:`mjsat.scenarios.process_noise` gives (white Gaussian hub torque and
-    uniform beam load, held per control period; sizes documented there), one
-    :class:`Disturbance` per control step.
-
-    Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)), so the realization changes from episode to
-    episode and is fixed by the task's seed.
-
-    Args:
-        duration: Episode length [s] the sequence is generated for at once;
-            past it (an infinite time limit) further stretches of the same
-            length follow, each with a freshly drawn seed.
-    """
-
-    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
-        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
-
-    def start(self, random: np.random.RandomState, params: Params):
-        """An endless iterator of Disturbances for one episode."""
-        for stretch in self.stretches(random, params):
-            for hub_torque, beam_load in stretch:
-                yield Disturbance(float(hub_torque), float(beam_load))
-
-    def stretches(self, random: np.random.RandomState, params: Params):
-        """The same sequence as :meth:`start`, one (steps, 2) array (hub
-        torque [N·m], beam load [N/m]) per stretch.  Lazy, as ``start``: a
-        stretch's seed is drawn from ``random`` when it is first needed."""
-        steps = self.stretch_steps(params)
-        while True:
-            seed = int(random.randint(0, 2**31 - 1))
-            yield process_noise(steps, seed)
-
-    def stretch_steps(self, params: Params) -> int:
-        """Control steps of one stretch of noise (``duration`` long)."""
-        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9)))
-
-
-class ScenarioSensors:
-    """Measurement noise of the study's ``sensor_noise`` scenario: the
-    errors :func:`mjsat.scenarios.sensor_noise` gives (white Gaussian, one
-    row per control step, sizes documented there), added to the measured
-    signals the task observes.
-
-    Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)) when its first observation is made.
-
-    Args:
-        duration: Episode length [s]; a stretch of errors covers its steps + 1
-            observations (the reset's and one per step).  Past it (an
-            infinite time limit) further stretches of the same length follow,
-            each with a freshly drawn seed.
-    """
-
-    def __init__(self, duration: float = DEFAULT_TIME_LIMIT) -> None:
-        self.duration = duration if math.isfinite(duration) else DEFAULT_TIME_LIMIT
-
-    def start(self, random: np.random.RandomState, params: Params) -> SensorErrors:
-        """The errors of one episode, by control step (drawn lazily)."""
-        return SensorErrors(self.stretches(random, params), self.stretch_rows(params))
-
-    def stretches(self, random: np.random.RandomState, params: Params):
-        """The episode's errors, one (rows, 6) array per stretch (columns in
-        the order of :data:`mjsat.scenarios.SENSED`); a stretch's seed is
-        drawn from ``random`` when it is first needed."""
-        rows = self.stretch_rows(params)
-        while True:
-            seed = int(random.randint(0, 2**31 - 1))
-            yield sensor_noise(rows, seed)
-
-    def stretch_rows(self, params: Params) -> int:
-        """Observations one stretch covers: ``duration``'s control steps + 1."""
-        return max(1, int(math.ceil(self.duration / params.control_dt - 1e-9))) + 1
-
-
-class SensorErrors:
-    """One episode's measurement errors: ``errors[k]`` is the (6,) row of
-    control step k (stretch k // rows, row k % rows); a stretch is drawn
-    when a step of it is first asked for.  Steps go forward only (the
-    current stretch is kept, earlier ones are dropped)."""
-
-    def __init__(self, stretches, rows: int) -> None:
-        self._stretches, self.rows = stretches, rows
-        self._index = -1
-        self._current: np.ndarray = np.empty((0, len(SENSED)))
-
-    def __getitem__(self, k: int) -> np.ndarray:
-        stretch = k // self.rows
-        if k < 0 or stretch < self._index:
-            raise ParameterError(
-                f"sensor errors of step {k} are gone (the episode is at "
-                f"stretch {self._index} of {self.rows} steps)"
-            )
-        while self._index < stretch:
-            self._current = next(self._stretches)
-            self._index += 1
-        return self._current[k % self.rows]
 
 
 # -- factories ----------------------------------------------------------------
@@ -459,31 +440,36 @@ def make_task(
     random: Any = None,
     params: Params | None = None,
     kinds: dict[str, type[Slew]] | None = None,
-) -> tuple[Slew, Params, Params]:
-    """The task ``name`` (one of TASKS) without a physics.
+) -> Slew:
+    """The task ``name`` (one of TASKS) without a physics, built from its
+    scenario (:data:`TASK_SCENARIOS`) around the nominal ``params`` (default
+    the paper's), which it carries as ``task.scenario``: the plant to run it
+    on is ``task.scenario.plant_params``.
 
     ``kinds`` maps ``slew``, ``stabilize`` and ``track`` to the classes to
     build (default :data:`KINDS`, these; the dm_control suite passes its
     ``base.Task`` subclasses).
-
-    Returns:
-        (task, plant_params, nominal_params): the task, the parameters of
-        the plant it runs on and those a model-based controller is told
-        (both ``params``, default the paper's, except for ``slew_heavy``).
     """
     check_choice("task", name, TASKS)
     if params is not None and not isinstance(params, Params):
         raise ParameterError(f"params={params!r} must be an mjsat Params")
-    params = params or Params()
-    kinds = KINDS if kinds is None else kinds
-    slew = kinds["slew"]
-    if name == "slew_heavy":
-        scenario = make_scenario("uncertainty", params)
-        return slew(random=random), scenario.plant_params, scenario.assumed_params
-    if name == "slew_noisy":
-        task = slew(noise=ScenarioNoise(_check_time_limit(time_limit)), random=random)
-    elif name == "slew_sensor_noise":
-        task = slew(sensors=ScenarioSensors(_check_time_limit(time_limit)), random=random)
-    else:
-        task = kinds[name](random=random)
-    return task, params, params
+    limit = _check_time_limit(time_limit)
+    scenario = make_scenario(TASK_SCENARIOS[name], params)
+    kind = (KINDS if kinds is None else kinds)[name if name in KINDS else "slew"]
+    return kind(
+        random=random,
+        noise=scenario.episode_noise(limit),
+        sensors=scenario.episode_sensors(limit),
+        scenario=scenario,
+    )
+
+
+def scenario_for(task: Slew, params: Params) -> Scenario:
+    """The world of ``task`` on a plant of ``params``: its own scenario, or
+    for a task built without one the nominal world around ``params`` with
+    the task's own noise (process noise: ``noise``; sensor noise:
+    ``sensor_noise``; else ``nominal``)."""
+    if task.scenario is not None:
+        return task.scenario
+    name = "noise" if task.noisy else "sensor_noise" if task.sensed else "nominal"
+    return make_scenario(name, params)
