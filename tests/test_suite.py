@@ -362,7 +362,7 @@ def test_slew_sensor_noise_observes_the_scenario_errors_and_rewards_the_truth():
 def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
     """A stretch covers duration / control_dt + 1 observations; past it the
     next stretch has the next seed drawn from the task's random."""
-    task = flexsat.Slew(sensors=flexsat.ScenarioSensors(duration=0.1), random=3)
+    task = flexsat.Slew(sensors=scenarios.ScenarioSensors(duration=0.1), random=3)
     env = flexsat.make_environment(task, Params(), 0.5, {"plant": plant})
     steps = rollout(env, np.zeros(10))
     true = rollout(load("slew", plant), np.zeros(10))
@@ -410,8 +410,8 @@ def test_each_task_carries_the_scenario_its_name_says(plant):
 def test_a_task_built_without_a_scenario_gets_the_nominal_world_of_its_noise():
     for noise, sensors, name in [
         (None, None, "nominal"),
-        (flexsat.ScenarioNoise(1.0), None, "noise"),
-        (None, flexsat.ScenarioSensors(1.0), "sensor_noise"),
+        (scenarios.ScenarioNoise(1.0), None, "noise"),
+        (None, scenarios.ScenarioSensors(1.0), "sensor_noise"),
     ]:
         task = flexsat.Slew(noise=noise, sensors=sensors)
         env = flexsat.make_environment(task, Params(EI=60.0), 1.0, {"plant": "fe"})

@@ -79,11 +79,11 @@ import numpy as np
 from mjsat import metrics
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
-from mjsat.scenarios import (  # noqa: F401  (ScenarioNoise, SensorErrors: re-exported)
+from mjsat.scenarios import (
+    STRETCH_DURATION,
     Scenario,
     ScenarioNoise,
     ScenarioSensors,
-    SensorErrors,
     make_scenario,
     sensed,
 )
@@ -91,8 +91,9 @@ from mjsat.scenarios import (  # noqa: F401  (ScenarioNoise, SensorErrors: re-ex
 DOMAIN = "flexsat"
 PLANTS = ("mujoco", "fe")
 
-#: Episode length of every task [s].
-DEFAULT_TIME_LIMIT = 150.0
+#: Episode length of every task [s]: one stretch of the scenario's episode
+#: noise, so that a default episode draws its noise in one piece.
+DEFAULT_TIME_LIMIT = STRETCH_DURATION
 #: Torque at action ±1 [N·m] (how it was chosen: the module docstring).
 MAX_TORQUE = 10.0
 #: Tip-angle error at which the reward reaches 0 with zero torque [rad].
