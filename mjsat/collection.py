@@ -19,17 +19,18 @@ from ``numpy.random.default_rng(seed)``: same seed, same data, bit for bit.
 
 Two ways to the same samples (``method``, :data:`mjsat.spec.COLLECTION_METHODS`):
 ``step`` drives the plant one control period at a time through
-:func:`mjsat.loop.drive`, the reference; ``fast`` (the default) uses what
-each plant offers.  The FE plant is linear and time invariant, so one
-*sample* is the affine map x' = Φʰ x + τ c_h (+ the noise's
-Σ Φ^(h−1−i) (w_τ,i c_τ + w_q,i c_w)) built from
-:meth:`~mjsat.plants.fe.FEPlant.period_map`: one matrix-vector product per
+:func:`mjsat.loop.drive`, the reference; ``fast`` (the default) holds each
+sample's torque with the plant's :meth:`~mjsat.plants.base.Plant.hold` and
+reads :meth:`~mjsat.plants.base.Plant.hub_and_tip`.  On the FE plant, linear
+and time invariant, a sample is the affine map x' = Φʰ x + τ c_h (+ the
+noise's Σ Φ^(h−1−i) (w_τ,i c_τ + w_q,i c_w)) of its
+:meth:`~mjsat.plants.base.Plant.held_map`: one matrix-vector product per
 sample instead of ``hold`` plant steps and Measurements (the same data to
 round-off, ~1e-15; tests/test_datacollect.py), and without noise or torque
 limit one convolution for all samples (:mod:`mjsat.lti`).  On MuJoCo a
-sample is one ``mj_step`` call of hold·substeps physics steps
-(:meth:`~mjsat.plants.mujoco.MujocoPlant.hold`; one per control period with
-noise) and one kinematics pass; the physics is the same, step for step.
+sample is one ``mj_step`` call of hold·substeps physics steps (one per
+control period with noise) and one kinematics pass; the physics is the
+same, step for step.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from mjsat.control.pd import PD, pd_torque
 from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.loop import ProgressObserver, drive
 from mjsat.lti import convolve, markov_parameters
-from mjsat.plants.base import Measurement, Plant
+from mjsat.plants.base import HeldMap, Measurement, Plant
 from mjsat.scenarios import SENSED
 from mjsat.spec import COLLECTION_METHODS, DataSpec
 
@@ -156,12 +157,10 @@ def collect(
         noise = noise + _sensed_pd_error(sensor, samples, hold, spec.kp, spec.kd)
     plant.reset()
     design = _Design(targets, noise, hold, spec.kp, spec.kd, disturbances, progress)
-    if method == "fast" and plant.name == "fe":
-        u, y = _fe_collect(plant, design)
-    elif method == "fast" and plant.name == "mujoco":
-        u, y = _mujoco_collect(plant, design)
-    else:
+    if method == "step":
         u, y = _step_collect(plant, design)
+    else:
+        u, y = _fast_collect(plant, design)
     if sensor is not None:
         y = y + sensor[hold : steps + 1 : hold, SENSED.index("tip_angle")]
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
@@ -236,69 +235,23 @@ def _step_collect(plant: Plant, design: _Design) -> tuple[np.ndarray, np.ndarray
     return u, y
 
 
-def _fe_collect(plant, design: _Design) -> tuple[np.ndarray, np.ndarray]:
-    """(u, y) of :func:`collect` on the FE plant, one affine map per sample."""
-    hold, disturbances = design.hold, design.disturbances
-    phi, c_tau, c_w = plant.period_map()
-    model, L, samples = plant.model, plant.params.L, design.targets.size
-    hub, tip_index, hub_rate = model.hub_index, model.tip_index, model.hub_rate_index
-    # Φ^(h−1−i) c for the periods i of a sample: their sum is the held
-    # torque's column; with the loads they carry the noise of each period.
-    tau_cols, load_cols = [c_tau], [c_w]
-    for _ in range(hold - 1):
-        tau_cols.insert(0, phi @ tau_cols[0])
-        load_cols.insert(0, phi @ load_cols[0])
-    c_hold = np.sum(tau_cols, axis=0)
-    phi_hold = np.linalg.matrix_power(phi, hold)
-    forcing = None
-    if disturbances is not None:
-        basis = np.stack([c for pair in zip(tau_cols, load_cols, strict=True) for c in pair])
-        forcing = np.reshape(disturbances, (samples, 2 * hold)) @ basis
-    if disturbances is None and plant.torque_limit is None and design.progress is None:
-        return _fe_collect_linear(plant, design, phi_hold, c_hold)
-    x = plant.state
-    u, theta, tip = np.empty(samples), np.empty(samples), np.empty(samples)
-    limited = plant.torque_limit is not None
-    for j in range(samples):
-        tau = pd_torque(design.kp, design.kd, x[hub], design.targets[j], x[hub_rate])
-        tau += design.dither[j]
-        if limited:
-            tau = plant.actuator_torque(tau)
-        x = phi_hold @ x + tau * c_hold
-        if forcing is not None:
-            x += forcing[j]
-        u[j], theta[j], tip[j] = tau, x[hub], x[tip_index]
-        if design.progress is not None:
-            design.progress((j + 1) * hold, samples * hold)
-    return u, theta + np.arctan2(tip, L)
+def _fast_collect(plant: Plant, design: _Design) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect` through the plant's own fast paths: one
+    convolution for a linear plant's linear loop (:func:`_linear_collect`),
+    else one :meth:`~mjsat.plants.base.Plant.hold` per sample."""
+    linear = plant.held_map(design.hold)
+    if (
+        linear is not None
+        and design.disturbances is None
+        and plant.torque_limit is None
+        and design.progress is None
+    ):
+        return _linear_collect(linear, design)
+    return _held_collect(plant, design)
 
 
-def _fe_collect_linear(
-    plant, design: _Design, phi_hold: np.ndarray, c_hold: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(u, y) of :func:`collect` on the FE plant without noise or torque
-    limit: the PD loop is then linear, x_(j+1) = (Φʰ + c_h k) x_j + c_h v_j
-    with the feedback row k (−kp on θ, −kd on θ_t) and v_j = kp θ_d,j + the
-    dither, from x_0 = 0; its outputs are convolutions of v with the loop's
-    Markov parameters, for all samples at once."""
-    kp, kd = design.kp, design.kd
-    model, L = plant.model, plant.params.L
-    n, hub = model.size, model.hub_index
-    # The PD law's state feedback: pd_torque with θ_d = 0 as a row of the state.
-    feedback = np.zeros(3 * n)
-    feedback[hub], feedback[model.hub_rate_index] = -kp, -kd
-    closed = phi_hold + np.outer(c_hold, feedback)
-    outputs = np.stack([feedback, np.eye(3 * n)[hub], np.eye(3 * n)[model.tip_index]])
-    v = kp * design.targets + design.dither
-    # Row r of x_(j+1) is Σ_(l ≤ j) r A^(j−l) c_h v_l.
-    after = convolve(markov_parameters(closed, outputs, c_hold, v.size), v[:, None])
-    u = v.copy()
-    u[1:] += after[:-1, 0]
-    return u, after[:, 1] + np.arctan2(after[:, 2], L)
-
-
-def _mujoco_collect(plant, design: _Design) -> tuple[np.ndarray, np.ndarray]:
-    """(u, y) of :func:`collect` on MuJoCo, one ``hold`` call per sample."""
+def _held_collect(plant: Plant, design: _Design) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect`, one ``hold`` call per sample."""
     hold, disturbances, samples = design.hold, design.disturbances, design.targets.size
     u, y = np.empty(samples), np.empty(samples)
     theta, rate, _ = plant.hub_and_tip()
@@ -312,3 +265,23 @@ def _mujoco_collect(plant, design: _Design) -> tuple[np.ndarray, np.ndarray]:
         if design.progress is not None:
             design.progress((j + 1) * hold, samples * hold)
     return u, y
+
+
+def _linear_collect(held: HeldMap, design: _Design) -> tuple[np.ndarray, np.ndarray]:
+    """(u, y) of :func:`collect` on a linear plant at rest, without noise or
+    torque limit: the PD loop is then linear, x_(j+1) = (Φʰ + c_h k) x_j +
+    c_h v_j with the feedback row k (−kp on θ, −kd on θ_t) and v_j = kp θ_d,j
+    + the dither, from x_0 = 0; its outputs are convolutions of v with the
+    loop's Markov parameters, for all samples at once."""
+    kp, kd = design.kp, design.kd
+    hub, hub_rate, tip = held.outputs
+    # The PD law's state feedback: pd_torque with θ_d = 0 as a row of the state.
+    feedback = -kp * hub - kd * hub_rate
+    closed = held.phi + np.outer(held.torque, feedback)
+    outputs = np.stack([feedback, hub, tip])
+    v = kp * design.targets + design.dither
+    # Row r of x_(j+1) is Σ_(l ≤ j) r A^(j−l) c_h v_l.
+    after = convolve(markov_parameters(closed, outputs, held.torque, v.size), v[:, None])
+    u = v.copy()
+    u[1:] += after[:-1, 0]
+    return u, after[:, 1] + np.arctan2(after[:, 2], held.length)

@@ -49,7 +49,7 @@ from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS, Plant
 from mjsat.plants.fe import FEModel, FEPlant, step_map
-from mjsat.plants.mujoco import MujocoPlant, measurement
+from mjsat.plants.mujoco import measurement
 
 #: The plants that can be linearized.
 PLANTS = ("fe", "mujoco")
@@ -359,16 +359,9 @@ def _mujoco_outputs(model: mujoco.MjModel, params: Params) -> np.ndarray:
 
 
 def state_of(plant: Plant) -> np.ndarray:
-    """The current state of an FE or MuJoCo ``plant`` as the state vector
-    of its :class:`LinearModel` (a copy)."""
-    if isinstance(plant, FEPlant):
-        return plant.state
-    if isinstance(plant, MujocoPlant):
-        m, d = plant.model, plant.data
-        dq = np.zeros(m.nv)
-        mujoco.mj_differentiatePos(m, dq, 1.0, m.qpos0, d.qpos)
-        return np.concatenate([dq, d.qvel, d.act])
-    raise ParameterError(f"plant {plant!r} has no linear model; valid plants: {', '.join(PLANTS)}")
+    """The current state of ``plant`` as the state vector of its
+    :class:`LinearModel` (a copy; :meth:`~mjsat.plants.base.Plant.linear_state`)."""
+    return plant.linear_state()
 
 
 def modal_model(params: Params | None = None, k: int = 2) -> LinearModel:

@@ -5,21 +5,20 @@ period divided into :data:`AUTO_HORIZON` samples.
 
 Two ways to the same response (``method``, :data:`mjsat.spec.COLLECTION_METHODS`):
 ``step`` drives the plant one control period at a time through
-:func:`mjsat.loop.drive`, the reference; ``fast`` (the default) uses what
-each plant offers.  On the FE plant, which is linear and time invariant, the
-response is a convolution of the loads with the Markov parameters of
-:meth:`~mjsat.plants.fe.FEPlant.period_map` (:mod:`mjsat.lti`); on MuJoCo
-without noise it goes through ``mujoco.rollout`` (:mod:`mjsat.batch`), with
-noise one ``mj_step`` call per control period.
+:func:`mjsat.loop.drive`, the reference; ``fast`` (the default) holds the
+pulse and forecasts the rest with the plant's open-loop
+:meth:`~mjsat.plants.base.Plant.rollout`: on the FE plant, which is linear
+and time invariant, a convolution of the loads with its Markov parameters
+(:mod:`mjsat.lti`); on MuJoCo without noise ``mujoco.rollout``, with noise
+one ``mj_step`` call per control period.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mjsat.errors import SimulationError, check_choice
+from mjsat.errors import check_choice
 from mjsat.loop import drive
-from mjsat.lti import convolve, markov_parameters
 from mjsat.params import Params
 from mjsat.plants import make_plant
 from mjsat.plants.base import Measurement, Plant
@@ -98,10 +97,8 @@ def pulse_response(
     ``disturbances``."""
     check_choice("collection method", method, COLLECTION_METHODS)
     plant.reset()
-    if method == "fast" and plant.name == "fe":
-        return _fe_pulse(plant, steps, impulse, disturbances)
-    if method == "fast" and plant.name == "mujoco":
-        return _mujoco_pulse(plant, steps, impulse, disturbances)
+    if method == "fast":
+        return _held_pulse(plant, steps, impulse, disturbances)
     signal = np.empty(steps)
 
     def record(k: int, before: Measurement, torque: float, after: Measurement) -> None:
@@ -118,56 +115,19 @@ def pulse_response(
     return signal
 
 
-def _fe_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | None) -> np.ndarray:
-    """:func:`pulse_response` on the FE plant: from rest, the tip deflection
-    after period k is Σ_l m_(k−l) · w_l with the Markov parameters
-    m_i = e_tip Φⁱ [c_τ, c_w] and the loads w_l (the impulse in w_0)."""
-    phi, c_tau, c_w = plant.period_map()
-    model, L = plant.model, plant.params.L
-    e_tip = np.eye(3 * model.size)[model.tip_index]
-    markov = markov_parameters(phi, e_tip, np.stack([c_tau, c_w], axis=1), steps)
-    if disturbances is None:
-        tip = impulse * markov[:, 0, 0]
-    else:
-        loads = np.array(disturbances, dtype=float)
-        loads[0, 0] += impulse
-        tip = convolve(markov, loads)[:, 0]
-    if not np.all(np.isfinite(tip)):
-        raise SimulationError("the pulse response is not finite: the plant diverged")
-    return np.arctan2(tip, L)
-
-
-def _mujoco_pulse(plant, steps: int, impulse: float, disturbances: np.ndarray | None) -> np.ndarray:
-    """:func:`pulse_response` on MuJoCo: the pulse period stepped, the rest
-    through ``mujoco.rollout`` (without noise) or one ``mj_step`` call per
-    period (the beam load's direction follows the hub)."""
-    import mujoco  # here: FE-only work never loads MuJoCo (0.3 s)
-
-    from mjsat.plants.mujoco import rollout_mujoco
-
-    signal = np.empty(steps)
+def _held_pulse(
+    plant: Plant, steps: int, impulse: float, disturbances: np.ndarray | None
+) -> np.ndarray:
+    """:func:`pulse_response` through the plant's own fast paths: the pulse
+    period held (:meth:`~mjsat.plants.base.Plant.hold`), the rest an
+    open-loop :meth:`~mjsat.plants.base.Plant.rollout`."""
     first = np.zeros((1, 2)) if disturbances is None else np.array(disturbances[:1], float)
     first[0, 0] += impulse
     plant.hold(0.0, 1, first)
     theta, _, tip = plant.hub_and_tip()
-    signal[0] = tip - theta
-    if disturbances is not None:
-        for k in range(1, steps):
-            plant.hold(0.0, 1, disturbances[k : k + 1])
-            theta, _, tip = plant.hub_and_tip()
-            signal[k] = tip - theta
-        return signal
-    if steps > 1:
-        m, d = plant.model, plant.data
-        kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state = np.empty(mujoco.mj_stateSize(m, kind))
-        mujoco.mj_getState(m, d, state, kind)
-        states = rollout_mujoco(m, state[None], np.zeros((1, steps - 1)), plant.nstep)[0]
-        for k, x in enumerate(states, 1):
-            mujoco.mj_setState(m, d, x, kind)
-            theta, _, tip = plant.hub_and_tip()
-            signal[k] = tip - theta
-    return signal
+    rest = None if disturbances is None else disturbances[1:steps]
+    after = plant.rollout(np.zeros(steps - 1), rest)
+    return np.concatenate([[tip - theta], after[:, 2] - after[:, 0]])
 
 
 def _sensed_elastic_error(sensor: np.ndarray, steps: int) -> np.ndarray:

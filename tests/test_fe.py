@@ -9,7 +9,7 @@ from mjsat.errors import ParameterError
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
 from mjsat.plants.fe import FEModel, FEPlant, generalized_alpha
-from tests.support import OTHER_PARAMS
+from tests.support import OTHER_PARAMS, assert_same_path
 
 
 @pytest.mark.parametrize("params", [Params(), *OTHER_PARAMS], ids=["paper", "small", "large"])
@@ -224,3 +224,54 @@ def test_non_finite_torque_is_rejected(bad):
 def test_bad_beam_point_count(n):
     with pytest.raises(ParameterError, match="beam point count"):
         FEPlant().beam_points(n)
+
+
+def _stepped(plant, torques, noise, limit=None):
+    """(hub angle, hub rate, tip angle) after each of the periods, one step each."""
+    out = []
+    for tau, (h, w) in zip(torques, noise, strict=True):
+        m = plant.step(tau, Disturbance(h, w))
+        out.append((m.hub_angle, m.hub_rate, m.tip_angle))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("limit", [None, 0.5])
+def test_hold_and_rollout_equal_stepping(limit):
+    """hold is that many steps with the torque held; rollout forecasts the
+    steps and leaves the state as it was (kind 2: an affine map and a
+    convolution against the stepped products)."""
+    rng = np.random.default_rng(5)
+    noise = rng.normal(scale=[0.5, 0.05], size=(40, 2))
+    torques = rng.normal(size=40)
+    held, stepped = FEPlant(Params(), limit), FEPlant(Params(), limit)
+    for plant in (held, stepped):
+        plant.reset(tip_deflection=0.1, hub_rate=0.01)
+    held.hold(2.0, 7, noise[:7])
+    expected = _stepped(stepped, [2.0] * 7, noise[:7])[-1]
+    assert_same_path(held.hub_and_tip(), expected)
+    assert held.time == stepped.time
+    state = held.state
+    forecast = held.rollout(torques, noise)
+    np.testing.assert_array_equal(held.state, state)
+    reference = _stepped(stepped, torques, noise)
+    for column in range(3):
+        assert_same_path(forecast[:, column], reference[:, column])
+
+
+def test_hold_and_rollout_reject_bad_input():
+    plant = FEPlant()
+    with pytest.raises(ParameterError, match="periods=0"):
+        plant.hold(0.0, 0)
+    with pytest.raises(ParameterError, match=r"disturbances of shape \(2, 2\)"):
+        plant.hold(0.0, 3, np.zeros((2, 2)))
+    with pytest.raises(ParameterError, match="torques must be finite"):
+        plant.rollout(np.array([0.0, np.inf]))
+    with pytest.raises(ParameterError, match="disturbances must be finite"):
+        plant.rollout(np.zeros(2), np.full((2, 2), np.nan))
+
+
+def test_linear_state_is_the_stepped_state():
+    plant = FEPlant()
+    plant.reset(tip_deflection=0.1)
+    plant.step(1.0)
+    np.testing.assert_array_equal(plant.linear_state(), plant.state)

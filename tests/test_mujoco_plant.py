@@ -291,3 +291,36 @@ def test_bad_inputs():
         frequencies(Params(), 30)
     with pytest.raises(ParameterError, match="count=0"):
         frequencies(Params(), 0)
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_hold_and_rollout_are_the_steps(noisy):
+    """hold is that many steps, rollout forecasts them from the current
+    state and restores it: the same physics steps, bit for bit."""
+    rng = np.random.default_rng(6)
+    torques = rng.normal(size=12)
+    noise = rng.normal(scale=[0.5, 0.05], size=(12, 2)) if noisy else np.zeros((12, 2))
+    held, stepped = MujocoPlant(Params(), 0.5), MujocoPlant(Params(), 0.5)
+    for plant in (held, stepped):
+        plant.reset(tip_deflection=0.05)
+    held.hold(0.3, 4, noise[:4] if noisy else None)
+    for h, w in noise[:4]:
+        last = stepped.step(0.3, Disturbance(h, w))
+    assert held.hub_and_tip() == (last.hub_angle, last.hub_rate, last.tip_angle)
+    assert held.time == stepped.time
+    before = held.measure()
+    forecast = held.rollout(torques, noise if noisy else None)
+    assert held.measure() == before
+    for row, (tau, (h, w)) in zip(forecast, zip(torques, noise, strict=True), strict=True):
+        m = stepped.step(tau, Disturbance(h, w))
+        assert tuple(row) == (m.hub_angle, m.hub_rate, m.tip_angle)
+
+
+def test_linear_state_is_the_tangent_at_rest():
+    plant = MujocoPlant()
+    plant.reset(hub_angle=0.2)
+    x = plant.linear_state()
+    assert x.shape == (2 * plant.model.nv + plant.model.na,)
+    assert x[plant.layout.hub_dof] == pytest.approx(0.2)
+    with pytest.raises(ParameterError, match="periods"):
+        plant.hold(0.0, 1.5)

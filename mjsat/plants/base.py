@@ -134,6 +134,103 @@ class Plant(abc.ABC):
         """Current simulation time in [s]."""
         return self.measure().time
 
+    def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
+        """Advance ``periods`` control periods with ``torque`` [N·m] held, as
+        that many :meth:`step` calls would, without a Measurement per period
+        (read the state after with :meth:`hub_and_tip` or :meth:`measure`).
+
+        Args:
+            disturbances: Optional (periods, 2) process noise, hub torque
+                [N·m] and uniform beam load [N/m] of each period.
+        """
+        rows = check_disturbances(disturbances, check_periods(periods))
+        for k in range(periods):
+            self.step(torque, None if rows is None else Disturbance(*rows[k]))
+
+    def hub_and_tip(self) -> tuple[float, float, float]:
+        """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now: the
+        fields of :meth:`measure` a PD law and DeePC's data need."""
+        m = self.measure()
+        return m.hub_angle, m.hub_rate, m.tip_angle
+
+    @abc.abstractmethod
+    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+        """An open-loop forecast from the current state, which is left as it was.
+
+        Args:
+            torques: (K,) commanded torques [N·m], one per control period.
+            disturbances: Optional (K, 2) process noise per period (hub
+                torque [N·m], uniform beam load [N/m]).
+
+        Returns:
+            (K, 3): :meth:`hub_and_tip` after each of the K periods.
+        """
+
+    def held_map(self, periods: int) -> HeldMap | None:
+        """The exact affine map of ``periods`` control periods of held
+        torque, for a linear time-invariant plant; None for another."""
+        return None
+
+    @abc.abstractmethod
+    def linear_state(self) -> np.ndarray:
+        """The current state as the state vector of the plant's linear model
+        (:func:`mjsat.linearize.linearize`), a copy."""
+
+
+@dataclasses.dataclass(frozen=True)
+class HeldMap:
+    """``periods`` control periods of a linear plant with the torque held:
+    x' = phi x + torque τ + Σ_i (w_τ,i, w_q,i) · basis[2i : 2i + 2], with
+    τ [N·m] held and the process noise (hub torque [N·m], beam load [N/m])
+    of each period i; the outputs are rows of the state.
+
+    Attributes:
+        periods: Control periods spanned.
+        phi: (s, s) state transition.
+        torque: (s,) response to a held unit torque.
+        basis: (2·periods, s) responses to each period's unit noise.
+        outputs: (3, s) rows giving hub angle [rad], hub rate [rad/s] and
+            tip deflection [m] from the state.
+        length: Beam length L [m] (tip angle = θ + atan2(y(L), L)).
+    """
+
+    periods: int
+    phi: np.ndarray
+    torque: np.ndarray
+    basis: np.ndarray
+    outputs: np.ndarray
+    length: float
+
+
+def check_periods(periods: int) -> int:
+    """``periods`` as an int >= 1, or a ParameterError naming it."""
+    if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
+        raise ParameterError(f"periods={periods!r} must be an integer >= 1 (control periods)")
+    return int(periods)
+
+
+def check_disturbances(disturbances: np.ndarray | None, periods: int) -> np.ndarray | None:
+    """``disturbances`` as a finite (periods, 2) float array (None stays
+    None), or a ParameterError naming its shape."""
+    if disturbances is None:
+        return None
+    rows = np.asarray(disturbances, dtype=float)
+    if rows.shape != (periods, 2):
+        raise ParameterError(f"disturbances of shape {rows.shape} do not match ({periods}, 2)")
+    if not np.all(np.isfinite(rows)):
+        raise ParameterError("disturbances must be finite")
+    return rows
+
+
+def check_torques(torques: np.ndarray) -> np.ndarray:
+    """``torques`` as a finite (K,) float array, or a ParameterError."""
+    values = np.asarray(torques, dtype=float)
+    if values.ndim != 1:
+        raise ParameterError(f"torques of shape {values.shape} must be (K,)")
+    if not np.all(np.isfinite(values)):
+        raise ParameterError("torques must be finite")
+    return values
+
 
 def check_torque_limit(value: float | None) -> float | None:
     """``value`` as a float (None stays None), or a ParameterError naming

@@ -23,16 +23,21 @@ import numpy as np
 import scipy.linalg
 
 from mjsat.errors import SimulationError
+from mjsat.lti import convolve, markov_parameters
 from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import (
     Disturbance,
+    HeldMap,
     Measurement,
     Plant,
     cantilever_shape,
     cantilever_slope,
+    check_disturbances,
+    check_periods,
     check_points,
     check_torque,
+    check_torques,
 )
 
 # 5-point Gauss-Legendre on [0, 1]: exact for the degree-7 products used here.
@@ -253,6 +258,7 @@ class FEPlant(Plant):
         self._hub, self._tip = self.model.hub_index, self.model.tip_index
         self._hub_rate = self.model.hub_rate_index
         self._points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._held: dict[int, HeldMap] = {}
         self.reset()
 
     # -- state ---------------------------------------------------------
@@ -306,6 +312,83 @@ class FEPlant(Plant):
         self._x = x
         self._k += 1
         return self.measure()
+
+    def held_map(self, periods: int) -> HeldMap:
+        """The affine map of ``periods`` control periods (:class:`HeldMap`),
+        built from :meth:`period_map` once per ``periods``."""
+        periods = check_periods(periods)
+        if periods not in self._held:
+            self._held[periods] = self._build_held_map(periods)
+        return self._held[periods]
+
+    def _build_held_map(self, periods: int) -> HeldMap:
+        phi = self._phi
+        # Φ^(h−1−i) c for the periods i: their sum is the held torque's
+        # column; with the loads they carry each period's noise.
+        tau_cols, load_cols = [self._torque_column], [self._load_column]
+        for _ in range(periods - 1):
+            tau_cols.insert(0, phi @ tau_cols[0])
+            load_cols.insert(0, phi @ load_cols[0])
+        basis = np.stack([c for pair in zip(tau_cols, load_cols, strict=True) for c in pair])
+        outputs = np.eye(3 * self._n)[[self._hub, self._hub_rate, self._tip]]
+        return HeldMap(
+            periods,
+            np.linalg.matrix_power(phi, periods),
+            np.sum(tau_cols, axis=0),
+            basis,
+            outputs,
+            self.params.L,
+        )
+
+    def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
+        """:meth:`Plant.hold` as one affine map (:meth:`held_map`)."""
+        held = self.held_map(periods)
+        rows = check_disturbances(disturbances, held.periods)
+        tau = self.actuator_torque(check_torque(torque))
+        x = held.phi @ self._x + tau * held.torque
+        if rows is not None:
+            x += rows.reshape(-1) @ held.basis
+        self._advance(x, held.periods)
+
+    def _advance(self, x: np.ndarray, periods: int) -> None:
+        """Take the state ``x`` reached after ``periods`` periods, if finite."""
+        if not math.isfinite(x[self._hub]):
+            raise SimulationError(
+                f"FE plant state is not finite at "
+                f"t={self.time + periods * self.params.control_dt:.3f} s"
+            )
+        self._x = x
+        self._k += periods
+
+    def hub_and_tip(self) -> tuple[float, float, float]:
+        x = self._x
+        theta = float(x[self._hub])
+        return theta, float(x[self._hub_rate]), theta + math.atan2(x[self._tip], self.params.L)
+
+    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`Plant.rollout` by the plant's impulse response: the free
+        response C Φ^(k+1) x plus the loads convolved with the Markov
+        parameters C Φⁱ [c_τ, c_w] (:mod:`mjsat.lti`)."""
+        tau = check_torques(torques)
+        rows = check_disturbances(disturbances, tau.size)
+        if self.torque_limit is not None:
+            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        outputs = self.held_map(1).outputs
+        y = markov_parameters(self._phi, outputs, self._phi @ self._x, tau.size)[:, :, 0]
+        loads = np.stack([tau, np.zeros_like(tau)], axis=1)
+        if rows is not None:
+            loads += rows
+        if np.any(loads):
+            inputs = np.stack([self._torque_column, self._load_column], axis=1)
+            y = y + convolve(markov_parameters(self._phi, outputs, inputs, tau.size), loads)
+        if not np.all(np.isfinite(y)):
+            raise SimulationError("the FE rollout is not finite: the plant diverged")
+        return np.stack([y[:, 0], y[:, 1], y[:, 0] + np.arctan2(y[:, 2], self.params.L)], axis=1)
+
+    def linear_state(self) -> np.ndarray:
+        """The state (q, q_t, q_tt) the plant steps, which is its linear
+        model's (a copy)."""
+        return self.state
 
     def measure(self) -> Measurement:
         x, n = self._x, self._n

@@ -66,8 +66,11 @@ from mjsat.plants.base import (
     Plant,
     cantilever_shape,
     cantilever_slope,
+    check_disturbances,
+    check_periods,
     check_points,
     check_torque,
+    check_torques,
     params_per_episode,
 )
 
@@ -312,25 +315,58 @@ class MujocoPlant(Plant):
         all of them when ``disturbances`` (a (periods, 2) array of hub torque
         [N·m] and beam load [N/m]) is None, one per period otherwise.  The
         divergence checks run once, at the end."""
-        self.data.ctrl[0] = torque
-        if disturbances is None:
+        rows = check_disturbances(disturbances, check_periods(periods))
+        self.data.ctrl[0] = check_torque(torque)
+        if rows is None:
             self._loads_on(0.0, 0.0)
             mujoco.mj_step(self.model, self.data, self.nstep * periods)
         else:
-            for hub_torque, beam_load in disturbances:
+            for hub_torque, beam_load in rows:
                 self._loads_on(hub_torque, beam_load)
                 mujoco.mj_step(self.model, self.data, self.nstep)
         self._k += periods
         self._check()
 
     def hub_and_tip(self) -> tuple[float, float, float]:
-        """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now, the
-        fields of :meth:`measure` a PD law and DeePC's data need."""
         m, d = self.model, self.data
         mujoco.mj_kinematics(m, d)
         theta, origin, R = _hub_frame(m, d, self.layout)
         tip = R.T @ (d.site_xpos[self.layout.tip_site] - origin)
         return theta, float(d.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
+
+    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`Plant.rollout`: without noise through ``mujoco.rollout``
+        (:func:`rollout_mujoco`), with noise one :meth:`hold` per period (the
+        beam load's direction follows the hub); the same physics steps as
+        :meth:`step`, bit for bit."""
+        tau = check_torques(torques)
+        rows = check_disturbances(disturbances, tau.size)
+        m, d, k = self.model, self.data, self._k
+        start, saved = (np.empty(mujoco.mj_stateSize(m, kind)) for kind in (_STATE, _SAVED))
+        mujoco.mj_getState(m, d, start, _STATE)
+        mujoco.mj_getState(m, d, saved, _SAVED)
+        out = np.empty((tau.size, 3))
+        try:
+            if rows is None:
+                for i, x in enumerate(rollout_mujoco(m, start[None], tau[None], self.nstep)[0]):
+                    mujoco.mj_setState(m, d, x, _STATE)
+                    out[i] = self.hub_and_tip()
+            else:
+                for i in range(tau.size):
+                    self.hold(tau[i], 1, rows[i : i + 1])
+                    out[i] = self.hub_and_tip()
+        finally:
+            mujoco.mj_setState(m, d, saved, _SAVED)
+            mujoco.mj_forward(m, d)
+            self._k = k
+        return out
+
+    def linear_state(self) -> np.ndarray:
+        """MuJoCo's state tangent at the rest pose, (δqpos, qvel, act)."""
+        m, d = self.model, self.data
+        dq = np.zeros(m.nv)
+        mujoco.mj_differentiatePos(m, dq, 1.0, m.qpos0, d.qpos)
+        return np.concatenate([dq, d.qvel, d.act])
 
     # -- state -----------------------------------------------------------
     def reset(
@@ -497,6 +533,9 @@ def flex_bending_energy(model, data) -> float:
 ROLLOUT_CHUNK = 100
 #: The state a batch keeps per episode, and what a rollout holds per step.
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+#: What :meth:`MujocoPlant.rollout` restores: the state, its loads and the
+#: solver's warm start.
+_SAVED = mujoco.mjtState.mjSTATE_INTEGRATION
 _CONTROL = (
     mujoco.mjtState.mjSTATE_CTRL
     | mujoco.mjtState.mjSTATE_QFRC_APPLIED
