@@ -40,7 +40,7 @@ KEYS = (
 
 
 def fe_batch(sizes, size: str) -> dict:
-    """Episodes/s of B noisy closed-loop 150 s PD episodes: FEBatch vs the
+    """Episodes/s of B noisy closed-loop 150 s PD episodes: the batched FEPlant vs the
     one-at-a-time loop (FEPlant.step + the PD law + a Disturbance)."""
     p, duration, ref = Params(), 150.0, 0.1
     K = experiment.steps_for(duration, p.control_dt)
@@ -49,7 +49,7 @@ def fe_batch(sizes, size: str) -> dict:
     loop_rate = None
     for B in sizes:
         noise = np.random.default_rng(B).normal(scale=[0.05, 0.01], size=(B, K, 2))
-        fb = batch.FEBatch(p, B)
+        fb = FEPlant(p, episodes=B)
         fb.reset()
         t0 = time.perf_counter()
         bt = batch.simulate_fe(fb, pd, duration, reference=ref, disturbances=noise)
@@ -77,7 +77,7 @@ def fe_batch(sizes, size: str) -> dict:
     rng = np.random.default_rng(1)
     plist = [p.replace(J=p.J * f1, rho=p.rho * f2) for f1, f2 in rng.uniform(0.8, 1.2, size=(B, 2))]
     t0 = time.perf_counter()
-    fb = batch.FEBatch(plist)
+    fb = FEPlant(plist)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     batch.simulate_fe(fb, pd, duration, reference=ref)

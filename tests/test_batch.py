@@ -50,8 +50,8 @@ def test_fe_batch_noise_seeds_equal_the_loop():
     K = experiment.steps_for(duration, p.control_dt)
     noise = np.random.default_rng(7).normal(scale=[0.5, 0.05], size=(B, K, 2))
     tips = np.linspace(0.0, 0.3, B)
-    fb = batch.FEBatch(p, B)
-    assert fb.shared
+    fb = FEPlant(p, episodes=B)
+    assert fb._rows.shared  # the path under test: one shared Φ
     fb.reset(tip_deflection=tips, hub_angle=0.01)
     bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
     for i in range(B):
@@ -77,7 +77,7 @@ def test_fe_batch_runs_arithmetic_controllers_unchanged(make, duration):
     p, B = Params(), 3
     K = experiment.steps_for(duration, p.control_dt)
     noise = np.random.default_rng(3).normal(scale=[0.5, 0.05], size=(B, K, 2))
-    fb = batch.FEBatch(p, B)
+    fb = FEPlant(p, episodes=B)
     fb.reset()
     bt = batch.simulate_fe(fb, make(), duration, reference=0.1, disturbances=noise)
     for i in range(B):
@@ -92,8 +92,8 @@ def test_fe_batch_parameter_perturbations_equal_the_loop():
     """Different J, rho, EI per episode: a stacked Φ."""
     base, duration = Params(), 20.0
     plist = [base, base.replace(J=800.0), base.replace(rho=40.0, EI=90.0)]
-    fb = batch.FEBatch(plist)
-    assert not fb.shared
+    fb = FEPlant(plist)
+    assert not fb._rows.shared  # a stacked Φ
     fb.reset(tip_deflection=0.1)
     bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0)
     for i, p in enumerate(plist):
@@ -104,10 +104,10 @@ def test_fe_batch_parameter_perturbations_equal_the_loop():
 
 def test_fe_batch_rejects_bad_input():
     with pytest.raises(ParameterError, match="segments"):
-        batch.FEBatch([Params(), Params(segments=10)])
+        FEPlant([Params(), Params(segments=10)])
     with pytest.raises(ParameterError, match="episodes"):
-        batch.FEBatch(Params(), 0)
-    fb = batch.FEBatch(Params(), 3)
+        FEPlant(Params(), episodes=0)
+    fb = FEPlant(Params(), episodes=3)
     with pytest.raises(ParameterError, match=r"torque has shape \(2,\)"):
         fb.step(np.zeros(2))
     with pytest.raises(ParameterError, match="torque must be finite"):
@@ -206,7 +206,7 @@ def test_fe_batch_restarts_single_episodes_and_draws_their_beams():
     (then they step as fresh plants); beam_points equals each plant's."""
     params = [Params(), Params(J=2 * Params().J), Params(), Params(rho=30.0)]
     plants = [FEPlant(p) for p in params]
-    fb = batch.FEBatch(params)
+    fb = FEPlant(params)
     fb.reset(tip_deflection=0.2)
     for plant in plants:
         plant.reset(tip_deflection=0.2)

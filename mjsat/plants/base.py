@@ -134,6 +134,11 @@ class Plant(abc.ABC):
         """Current simulation time in [s]."""
         return self.measure().time
 
+    @property
+    def control_dt(self) -> float:
+        """The control period [s]: one :meth:`step`."""
+        return self.params.control_dt
+
     def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
         """Advance ``periods`` control periods with ``torque`` [N·m] held, as
         that many :meth:`step` calls would, without a Measurement per period
@@ -291,3 +296,18 @@ def params_per_episode(params: Params | Sequence[Params], episodes: int | None) 
     if episodes is not None and episodes != len(plist):
         raise ParameterError(f"episodes={episodes!r} does not match {len(plist)} Params")
     return plist
+
+
+def per_episode(value, count: int, name: str) -> np.ndarray:
+    """``value`` (scalar or (count,)) as a finite float array of shape (count,)."""
+    arr = (
+        np.broadcast_to(np.asarray(value, dtype=float), (count,))
+        if np.ndim(value) == 0
+        else np.asarray(value, dtype=float)
+    )
+    if arr.shape != (count,):
+        raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
+        raise ParameterError(f"{name} must be finite; episodes {bad} are not")
+    return arr

@@ -18,11 +18,13 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
-from mjsat.errors import SimulationError
+from mjsat.errors import ParameterError, SimulationError
 from mjsat.lti import convolve, markov_parameters
 from mjsat.modal import check_count
 from mjsat.params import Params
@@ -38,6 +40,8 @@ from mjsat.plants.base import (
     check_points,
     check_torque,
     check_torques,
+    params_per_episode,
+    per_episode,
 )
 
 # 5-point Gauss-Legendre on [0, 1]: exact for the degree-7 products used here.
@@ -232,17 +236,58 @@ def step_map(model: FEModel, h: float, rho_inf: float) -> tuple[np.ndarray, np.n
 class FEPlant(Plant):
     """The FE plant: generalized-α, ``fe_substeps`` steps per control period.
 
+    One plant, or a batch of B episodes stepped together: one :class:`Params`
+    with ``episodes=B``, or a sequence of B of them (one per episode; all
+    sharing ``segments``, the state size, and ``control_dt``, one time grid).
+    A period is then one matrix product for all episodes, X Φᵀ (a batched
+    ``np.matmul`` with a stacked Φ where the parameters differ), which
+    amortizes Python's per-step cost; it reproduces B single plants to
+    rounding (~1e-12, tests/test_batch.py).  A batch takes scalar or (B,)
+    torques and disturbances and measures (B,) fields; any controller built
+    from arithmetic only (PD, the Lyapunov law with ``curvature="sensor"``)
+    runs on it unchanged.  On a shared machine set the variables of
+    :data:`mjsat.threads.BLAS_THREAD_VARIABLES` to 1: a second BLAS thread
+    made the B = 100 product 12× slower there.
+
     Args:
-        params: The parameters (default: the paper's).
+        params: The parameters (default: the paper's), or one per episode.
         torque_limit: The actuator's limit [N·m] (:class:`Plant`); the
             commanded torque is clipped in :meth:`step`.
+        episodes: Number of episodes B when ``params`` is one Params (None:
+            a single plant, whose fields are floats).
+
+    Attributes:
+        params: The Params of a single plant; a batch's tuple of them, one
+            per episode.
+        batched: Whether this is a batch (``episodes`` given or a sequence).
+        episodes: Number of episodes (1 for a single plant).
     """
 
     name = "fe"
+    params: Any
 
-    def __init__(self, params: Params | None = None, torque_limit: float | None = None) -> None:
-        super().__init__(params or Params(), torque_limit)
-        p = self.params
+    def __init__(
+        self,
+        params: Params | Sequence[Params] | None = None,
+        torque_limit: float | None = None,
+        episodes: int | None = None,
+    ) -> None:
+        params = Params() if params is None else params
+        single = episodes is None and isinstance(params, Params)
+        plist = params_per_episode(params, 1 if single else episodes)
+        _check_shared(plist)
+        super().__init__(plist[0], torque_limit)
+        self.batched, self.episodes = not single, len(plist)
+        self._build(plist[0])
+        self._points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._held: dict[int, HeldMap] = {}
+        if self.batched:
+            self.params = tuple(plist)
+            self._rows = _Rows(plist)
+        self.reset()
+
+    def _build(self, p: Params) -> None:
+        """The model of ``p`` and its map over one control period."""
         self.model = FEModel.build(p)
         n = self.model.size
         A, B = step_map(self.model, p.control_dt / p.fe_substeps, p.rho_inf)
@@ -257,9 +302,14 @@ class FEPlant(Plant):
         self._n = n
         self._hub, self._tip = self.model.hub_index, self.model.tip_index
         self._hub_rate = self.model.hub_rate_index
-        self._points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._held: dict[int, HeldMap] = {}
-        self.reset()
+
+    def _single(self, what: str) -> None:
+        """A ParameterError naming ``what`` if this is a batch."""
+        if self.batched:
+            raise ParameterError(
+                f"{what} is one plant's; this FE plant is a batch of {self.episodes} "
+                "episodes (use one FEPlant per episode)"
+            )
 
     # -- state ---------------------------------------------------------
     def reset(
@@ -269,6 +319,20 @@ class FEPlant(Plant):
         tip_deflection: float = 0.0,
         tip_rate: float = 0.0,
     ) -> Measurement:
+        """:meth:`Plant.reset`; a batch takes scalars or (B,) arrays."""
+        if self.batched:
+            self._x = self._rows.initial(
+                np.arange(self.episodes), hub_angle, hub_rate, tip_deflection, tip_rate
+            )
+        else:
+            self._x = self._initial(hub_angle, hub_rate, tip_deflection, tip_rate)
+        self._k = 0
+        return self.measure()
+
+    def _initial(
+        self, hub_angle: float, hub_rate: float, tip_deflection: float, tip_rate: float
+    ) -> np.ndarray:
+        """The state of :meth:`reset` for one plant."""
         n, p = self._n, self.params
         x_nodes = np.arange(1, p.segments + 1) * p.element_length
         shape = np.zeros(n)
@@ -279,43 +343,70 @@ class FEPlant(Plant):
         d[self._hub], v[self._hub] = hub_angle, hub_rate
         # Consistent initial acceleration: M a = −K d with no load.
         a = scipy.linalg.solve(self.model.mass, -self.model.stiffness @ d, assume_a="pos")
-        self._x = np.concatenate([d, v, a])
-        self._k = 0
-        return self.measure()
+        return np.concatenate([d, v, a])
+
+    def reset_episodes(
+        self, episodes, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0
+    ) -> None:
+        """Restart only the episodes ``episodes`` (m indices) from the given
+        states (scalars or (m,) arrays, as :meth:`reset`); the others go on.
+        :attr:`time` keeps counting from the last :meth:`reset`: a caller
+        that restarts episodes at different times counts their steps."""
+        rows = np.asarray(episodes, dtype=int).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
+            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {self.episodes})")
+        state = (hub_angle, hub_rate, tip_deflection, tip_rate)
+        if self.batched:
+            self._x[rows] = self._rows.initial(rows, *state)
+        elif rows.size:
+            args = [per_episode(v, rows.size, k)[-1] for v, k in zip(state, _STATE, strict=True)]
+            self._x = self._initial(*(float(v) for v in args))
 
     @property
     def state(self) -> np.ndarray:
-        """A copy of the state (q, q_t, q_tt), each of length 2·segments + 1."""
+        """A copy of the state (q, q_t, q_tt), each of length 2·segments + 1;
+        a batch's (B, 3n), one row per episode."""
         return self._x.copy()
 
     def period_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Copies of (Φ, c_τ, c_w): one control period is
         x' = Φ x + τ c_τ + w c_w for the state x = :attr:`state`, a hub
-        torque τ [N·m] and a uniform beam load w [N/m] held over it
-        (used by mjsat.batch to step many episodes as matrix products)."""
+        torque τ [N·m] and a uniform beam load w [N/m] held over it."""
+        self._single("period_map")
         return self._phi.copy(), self._torque_column.copy(), self._load_column.copy()
 
-    def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:
+    def step(self, torque, disturbance=None, beam_load=None) -> Measurement:
+        """Advance one control period with ``torque`` [N·m] held constant.
+
+        Args:
+            torque: Commanded torque [N·m]; a batch's scalar or (B,).
+            disturbance: A :class:`Disturbance`, or its hub torque [N·m]
+                (a batch's scalar or (B,)) with ``beam_load`` beside it.
+            beam_load: Uniform transverse load [N/m] when ``disturbance``
+                is a hub torque (a batch's scalar or (B,)).
+        """
+        if isinstance(disturbance, Disturbance):
+            disturbance, beam_load = disturbance.hub_torque, disturbance.beam_load
+        if self.batched:
+            self._x = self._rows.step(self, torque, disturbance, beam_load)
+            self._k += 1
+            return self.measure()
         tau = check_torque(torque)
         if self.torque_limit is not None:
             tau = self.actuator_torque(tau)
         x = self._phi @ self._x
         if disturbance is not None:
-            tau += disturbance.hub_torque
-            if disturbance.beam_load:
-                x += disturbance.beam_load * self._load_column
+            tau += per_episode(disturbance, 1, "hub_torque")[0]
+        if beam_load:
+            x += per_episode(beam_load, 1, "beam_load")[0] * self._load_column
         x += tau * self._torque_column
-        if not math.isfinite(x[self._hub]):
-            raise SimulationError(
-                f"FE plant state is not finite at t={self.time + self.params.control_dt:.3f} s"
-            )
-        self._x = x
-        self._k += 1
+        self._advance(x, 1)
         return self.measure()
 
     def held_map(self, periods: int) -> HeldMap:
         """The affine map of ``periods`` control periods (:class:`HeldMap`),
         built from :meth:`period_map` once per ``periods``."""
+        self._single("held_map")
         periods = check_periods(periods)
         if periods not in self._held:
             self._held[periods] = self._build_held_map(periods)
@@ -354,13 +445,13 @@ class FEPlant(Plant):
         """Take the state ``x`` reached after ``periods`` periods, if finite."""
         if not math.isfinite(x[self._hub]):
             raise SimulationError(
-                f"FE plant state is not finite at "
-                f"t={self.time + periods * self.params.control_dt:.3f} s"
+                f"FE plant state is not finite at t={self.time + periods * self.control_dt:.3f} s"
             )
         self._x = x
         self._k += periods
 
     def hub_and_tip(self) -> tuple[float, float, float]:
+        self._single("hub_and_tip")
         x = self._x
         theta = float(x[self._hub])
         return theta, float(x[self._hub_rate]), theta + math.atan2(x[self._tip], self.params.L)
@@ -369,6 +460,7 @@ class FEPlant(Plant):
         """:meth:`Plant.rollout` by the plant's impulse response: the free
         response C Φ^(k+1) x plus the loads convolved with the Markov
         parameters C Φⁱ [c_τ, c_w] (:mod:`mjsat.lti`)."""
+        self._single("rollout")
         tau = check_torques(torques)
         rows = check_disturbances(disturbances, tau.size)
         if self.torque_limit is not None:
@@ -388,14 +480,18 @@ class FEPlant(Plant):
     def linear_state(self) -> np.ndarray:
         """The state (q, q_t, q_tt) the plant steps, which is its linear
         model's (a copy)."""
+        self._single("linear_state")
         return self.state
 
     def measure(self) -> Measurement:
+        """:meth:`Plant.measure`; a batch's fields are (B,) arrays (time a float)."""
+        if self.batched:
+            return self._rows.measure(self)
         x, n = self._x, self._n
         theta, tip = float(x[self._hub]), float(x[self._tip])
         r0, r1 = self._root[0], self._root[1]
         return Measurement(
-            time=self._k * self.params.control_dt,
+            time=self._k * self.control_dt,
             hub_angle=theta,
             hub_rate=float(x[self._hub_rate]),
             tip_deflection=tip,
@@ -406,9 +502,17 @@ class FEPlant(Plant):
 
     @property
     def time(self) -> float:
-        return self._k * self.params.control_dt
+        return self._k * self.control_dt
+
+    @property
+    def control_dt(self) -> float:
+        """The control period [s], shared by a batch's episodes."""
+        return self.model.params.control_dt
 
     def beam_points(self, n: int = 21) -> np.ndarray:
+        """:meth:`Plant.beam_points`; a batch's are (B, n, 3)."""
+        if self.batched:
+            return self._rows.beam_points(self._x, check_points(n))
         if n not in self._points:
             n = check_points(n)
             xs = np.linspace(0.0, self.params.L, n)
@@ -424,7 +528,114 @@ class FEPlant(Plant):
         out[:, :2] = (np.array([[c, -s], [s, c]]) @ frame).T
         return out
 
-    def energy(self) -> float:
+    def energy(self) -> Any:
+        """:meth:`Plant.energy` [J]; a batch's is (B,)."""
         n = self._n
+        if self.batched:
+            return self._rows.energy(self._x, n)
         d, v = self._x[:n], self._x[n : 2 * n]
         return float(0.5 * v @ self.model.mass @ v + 0.5 * d @ self.model.stiffness @ d)
+
+
+_STATE = ("hub_angle", "hub_rate", "tip_deflection", "tip_rate")
+
+
+def _check_shared(plist: Sequence[Params]) -> None:
+    """A ParameterError unless the episodes share the state size and time grid."""
+    for field in ("segments", "control_dt"):
+        values = {getattr(p, field) for p in plist}
+        if len(values) > 1:
+            raise ParameterError(f"batched FE episodes must share {field}; got {sorted(values)}")
+
+
+class _Rows:
+    """A batch's episodes: one single FEPlant per distinct Params (its map,
+    reset and geometry) and the maps stacked for one product per period."""
+
+    def __init__(self, plist: Sequence[Params]) -> None:
+        self.params = tuple(plist)
+        self.plants: dict[Params, FEPlant] = {}
+        for p in plist:
+            if p not in self.plants:
+                self.plants[p] = FEPlant(p)
+        maps = {p: plant.period_map() for p, plant in self.plants.items()}
+        self.shared = len(self.plants) == 1
+        if self.shared:
+            phi, self.c_tau, self.c_w = maps[plist[0]]
+            self.phi_t = np.ascontiguousarray(phi.T)  # X Φᵀ: rows are episodes
+        else:
+            self.phi = np.stack([maps[p][0] for p in plist])
+            self.c_tau = np.stack([maps[p][1] for p in plist])
+            self.c_w = np.stack([maps[p][2] for p in plist])
+        self.length = np.array([p.L for p in plist])
+
+    def initial(self, rows: np.ndarray, *state) -> np.ndarray:
+        """(m, 3n) :meth:`FEPlant.reset` states of the episodes ``rows``."""
+        args = [per_episode(v, rows.size, name) for v, name in zip(state, _STATE, strict=True)]
+        first = next(iter(self.plants.values()))
+        X = np.empty((rows.size, 3 * first.model.size))
+        for j, i in enumerate(rows):
+            X[j] = self.plants[self.params[i]]._initial(*(float(a[j]) for a in args))
+        return X
+
+    def step(self, plant: FEPlant, torque, hub_torque, beam_load) -> np.ndarray:
+        """The (B, 3n) states one control period on (:meth:`FEPlant.step`)."""
+        B = plant.episodes
+        tau = per_episode(torque, B, "torque")
+        if plant.torque_limit is not None:
+            tau = np.clip(tau, -plant.torque_limit, plant.torque_limit)
+        if hub_torque is not None:
+            tau = tau + per_episode(hub_torque, B, "hub_torque")
+        if self.shared:
+            X = plant._x @ self.phi_t
+        else:
+            X = np.matmul(self.phi, plant._x[:, :, None])[:, :, 0]
+        if beam_load is not None:
+            X += per_episode(beam_load, B, "beam_load")[:, None] * self.c_w
+        X += tau[:, None] * self.c_tau
+        bad = ~np.isfinite(X[:, plant.model.hub_index])
+        if bad.any():
+            raise SimulationError(
+                f"batched FE state is not finite at t={plant.time + plant.control_dt:.3f} s "
+                f"in episodes {np.flatnonzero(bad)[:5].tolist()}"
+            )
+        return X
+
+    def measure(self, plant: FEPlant) -> Measurement:
+        """The measurements of the rows of ``plant``, each field (B,)."""
+        X, model = plant._x, plant.model
+        n, (r0, r1) = model.size, model.root_curvature_row[:2]
+        theta, tip = X[:, model.hub_index], X[:, model.tip_index]
+        # Measurement's fields are annotated as one plant's floats; a batch's
+        # hold (B,) arrays.
+        signals: dict[str, Any] = {
+            "hub_angle": theta.copy(),
+            "hub_rate": X[:, model.hub_rate_index].copy(),
+            "tip_deflection": tip.copy(),
+            "tip_angle": theta + np.arctan2(tip, self.length),
+            "root_curvature": r0 * X[:, 0] + r1 * X[:, 1],
+            "root_curvature_rate": r0 * X[:, n] + r1 * X[:, n + 1],
+        }
+        return Measurement(time=plant.time, **signals)
+
+    def beam_points(self, X: np.ndarray, n: int) -> np.ndarray:
+        """(B, n, 3) inertial positions [m] along each appendage, root first."""
+        out = np.empty((X.shape[0], n, 3))
+        for p, plant in self.plants.items():
+            rows = [i for i, q in enumerate(self.params) if q == p]
+            xs = np.linspace(0.0, p.L, n)
+            model = plant.model
+            y = X[rows, : model.size] @ model.interpolation(xs).T
+            theta = X[rows, model.hub_index][:, None]
+            c, s = np.cos(theta), np.sin(theta)
+            out[rows] = np.stack([xs * c - y * s, xs * s + y * c, np.zeros_like(y)], axis=2)
+        return out
+
+    def energy(self, X: np.ndarray, n: int) -> np.ndarray:
+        """(B,) kinetic plus elastic energies [J]."""
+        out = np.empty(X.shape[0])
+        for i, p in enumerate(self.params):
+            model = self.plants[p].model
+            d, v = X[i, :n], X[i, n : 2 * n]
+            out[i] = 0.5 * v @ model.mass @ v + 0.5 * d @ model.stiffness @ d
+        return out

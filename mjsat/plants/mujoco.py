@@ -269,6 +269,7 @@ class MujocoPlant(Plant):
         self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
         #: (body ids, beam length [m] each carries) of a uniform beam load
         self.load_points = self._load_points()
+        self._k = 0
         self.reset()
 
     # -- loads -----------------------------------------------------------
@@ -673,7 +674,7 @@ class MujocoBatch:
     physics steps are those of :meth:`MujocoPlant.step` (the same
     ``mj_step`` calls, bit for bit), the measurement that of :func:`measurement`
     (one ``mj_kinematics`` per episode, then the same formulas on (B,)
-    arrays, to rounding).  The interface is :class:`mjsat.batch.FEBatch`'s:
+    arrays, to rounding).  The interface is a batched :class:`mjsat.plants.fe.FEPlant`'s:
     :meth:`reset_episodes`, :meth:`step`, :meth:`measure`, :meth:`beam_points`.
 
     Args:

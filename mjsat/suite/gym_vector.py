@@ -69,7 +69,6 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from mjsat.batch import FEBatch
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
 from mjsat.scenarios import SENSED
@@ -152,7 +151,9 @@ def make_batch(backend: str, params: Params, num_envs: int, threads: int | None)
     if backend == "fe":
         if threads is not None:
             raise ParameterError(f"threads={threads!r}: the FE backend steps on one thread")
-        return FEBatch(params, num_envs)
+        from mjsat.plants.fe import FEPlant
+
+        return FEPlant(params, episodes=num_envs)
     from mjsat.plants.mujoco import MujocoBatch  # loads MuJoCo
 
     return MujocoBatch(params, num_envs, threads)
