@@ -1,4 +1,4 @@
-"""Batched episodes (mjsat.batch): FE episodes as matrix products against
+"""Batched episodes: a batched FEPlant's episodes as matrix products against
 the one-at-a-time loop, and open-loop MuJoCo episodes through
 ``mujoco.rollout`` against plant and bare ``mj_step`` loops.
 
@@ -18,7 +18,7 @@ import harness
 import mujoco
 import numpy as np
 
-from mjsat import batch, experiment, mjcf
+from mjsat import experiment, metrics, mjcf
 from mjsat.control.pd import PD
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
@@ -52,7 +52,7 @@ def fe_batch(sizes, size: str) -> dict:
         fb = FEPlant(p, episodes=B)
         fb.reset()
         t0 = time.perf_counter()
-        bt = batch.simulate_fe(fb, pd, duration, reference=ref, disturbances=noise)
+        bt = experiment.simulate(fb, pd, duration, reference=ref, disturbances=noise)
         tb = time.perf_counter() - t0
         if loop_rate is None:  # the per-episode loop cost does not depend on B
             n_loop = harness.pick(size, 1, 3, 10)
@@ -69,7 +69,7 @@ def fe_batch(sizes, size: str) -> dict:
                 "batch_episodes_per_s": round(B / tb, 1),
                 "loop_episodes_per_s": round(loop_rate, 1),
                 "speedup": round(B / tb / loop_rate, 1),
-                "cost_mean": float(np.mean(bt.cost())),
+                "cost_mean": float(np.mean(metrics.cost(bt))),
             }
         )
     # Parameter perturbations: a stacked Φ, one batched matmul per period.
@@ -80,7 +80,7 @@ def fe_batch(sizes, size: str) -> dict:
     fb = FEPlant(plist)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
-    batch.simulate_fe(fb, pd, duration, reference=ref)
+    experiment.simulate(fb, pd, duration, reference=ref)
     tb = time.perf_counter() - t0
     perturbed = {
         "episodes": B,

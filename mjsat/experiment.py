@@ -79,14 +79,17 @@ def simulate(
     asked: list[float] | None = None,
 ) -> Trajectory:
     """Run ``controller`` (reset here) on ``plant`` (already reset) for
-    ``duration`` [s] and record the trajectory.
+    ``duration`` [s] and record the trajectory; on a batched plant (B
+    episodes) one policy sees (B,) measurements and gives scalar or (B,)
+    torques, and the trajectory has an episode axis.
 
     Args:
         reference: Tip-angle reference [rad], constant over the run.
         impulse: Extra hub torque [N·m] during the first control period:
             an unmeasured disturbance (the recorded torque includes it).
         disturbances: Optional (K, 2) array of (hub torque [N·m], uniform
-            beam load [N/m]) per control step: process noise.
+            beam load [N/m]) per control step: process noise; a batch's
+            (B, K, 2).
         progress: Called as ``progress(k, K)`` after every step.
         settings: Extra settings recorded in the trajectory.
         timings: If given, the time of every controller call [ns] is
@@ -97,10 +100,11 @@ def simulate(
     for name, value in (("reference", reference), ("impulse", impulse)):
         if not math.isfinite(value):
             raise ParameterError(f"{name}={value!r} must be finite")
-    K = steps_for(duration, plant.params.control_dt)
-    if disturbances is not None and np.shape(disturbances) != (K, 2):
+    K = steps_for(duration, plant.control_dt)
+    rows = (plant.episodes,) if plant.batched else ()
+    if disturbances is not None and np.shape(disturbances) != (*rows, K, 2):
         raise ParameterError(
-            f"disturbances of shape {np.shape(disturbances)} do not match ({K}, 2)"
+            f"disturbances of shape {np.shape(disturbances)} do not match {(*rows, K, 2)}"
         )
     controller.reset()
     recorder = Recorder(plant, K, BEAM_POINTS)
@@ -126,7 +130,7 @@ def simulate(
     }
     return Trajectory(
         **recorder.columns,
-        reference=np.full(K, float(reference)),
+        reference=np.full((*rows, K), float(reference)),
         beam_points=recorder.beam_points,
         params=plant.params,
         settings=record,

@@ -8,7 +8,9 @@ through :func:`drive_steps`, the same loop over any step function).
 
 At control step k the policy maps the measurement m_k to a torque τ_k, the
 plant holds it over one control period (with disturbance w_k, if any) and
-gives m_{k+1}; observers see (k, m_k, τ_k, m_{k+1}) after every step.
+gives m_{k+1}; observers see (k, m_k, τ_k, m_{k+1}) after every step.  A
+batched plant (``plant.batched``, B episodes) goes through the same loop:
+its measurements, torques and disturbances carry a leading episode axis.
 """
 
 from __future__ import annotations
@@ -146,7 +148,7 @@ def _actor(
             raise SimulationError(
                 f"{name} failed at t={meas.time:.3f} s: {type(exc).__name__}: {exc}"
             ) from exc
-        if check and not math.isfinite(tau):
+        if check and not _finite(tau):
             raise SimulationError(
                 f"{name} torque {tau!r} is not finite at "
                 f"t={meas.time:.3f} s: the closed loop diverged"
@@ -158,15 +160,27 @@ def _actor(
     return act
 
 
+def _finite(tau: Any) -> bool:
+    """Whether the torque (a float, or a batch's (B,) array) is finite."""
+    return math.isfinite(tau) if isinstance(tau, float) else bool(np.all(np.isfinite(tau)))
+
+
 def _stepper(
     plant: Plant, impulse: float, disturbances: np.ndarray | None, check: bool
 ) -> Callable[[int, float], Measurement]:
     """One control period of ``plant`` under torque τ_k, with step k's
     disturbance (and the impulse at k = 0), its state checked."""
-    limit = DEFLECTION_LIMIT * plant.params.L
+    params: Any = plant.params  # a batch's: one Params per episode
+    if plant.batched:
+        limit: Any = DEFLECTION_LIMIT * np.array([p.L for p in params])
+    else:
+        limit = DEFLECTION_LIMIT * params.L
+    noise: Any = disturbances
+    # A batch's (B, K, 2) noise: step k's rows, transposed to (hub, load).
+    at = (lambda k: noise[:, k].T) if plant.batched else (lambda k: noise[k])
 
     def step(k: int, tau: float) -> Measurement:
-        dist = None if disturbances is None else Disturbance(*disturbances[k])
+        dist = None if disturbances is None else Disturbance(*at(k))
         if k == 0 and impulse:
             # The impulse is a disturbance: it acts beside the actuator and
             # its limit.
@@ -189,10 +203,13 @@ def _as_held(observer: Observer, plant: Plant, impulse: float) -> Observer:
     return observe
 
 
-def check_state(meas: Measurement, limit: float) -> None:
+def check_state(meas: Measurement, limit: Any) -> None:
     """A SimulationError naming the time if ``meas`` shows a diverged run
-    (also when a value is NaN: the comparisons are then False)."""
-    if not (abs(meas.tip_angle) <= DIVERGED and abs(meas.tip_deflection) <= limit):
+    (also when a value is NaN: the comparisons are then False); a batch's
+    (B,) fields against its (B,) deflection limits [m]."""
+    if np.ndim(meas.tip_angle):
+        _check_episodes(meas, limit)
+    elif not (abs(meas.tip_angle) <= DIVERGED and abs(meas.tip_deflection) <= limit):
         raise SimulationError(
             f"the closed loop diverged at t={meas.time:.2f} s: tip angle "
             f"{meas.tip_angle:.3g} rad, tip deflection {meas.tip_deflection:.3g} m "
@@ -200,24 +217,40 @@ def check_state(meas: Measurement, limit: float) -> None:
         )
 
 
+def _check_episodes(meas: Measurement, limit: np.ndarray) -> None:
+    """:func:`check_state` for a batch, naming the diverged episodes."""
+    ok = (np.abs(meas.tip_angle) <= DIVERGED) & (np.abs(meas.tip_deflection) <= limit)
+    if not ok.all():
+        bad = np.flatnonzero(~ok)[:5].tolist()
+        raise SimulationError(
+            f"the closed loop diverged at t={meas.time:.2f} s in episodes {bad} "
+            f"(limits {DIVERGED:g} rad on the tip angle and the deflection limits)"
+        )
+
+
 class Recorder:
     """An observer keeping the trajectory's columns: every measured field at
     step k, the torque held over it and ``points`` beam points (from
-    ``plant.beam_points``, taken before the step)."""
+    ``plant.beam_points``, taken before the step).  A batch's columns are
+    (B, steps) and its beam points (B, steps, points, 3); time is (steps,)."""
 
     def __init__(self, plant: Plant, steps: int, points: int = BEAM_POINTS) -> None:
         self.plant = plant
-        self.columns = {name: np.empty(steps) for name in MEASUREMENT_FIELDS + ("torque",)}
-        self.beam_points = np.empty((steps, points, 3))
+        rows = (plant.episodes,) if plant.batched else ()
+        self.columns = {
+            name: np.empty(rows + (steps,)) for name in MEASUREMENT_FIELDS + ("torque",)
+        }
+        self.columns["time"] = np.empty(steps)
+        self.beam_points = np.empty(rows + (steps, points, 3))
         self._points = points
         self._fields = [(name, self.columns[name]) for name in MEASUREMENT_FIELDS]
         self._points_now = plant.beam_points(points)
 
     def __call__(self, k: int, before: Measurement, torque: float, after: Measurement) -> None:
         for name, column in self._fields:
-            column[k] = getattr(before, name)
-        self.columns["torque"][k] = torque
-        self.beam_points[k] = self._points_now
+            column[..., k] = getattr(before, name)
+        self.columns["torque"][..., k] = torque
+        self.beam_points[..., k, :, :] = self._points_now
         self._points_now = self.plant.beam_points(self._points)
 
 

@@ -36,9 +36,8 @@ def cost(
 ) -> float | np.ndarray:
     """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m].
 
-    ``traj`` is a :class:`Trajectory`, or anything with the same fields whose
-    arrays have episodes along the first axis (a float, or one cost per
-    episode, e.g. :class:`mjsat.batch.BatchTrajectory`).
+    ``traj`` is a :class:`Trajectory` (or anything with its fields): a
+    float for one run, one cost per episode, shape (B,), for a batched run.
     """
     e = getattr(traj, output) - traj.reference
     total = q * np.sum(e**2, axis=-1) + r * np.sum(traj.torque**2, axis=-1)

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from mjsat.errors import DataError
+from mjsat.errors import DataError, ParameterError
 from mjsat.params import Params, shown
 from mjsat.plants.base import MEASUREMENT_FIELDS
 
@@ -27,9 +27,11 @@ class Trajectory:
     Row k holds the measurement taken at ``time[k]``, the ``torque[k]``
     [N·m] then held over [time[k], time[k] + control_dt) and the reference
     [rad] in force.  ``beam_points`` is (K, n, 3) [m] in the inertial frame.
+    B episodes of a batched plant add a leading episode axis to every array
+    but ``time`` (K,): (B, K) columns, (B, K, n, 3) beam points.
 
     Attributes:
-        params: The plant's parameters.
+        params: The plant's parameters; a batch's tuple, one per episode.
         settings: What produced the run: plant, controller, scenario, seed,
             controller settings (JSON-serializable).
     """
@@ -44,11 +46,31 @@ class Trajectory:
     torque: np.ndarray
     reference: np.ndarray
     beam_points: np.ndarray
-    params: Params = dataclasses.field(default_factory=Params)
+    params: Any = dataclasses.field(default_factory=Params)
     settings: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.time.shape[0])
+
+    @property
+    def episodes(self) -> int | None:
+        """Number of episodes B of a batched run; None for one run."""
+        return None if np.ndim(self.torque) == 1 else int(np.shape(self.torque)[0])
+
+    def episode(self, i: int) -> Trajectory:
+        """Episode ``i`` of a batched run as a one-run trajectory (views)."""
+        if self.episodes is None:
+            raise ParameterError("episode(i) is a batched trajectory's; this holds one run")
+        if (
+            isinstance(i, bool)
+            or not isinstance(i, (int, np.integer))
+            or not 0 <= i < self.episodes
+        ):
+            raise ParameterError(f"episode i={i!r} must be an integer in [0, {self.episodes})")
+        rows = {name: getattr(self, name)[i] for name in ARRAYS if name != "time"}
+        return Trajectory(
+            time=self.time, **rows, params=self.params[i], settings=dict(self.settings)
+        )
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the arrays, the parameters and the settings to exactly ``path``
@@ -60,7 +82,7 @@ class Trajectory:
                 allow_pickle=True,  # numpy's default, given so that ``arrays`` cannot fill it
                 **arrays,
                 format=np.array(FORMAT),
-                params=np.array(self.params.to_json()),
+                params=np.array(_params_json(self.params)),
                 settings=np.array(json.dumps(self.settings, sort_keys=True)),
             )
 
@@ -79,13 +101,33 @@ class Trajectory:
             with np.load(path, allow_pickle=False) as data:
                 _check_members(data, name)
                 arrays = {key: data[key] for key in ARRAYS}
-                params = Params.from_dict(_json_object(data["params"], "params", name))
+                params = _params_of(data["params"], name)
                 settings = _json_object(data["settings"], "settings", name)
         except DataError:
             raise
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
             raise DataError(f"{name} is not a readable mjsat trajectory: {exc}") from None
         return cls(**_checked_arrays(arrays, name), params=params, settings=settings)
+
+
+def _params_json(params: Params | tuple[Params, ...]) -> str:
+    """The parameters as JSON: an object, or a batch's list of them."""
+    if isinstance(params, Params):
+        return params.to_json()
+    return json.dumps([p.to_dict() for p in params], sort_keys=True)
+
+
+def _params_of(value: np.ndarray, name: str) -> Params | tuple[Params, ...]:
+    """The parameters stored by :func:`_params_json`, or a DataError."""
+    if value.shape != () or value.dtype.kind != "U":
+        raise DataError(f"{name}: 'params' is not a JSON string")
+    try:
+        obj = json.loads(str(value))
+    except (json.JSONDecodeError, RecursionError):
+        raise DataError(f"{name}: 'params' is not valid JSON") from None
+    if isinstance(obj, list) and obj and all(isinstance(p, dict) for p in obj):
+        return tuple(Params.from_dict(p) for p in obj)
+    return Params.from_dict(_json_object(value, "params", name))
 
 
 def _check_members(data: np.lib.npyio.NpzFile, name: str) -> None:
@@ -114,19 +156,35 @@ def _json_object(value: np.ndarray, key: str, name: str) -> dict[str, Any]:
     return obj
 
 
+#: The shapes a trajectory's arrays have, by (batched, beam points).
+_SHAPES = {
+    (False, False): "(K,)",
+    (False, True): "(K, n, 3)",
+    (True, False): "(B, K)",
+    (True, True): "(B, K, n, 3)",
+}
+
+
 def _checked_arrays(arrays: dict[str, np.ndarray], name: str) -> dict[str, np.ndarray]:
     """The arrays as float64, or a DataError unless each is real, finite and of the shape
-    a trajectory has: (K,) columns and (K, n, 3) beam points for one K >= 1."""
+    a trajectory has: (K,) columns and (K, n, 3) beam points for one K >= 1, or a batch's
+    (B, K) columns and (B, K, n, 3) beam points beside the (K,) time."""
+    batch = arrays["torque"].shape[:1] if arrays["torque"].ndim == 2 else ()
     out = {}
     for key, value in arrays.items():
         if value.dtype.kind not in "fiu":
             raise DataError(f"{name}: array {key!r} holds {value.dtype} values, not numbers")
-        ndim = 3 if key == "beam_points" else 1
-        if value.ndim != ndim or (ndim == 3 and value.shape[2] != 3):
-            expected = "(K, n, 3)" if ndim == 3 else "(K,)"
+        lead = () if key == "time" else batch
+        ndim = len(lead) + (3 if key == "beam_points" else 1)
+        if (
+            value.ndim != ndim
+            or value.shape[: len(lead)] != lead
+            or (key == "beam_points" and value.shape[-1] != 3)
+        ):
+            expected = _SHAPES[bool(lead), key == "beam_points"]
             raise DataError(f"{name}: array {key!r} has shape {value.shape}, not {expected}")
         out[key] = value.astype(float)
-    lengths = {key: value.shape[0] for key, value in out.items()}
+    lengths = {key: value.shape[len(batch) if key != "time" else 0] for key, value in out.items()}
     if len(set(lengths.values())) != 1:
         raise DataError(f"{name} has arrays of unequal length {lengths}")
     if lengths["time"] == 0:

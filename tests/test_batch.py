@@ -1,4 +1,4 @@
-"""The batched paths reproduce the one-at-a-time loop (mjsat.batch)."""
+"""The batched paths reproduce the one-at-a-time loop (a batched FEPlant, MuJoCo rollouts)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjsat import batch, experiment, metrics, mjcf
+from mjsat import experiment, metrics, mjcf
 from mjsat.control.lyapunov import Lyapunov
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError, SimulationError
@@ -32,7 +32,7 @@ def _loop(params: Params, duration: float, disturbances=None, **reset):
     )
 
 
-def _assert_same(bt: batch.BatchTrajectory, i: int, traj) -> None:
+def _assert_same(bt, i: int, traj) -> None:
     """Kind 2 of the tolerance policy (tests/support.py): a matrix-matrix product sums in
     another order than the loop's matrix-vector product.  The root curvature rate is 6/ℓ²
     = 96 m⁻² times nodal velocities, so its rounding is the largest (seen: 3e-12 of its
@@ -40,7 +40,11 @@ def _assert_same(bt: batch.BatchTrajectory, i: int, traj) -> None:
     assert_same_path(bt.time, traj.time, err_msg="time")
     for name in FIELDS + ["torque"]:
         assert_same_path(getattr(bt, name)[i], getattr(traj, name), err_msg=f"episode {i}, {name}")
-    assert bt.cost()[i] == pytest.approx(metrics.cost(traj), rel=PATHS)
+    assert metrics.cost(bt)[i] == pytest.approx(metrics.cost(traj), rel=PATHS)
+    assert_same_path(bt.beam_points[i], traj.beam_points, err_msg=f"episode {i}, beam points")
+    one = bt.episode(i)
+    np.testing.assert_array_equal(one.tip_angle, bt.tip_angle[i])
+    assert one.params == bt.params[i]
 
 
 def test_fe_batch_noise_seeds_equal_the_loop():
@@ -53,7 +57,7 @@ def test_fe_batch_noise_seeds_equal_the_loop():
     fb = FEPlant(p, episodes=B)
     assert fb._rows.shared  # the path under test: one shared Φ
     fb.reset(tip_deflection=tips, hub_angle=0.01)
-    bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
+    bt = experiment.simulate(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
     for i in range(B):
         _assert_same(bt, i, _loop(p, duration, noise[i], tip_deflection=tips[i], hub_angle=0.01))
 
@@ -79,7 +83,7 @@ def test_fe_batch_runs_arithmetic_controllers_unchanged(make, duration):
     noise = np.random.default_rng(3).normal(scale=[0.5, 0.05], size=(B, K, 2))
     fb = FEPlant(p, episodes=B)
     fb.reset()
-    bt = batch.simulate_fe(fb, make(), duration, reference=0.1, disturbances=noise)
+    bt = experiment.simulate(fb, make(), duration, reference=0.1, disturbances=noise)
     for i in range(B):
         plant = FEPlant(p)
         plant.reset()
@@ -95,7 +99,7 @@ def test_fe_batch_parameter_perturbations_equal_the_loop():
     fb = FEPlant(plist)
     assert not fb._rows.shared  # a stacked Φ
     fb.reset(tip_deflection=0.1)
-    bt = batch.simulate_fe(fb, PD(), duration, reference=0.1, impulse=2.0)
+    bt = experiment.simulate(fb, PD(), duration, reference=0.1, impulse=2.0)
     for i, p in enumerate(plist):
         _assert_same(bt, i, _loop(p, duration, tip_deflection=0.1))
     # The perturbations matter: the episodes differ by far more than rounding.
@@ -228,3 +232,43 @@ def test_fe_batch_restarts_single_episodes_and_draws_their_beams():
         np.testing.assert_allclose(fb.beam_points(9)[i], plant.beam_points(9), rtol=0, atol=1e-13)
     with pytest.raises(ParameterError, match="episodes"):
         fb.reset_episodes([4])
+
+
+def test_fe_batch_limits_torque_measures_energy_and_refuses_one_plant_methods():
+    """A batch clips each episode's torque at the actuator limit as one
+    plant does, gives one energy per episode, and refuses what is one
+    plant's (hold, rollout, period_map, linear_state)."""
+    p = Params()
+    fb = FEPlant(p, 0.5, episodes=3)
+    plants = [FEPlant(p, 0.5) for _ in range(3)]
+    torques = np.array([-2.0, 0.2, 3.0])
+    for _ in range(4):
+        meas = fb.step(torques, Disturbance(np.array([0.1, 0.0, -0.1]), 0.02))
+        expected = [
+            plant.step(float(t), Disturbance(h, 0.02))
+            for plant, t, h in zip(plants, torques, (0.1, 0.0, -0.1), strict=True)
+        ]
+    for name in FIELDS:
+        assert_same_path(getattr(meas, name), [getattr(m, name) for m in expected], err_msg=name)
+    assert_same_path(fb.energy(), [plant.energy() for plant in plants])
+    for call in (
+        lambda: fb.hold(0.0, 2),
+        lambda: fb.rollout(np.zeros(3)),
+        fb.period_map,
+        fb.linear_state,
+    ):
+        with pytest.raises(ParameterError, match="batch of 3 episodes"):
+            call()
+    with pytest.raises(ParameterError, match=r"disturbances of shape \(3, 5, 2\)"):
+        experiment.simulate(fb, PD(), 1.0, disturbances=np.zeros((3, 5, 2)))
+
+
+def test_single_fe_plant_restarts_its_one_episode_and_keeps_time():
+    plant, fresh = FEPlant(), FEPlant()
+    plant.step(1.0)
+    plant.reset_episodes([0], tip_deflection=0.1)
+    fresh.reset(tip_deflection=0.1)
+    np.testing.assert_array_equal(plant.state, fresh.state)
+    assert plant.time == pytest.approx(0.05)
+    with pytest.raises(ParameterError, match="episodes"):
+        plant.reset_episodes([1])

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from mjsat.control.base import ZeroTorque
-from mjsat.errors import DataError
+from mjsat.errors import DataError, ParameterError
 from mjsat.experiment import simulate
 from mjsat.params import Params
 from mjsat.plants.fe import FEPlant
@@ -54,3 +54,35 @@ def test_corrupted_file_is_rejected(tmp_path, traj):
 def test_missing_file(tmp_path):
     with pytest.raises(DataError, match="does not exist"):
         Trajectory.load(tmp_path / "nope.npz")
+
+
+def test_batched_trajectory_round_trip_and_episodes(tmp_path):
+    """A batched run has an episode axis on every array but time; save and
+    load keep it and the per-episode parameters; episode(i) is one run."""
+    plist = (Params(J=500.0), Params(J=700.0))
+    traj = simulate(FEPlant(plist), ZeroTorque(), 2.0, impulse=5.0)
+    assert traj.episodes == 2 and len(traj) == 40
+    assert traj.time.shape == (40,) and traj.torque.shape == (2, 40)
+    assert traj.beam_points.shape == (2, 40, 21, 3)
+    path = tmp_path / "batch.npz"
+    traj.save(path)
+    back = Trajectory.load(path)
+    for name in ARRAYS:
+        assert np.array_equal(getattr(back, name), getattr(traj, name)), name
+    assert back.params == plist
+    one = back.episode(1)
+    assert one.episodes is None and one.params == plist[1]
+    np.testing.assert_array_equal(one.hub_angle, traj.hub_angle[1])
+    with pytest.raises(ParameterError, match="episode i=2"):
+        back.episode(2)
+    with pytest.raises(ParameterError, match="batched"):
+        one.episode(0)
+
+
+def test_batched_file_with_a_short_row_is_rejected(tmp_path):
+    traj = simulate(FEPlant(Params(), episodes=2), ZeroTorque(), 1.0)
+    traj.hub_angle = traj.hub_angle[:1]
+    path = tmp_path / "bad.npz"
+    traj.save(path)
+    with pytest.raises(DataError, match=r"'hub_angle' has shape \(1, 20\), not \(B, K\)"):
+        Trajectory.load(path)

@@ -48,7 +48,8 @@ MEASUREMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Measurement))
 
 @dataclasses.dataclass(frozen=True)
 class Disturbance:
-    """An external load held over one control period (process noise).
+    """An external load held over one control period (process noise); a
+    batched plant's fields are (B,) arrays, one per episode.
 
     Attributes:
         hub_torque: Torque on the hub about its axis in [N·m].
@@ -63,7 +64,7 @@ class Disturbance:
     def __post_init__(self) -> None:
         for name in ("hub_torque", "beam_load"):
             value = getattr(self, name)
-            if not math.isfinite(value):
+            if not (math.isfinite(value) if np.ndim(value) == 0 else np.all(np.isfinite(value))):
                 raise ParameterError(f"disturbance {name}={value!r} must be finite")
 
 
@@ -83,6 +84,11 @@ class Plant(abc.ABC):
     name: str = "plant"
     #: The actuator's limit [N·m] (None: unlimited), set by ``__init__``.
     torque_limit: float | None = None
+    #: Whether the plant steps several episodes at once: its torques,
+    #: disturbances and measurements then have a leading episode axis.
+    batched: bool = False
+    #: Episodes stepped together (1 for a single plant).
+    episodes: int = 1
 
     def __init__(self, params: Params, torque_limit: float | None = None) -> None:
         self.params = params
@@ -94,6 +100,8 @@ class Plant(abc.ABC):
         limit = self.torque_limit
         if limit is None:
             return torque
+        if isinstance(torque, np.ndarray):  # a batch's torques
+            return np.clip(torque, -limit, limit)
         return max(-limit, min(torque, limit))
 
     @abc.abstractmethod

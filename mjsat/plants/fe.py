@@ -385,10 +385,13 @@ class FEPlant(Plant):
             beam_load: Uniform transverse load [N/m] when ``disturbance``
                 is a hub torque (a batch's scalar or (B,)).
         """
-        if isinstance(disturbance, Disturbance):
-            disturbance, beam_load = disturbance.hub_torque, disturbance.beam_load
+        if not isinstance(disturbance, Disturbance) and (
+            disturbance is not None or beam_load is not None
+        ):
+            hub = 0.0 if disturbance is None else disturbance
+            disturbance = Disturbance(hub, 0.0 if beam_load is None else beam_load)
         if self.batched:
-            self._x = self._rows.step(self, torque, disturbance, beam_load)
+            self._x = self._rows.step(self, torque, disturbance)
             self._k += 1
             return self.measure()
         tau = check_torque(torque)
@@ -396,9 +399,9 @@ class FEPlant(Plant):
             tau = self.actuator_torque(tau)
         x = self._phi @ self._x
         if disturbance is not None:
-            tau += per_episode(disturbance, 1, "hub_torque")[0]
-        if beam_load:
-            x += per_episode(beam_load, 1, "beam_load")[0] * self._load_column
+            tau += disturbance.hub_torque
+            if disturbance.beam_load:
+                x += disturbance.beam_load * self._load_column
         x += tau * self._torque_column
         self._advance(x, 1)
         return self.measure()
@@ -568,6 +571,7 @@ class _Rows:
             self.c_tau = np.stack([maps[p][1] for p in plist])
             self.c_w = np.stack([maps[p][2] for p in plist])
         self.length = np.array([p.L for p in plist])
+        self.points: dict[int, list[tuple]] = {}
 
     def initial(self, rows: np.ndarray, *state) -> np.ndarray:
         """(m, 3n) :meth:`FEPlant.reset` states of the episodes ``rows``."""
@@ -578,20 +582,20 @@ class _Rows:
             X[j] = self.plants[self.params[i]]._initial(*(float(a[j]) for a in args))
         return X
 
-    def step(self, plant: FEPlant, torque, hub_torque, beam_load) -> np.ndarray:
+    def step(self, plant: FEPlant, torque, disturbance: Disturbance | None) -> np.ndarray:
         """The (B, 3n) states one control period on (:meth:`FEPlant.step`)."""
         B = plant.episodes
         tau = per_episode(torque, B, "torque")
         if plant.torque_limit is not None:
             tau = np.clip(tau, -plant.torque_limit, plant.torque_limit)
-        if hub_torque is not None:
-            tau = tau + per_episode(hub_torque, B, "hub_torque")
+        if disturbance is not None:
+            tau = tau + per_episode(disturbance.hub_torque, B, "hub_torque")
         if self.shared:
             X = plant._x @ self.phi_t
         else:
             X = np.matmul(self.phi, plant._x[:, :, None])[:, :, 0]
-        if beam_load is not None:
-            X += per_episode(beam_load, B, "beam_load")[:, None] * self.c_w
+        if disturbance is not None:
+            X += per_episode(disturbance.beam_load, B, "beam_load")[:, None] * self.c_w
         X += tau[:, None] * self.c_tau
         bad = ~np.isfinite(X[:, plant.model.hub_index])
         if bad.any():
@@ -620,16 +624,22 @@ class _Rows:
 
     def beam_points(self, X: np.ndarray, n: int) -> np.ndarray:
         """(B, n, 3) inertial positions [m] along each appendage, root first."""
-        out = np.empty((X.shape[0], n, 3))
-        for p, plant in self.plants.items():
-            rows = [i for i, q in enumerate(self.params) if q == p]
-            xs = np.linspace(0.0, p.L, n)
-            model = plant.model
-            y = X[rows, : model.size] @ model.interpolation(xs).T
-            theta = X[rows, model.hub_index][:, None]
+        if n not in self.points:
+            self.points[n] = [self._geometry(p, plant.model, n) for p, plant in self.plants.items()]
+        out = np.zeros((X.shape[0], n, 3))
+        for rows, xs, P, hub in self.points[n]:
+            y = X[rows, : P.shape[1]] @ P.T
+            theta = X[rows, hub][:, None]
             c, s = np.cos(theta), np.sin(theta)
-            out[rows] = np.stack([xs * c - y * s, xs * s + y * c, np.zeros_like(y)], axis=2)
+            out[rows, :, 0] = xs * c - y * s
+            out[rows, :, 1] = xs * s + y * c
         return out
+
+    def _geometry(self, p: Params, model: FEModel, n: int) -> tuple:
+        """(episode rows, points x [m], interpolation P, hub index) of ``p``."""
+        rows = np.array([i for i, q in enumerate(self.params) if q == p])
+        xs = np.linspace(0.0, p.L, n)
+        return rows, xs, model.interpolation(xs), model.hub_index
 
     def energy(self, X: np.ndarray, n: int) -> np.ndarray:
         """(B,) kinetic plus elastic energies [J]."""
