@@ -147,6 +147,7 @@ class Plant(abc.ABC):
         """The control period [s]: one :meth:`step`."""
         return self.params.control_dt
 
+    @abc.abstractmethod
     def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
         """Advance ``periods`` control periods with ``torque`` [N·m] held, as
         that many :meth:`step` calls would, without a Measurement per period
@@ -156,9 +157,6 @@ class Plant(abc.ABC):
             disturbances: Optional (periods, 2) process noise, hub torque
                 [N·m] and uniform beam load [N/m] of each period.
         """
-        rows = check_disturbances(disturbances, check_periods(periods))
-        for k in range(periods):
-            self.step(torque, None if rows is None else Disturbance(*rows[k]))
 
     def hub_and_tip(self) -> tuple[float, float, float]:
         """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now: the

@@ -245,9 +245,11 @@ class FEPlant(Plant):
     rounding (~1e-12, tests/test_batch.py).  A batch takes scalar or (B,)
     torques and disturbances and measures (B,) fields; any controller built
     from arithmetic only (PD, the Lyapunov law with ``curvature="sensor"``)
-    runs on it unchanged.  On a shared machine set the variables of
-    :data:`mjsat.threads.BLAS_THREAD_VARIABLES` to 1: a second BLAS thread
-    made the B = 100 product 12× slower there.
+    runs on it unchanged.  The product is dense, so the gain over the loop is
+    bounded by its cost, about 0.7 µs per episode and period for 20
+    elements (benchmarks/README.md).  On a shared machine set the variables
+    of :data:`mjsat.threads.BLAS_THREAD_VARIABLES` to 1: a second BLAS
+    thread made the B = 100 product 12× slower there.
 
     Args:
         params: The parameters (default: the paper's), or one per episode.

@@ -674,8 +674,9 @@ class MujocoBatch:
     physics steps are those of :meth:`MujocoPlant.step` (the same
     ``mj_step`` calls, bit for bit), the measurement that of :func:`measurement`
     (one ``mj_kinematics`` per episode, then the same formulas on (B,)
-    arrays, to rounding).  The interface is a batched :class:`mjsat.plants.fe.FEPlant`'s:
-    :meth:`reset_episodes`, :meth:`step`, :meth:`measure`, :meth:`beam_points`.
+    arrays, to rounding).  The interface is a batched
+    :class:`mjsat.plants.fe.FEPlant`'s: :meth:`reset_episodes`, :meth:`step`,
+    :meth:`measure`, :meth:`beam_points`.
 
     Args:
         params: The parameters of every episode.
