@@ -317,3 +317,12 @@ def per_episode(value, count: int, name: str) -> np.ndarray:
         bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
         raise ParameterError(f"{name} must be finite; episodes {bad} are not")
     return arr
+
+
+def check_rows(episodes, count: int) -> np.ndarray:
+    """The episode indices ``episodes`` as a flat int array, or a
+    ParameterError unless each lies in [0, ``count``)."""
+    rows = np.asarray(episodes, dtype=int).reshape(-1)
+    if rows.size and (rows.min() < 0 or rows.max() >= count):
+        raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {count})")
+    return rows

@@ -38,6 +38,7 @@ from mjsat.plants.base import (
     check_disturbances,
     check_periods,
     check_points,
+    check_rows,
     check_torque,
     check_torques,
     params_per_episode,
@@ -354,9 +355,7 @@ class FEPlant(Plant):
         states (scalars or (m,) arrays, as :meth:`reset`); the others go on.
         :attr:`time` keeps counting from the last :meth:`reset`: a caller
         that restarts episodes at different times counts their steps."""
-        rows = np.asarray(episodes, dtype=int).reshape(-1)
-        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
-            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {self.episodes})")
+        rows = check_rows(episodes, self.episodes)
         state = (hub_angle, hub_rate, tip_deflection, tip_rate)
         if self.batched:
             self._x[rows] = self._rows.initial(rows, *state)

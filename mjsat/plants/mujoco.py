@@ -69,6 +69,7 @@ from mjsat.plants.base import (
     check_disturbances,
     check_periods,
     check_points,
+    check_rows,
     check_torque,
     check_torques,
     params_per_episode,
@@ -724,9 +725,7 @@ class MujocoBatch:
     ) -> None:
         """Restart the episodes ``episodes`` (m indices) from the states of
         :meth:`MujocoPlant.reset` (scalars or (m,) arrays, same units)."""
-        rows = np.asarray(episodes, dtype=int).reshape(-1)
-        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
-            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {self.episodes})")
+        rows = check_rows(episodes, self.episodes)
         state = [
             np.broadcast_to(np.asarray(v, dtype=float), rows.shape)
             for v in (hub_angle, hub_rate, tip_deflection, tip_rate)
