@@ -3,7 +3,8 @@
 Conventions (the paper's): cost Σ_k [Q (y_k − r_k)² + R τ_k²] on the control
 grid (0.05 s by default) with y the tip angle; settling time after the last
 time |y − r| exceeds 2 % of the step |r − y_0|, ``None`` where the run ends
-outside that band.
+outside that band.  :func:`cost` scores a batched run per episode; the
+others take one run (a batch's :meth:`~mjsat.trajectory.Trajectory.episode`).
 """
 
 from __future__ import annotations

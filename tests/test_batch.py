@@ -272,3 +272,12 @@ def test_single_fe_plant_restarts_its_one_episode_and_keeps_time():
     assert plant.time == pytest.approx(0.05)
     with pytest.raises(ParameterError, match="episodes"):
         plant.reset_episodes([1])
+
+
+def test_a_batch_disturbance_holds_one_load_per_episode_and_must_be_finite():
+    d = Disturbance(np.array([0.1, -0.2]), np.zeros(2))
+    assert d.hub_torque.shape == (2,)
+    with pytest.raises(ParameterError, match="disturbance beam_load"):
+        Disturbance(np.zeros(2), np.array([0.0, np.inf]))
+    with pytest.raises(ParameterError, match=r"hub_torque has shape \(3,\)"):
+        FEPlant(Params(), episodes=2).step(0.0, Disturbance(np.zeros(3), 0.0))
