@@ -281,3 +281,29 @@ def test_a_batch_disturbance_holds_one_load_per_episode_and_must_be_finite():
         Disturbance(np.zeros(2), np.array([0.0, np.inf]))
     with pytest.raises(ParameterError, match=r"hub_torque has shape \(3,\)"):
         FEPlant(Params(), episodes=2).step(0.0, Disturbance(np.zeros(3), 0.0))
+
+
+def test_simulate_drives_a_mujoco_batch_as_single_plants():
+    """The one driver steps a MujocoBatch as B MujocoPlants (impulse, noise,
+    torque limit): every field, the cost and the final energies to kind 2
+    (the vectorized measurement rounds otherwise, and feeds back)."""
+    p, duration, B = Params(), 3.0, 3
+    K = experiment.steps_for(duration, p.control_dt)
+    noise = np.random.default_rng(9).normal(scale=[0.5, 0.05], size=(B, K, 2))
+    mb = MujocoBatch(p, B, threads=1, torque_limit=0.5)
+    mb.reset(tip_deflection=0.02)
+    bt = experiment.simulate(mb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
+    energies = []
+    for i in range(B):
+        plant = MujocoPlant(p, 0.5)
+        plant.reset(tip_deflection=0.02)
+        traj = experiment.simulate(
+            plant, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise[i]
+        )
+        _assert_same(bt, i, traj)
+        energies.append(plant.energy())
+    assert_same_path(mb.energy(), energies)
+    assert np.abs(bt.torque[:, 1:]).max() == 0.5
+    with pytest.raises(ParameterError, match="batch of 3 episodes"):
+        mb.rollout(np.zeros(2))
+    mb.close()

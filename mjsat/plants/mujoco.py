@@ -73,6 +73,7 @@ from mjsat.plants.base import (
     check_torque,
     check_torques,
     params_per_episode,
+    per_episode,
 )
 
 #: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
@@ -660,13 +661,18 @@ def _root_curvatures(
     return np.arctan2(y, x) * scale, (x * vy - y * vx) / (x * x + y * y) * scale
 
 
+_ONE_PLANT = (
+    "{} is one plant's; this MuJoCo plant is a batch of {} episodes (use one MujocoPlant each)"
+)
+
+
 def default_threads(episodes: int) -> int:
     """Rollout threads for ``episodes`` episodes: one per core, at most one
     per episode."""
     return max(1, min(os.cpu_count() or 1, episodes))
 
 
-class MujocoBatch:
+class MujocoBatch(Plant):
     """B MuJoCo plants of one :class:`Params`, stepped together: one
     ``mujoco.rollout`` call per control period (``nstep`` physics steps
     with the torque and disturbances held) on a persistent thread pool.
@@ -679,19 +685,33 @@ class MujocoBatch:
     :class:`mjsat.plants.fe.FEPlant`'s: :meth:`reset_episodes`, :meth:`step`,
     :meth:`measure`, :meth:`beam_points`.
 
+    It is a batched :class:`Plant` (``batched``), so :func:`mjsat.loop.drive`
+    and :func:`mjsat.experiment.simulate` step it as they step one plant.
+
     Args:
         params: The parameters of every episode.
         episodes: Number of episodes B.
         threads: Rollout threads (default :func:`default_threads`; 1 runs
             on the caller's thread).
+        torque_limit: The actuator's limit [N·m], as :class:`MujocoPlant`'s.
     """
 
-    def __init__(self, params: Params, episodes: int, threads: int | None = None) -> None:
+    name = "mujoco"
+    batched = True
+    params: Any
+
+    def __init__(
+        self,
+        params: Params,
+        episodes: int,
+        threads: int | None = None,
+        torque_limit: float | None = None,
+    ) -> None:
         (params,) = set(params_per_episode(params, episodes))
-        self._plant = MujocoPlant(params)
+        self._plant = MujocoPlant(params, torque_limit)
+        super().__init__(self._plant.params, torque_limit)
         self.params = (self._plant.params,) * episodes
         self.episodes = len(self.params)
-        self.control_dt = self._plant.params.control_dt
         threads = default_threads(self.episodes) if threads is None else threads
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise ParameterError(f"threads={threads!r} must be an integer >= 1")
@@ -735,6 +755,12 @@ class MujocoBatch:
             plant.reset(*(float(v[j]) for v in state))
             mujoco.mj_getState(plant.model, plant.data, self._X[i], _STATE)
 
+    def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0) -> Measurement:
+        """Restart every episode at time 0 (:meth:`reset_episodes`)."""
+        self.reset_episodes(np.arange(self.episodes), hub_angle, hub_rate, tip_deflection, tip_rate)
+        self._k = 0
+        return self.measure()
+
     @property
     def state(self) -> np.ndarray:
         """A copy of the (B, nstate) full physics states."""
@@ -745,25 +771,38 @@ class MujocoBatch:
         """Time of the current state [s] (counted from the construction)."""
         return self._k * self.control_dt
 
-    def step(self, torque, hub_torque=None, beam_load=None) -> Measurement:
+    @property
+    def control_dt(self) -> float:
+        """The control period [s] of every episode."""
+        return self._plant.params.control_dt
+
+    def step(self, torque, disturbance=None, beam_load=None) -> Measurement:
         """Advance every episode one control period, as
         :meth:`MujocoPlant.step` with ``Disturbance(hub_torque, beam_load)``.
 
         Args:
             torque: Control torque [N·m], scalar or (B,).
-            hub_torque: Disturbance torque on the hub [N·m], scalar or (B,).
-            beam_load: Uniform transverse load [N/m], scalar or (B,).
+            disturbance: A :class:`Disturbance` of scalar or (B,) fields, or
+                its hub torque [N·m], scalar or (B,).
+            beam_load: Uniform transverse load [N/m], scalar or (B,), when
+                ``disturbance`` is a hub torque.
         """
         if self._pool is None:
             raise SimulationError("MujocoBatch.step after close()")
+        hub_torque = disturbance
+        if isinstance(disturbance, Disturbance):
+            hub_torque, beam_load = disturbance.hub_torque, disturbance.beam_load
         B, c = self.episodes, self._control
-        c[:, :, 0] = np.broadcast_to(np.asarray(torque, dtype=float), (B,))[:, None]
-        if hub_torque is not None:
-            c[:, :, self._hub_force] = np.broadcast_to(hub_torque, (B,))[:, None]
+        c[:, :, 0] = per_episode(torque, B, "torque")[:, None]
+        # The loads of a step without them are zero, not the last step's.
+        hub = 0.0 if hub_torque is None else hub_torque
+        c[:, :, self._hub_force] = per_episode(hub, B, "hub_torque")[:, None]
+        c[:, :, self._load_x] = 0.0
+        c[:, :, self._load_x + 1] = 0.0
         if beam_load is not None:
             # perpendicular to the undeformed beam at the period's start
             theta = self._X[:, self._qpos + self._layout.hub_qpos]
-            load = np.broadcast_to(np.asarray(beam_load, dtype=float), (B,))
+            load = per_episode(beam_load, B, "beam_load")
             c[:, :, self._load_x] = (-np.sin(theta) * load)[:, None, None] * self._load_lengths
             c[:, :, self._load_x + 1] = (np.cos(theta) * load)[:, None, None] * self._load_lengths
         self._pool.rollout(
@@ -817,6 +856,23 @@ class MujocoBatch:
             "root_curvature_rate": kappa_rate,
         }
         return Measurement(time=self.time, **signals)
+
+    def energy(self) -> Any:
+        """(B,) energies [J] of the episodes (:meth:`MujocoPlant.energy`)."""
+        plant, out = self._plant, np.empty(self.episodes)
+        for i in range(self.episodes):
+            mujoco.mj_setState(plant.model, plant.data, self._X[i], _STATE)
+            out[i] = plant.energy()
+        return out
+
+    def hold(self, torque, periods: int, disturbances=None) -> None:
+        raise ParameterError(_ONE_PLANT.format("hold", self.episodes))
+
+    def rollout(self, torques, disturbances=None) -> np.ndarray:
+        raise ParameterError(_ONE_PLANT.format("rollout", self.episodes))
+
+    def linear_state(self) -> np.ndarray:
+        raise ParameterError(_ONE_PLANT.format("linear_state", self.episodes))
 
     def beam_points(self, n: int = 21) -> np.ndarray:
         """(B, n, 3) inertial positions [m] along each appendage, root first
