@@ -3,7 +3,8 @@
 Conventions (the paper's): cost Σ_k [Q (y_k − r_k)² + R τ_k²] on the control
 grid (0.05 s by default) with y the tip angle; settling time after the last
 time |y − r| exceeds 2 % of the step |r − y_0|, ``None`` where the run ends
-outside that band.
+outside that band.  :func:`cost` scores a batched run per episode; the
+others take one run (a batch's :meth:`~mjsat.trajectory.Trajectory.episode`).
 """
 
 from __future__ import annotations
@@ -36,9 +37,8 @@ def cost(
 ) -> float | np.ndarray:
     """Σ_k [q (y_k − r_k)² + r τ_k²]; y = ``output`` [rad], τ [N·m].
 
-    ``traj`` is a :class:`Trajectory`, or anything with the same fields whose
-    arrays have episodes along the first axis (a float, or one cost per
-    episode, e.g. :class:`mjsat.batch.BatchTrajectory`).
+    ``traj`` is a :class:`Trajectory` (or anything with its fields): a
+    float for one run, one cost per episode, shape (B,), for a batched run.
     """
     e = getattr(traj, output) - traj.reference
     total = q * np.sum(e**2, axis=-1) + r * np.sum(traj.torque**2, axis=-1)

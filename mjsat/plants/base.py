@@ -48,7 +48,8 @@ MEASUREMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Measurement))
 
 @dataclasses.dataclass(frozen=True)
 class Disturbance:
-    """An external load held over one control period (process noise).
+    """An external load held over one control period (process noise); a
+    batched plant's fields are (B,) arrays, one per episode.
 
     Attributes:
         hub_torque: Torque on the hub about its axis in [N·m].
@@ -63,7 +64,7 @@ class Disturbance:
     def __post_init__(self) -> None:
         for name in ("hub_torque", "beam_load"):
             value = getattr(self, name)
-            if not math.isfinite(value):
+            if not (math.isfinite(value) if np.ndim(value) == 0 else np.all(np.isfinite(value))):
                 raise ParameterError(f"disturbance {name}={value!r} must be finite")
 
 
@@ -83,6 +84,11 @@ class Plant(abc.ABC):
     name: str = "plant"
     #: The actuator's limit [N·m] (None: unlimited), set by ``__init__``.
     torque_limit: float | None = None
+    #: Whether the plant steps several episodes at once: its torques,
+    #: disturbances and measurements then have a leading episode axis.
+    batched: bool = False
+    #: Episodes stepped together (1 for a single plant).
+    episodes: int = 1
 
     def __init__(self, params: Params, torque_limit: float | None = None) -> None:
         self.params = params
@@ -94,6 +100,8 @@ class Plant(abc.ABC):
         limit = self.torque_limit
         if limit is None:
             return torque
+        if isinstance(torque, np.ndarray):  # a batch's torques
+            return np.clip(torque, -limit, limit)
         return max(-limit, min(torque, limit))
 
     @abc.abstractmethod
@@ -133,6 +141,106 @@ class Plant(abc.ABC):
     def time(self) -> float:
         """Current simulation time in [s]."""
         return self.measure().time
+
+    @property
+    def control_dt(self) -> float:
+        """The control period [s]: one :meth:`step`."""
+        return self.params.control_dt
+
+    @abc.abstractmethod
+    def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
+        """Advance ``periods`` control periods with ``torque`` [N·m] held, as
+        that many :meth:`step` calls would, without a Measurement per period
+        (read the state after with :meth:`hub_and_tip` or :meth:`measure`).
+
+        Args:
+            disturbances: Optional (periods, 2) process noise, hub torque
+                [N·m] and uniform beam load [N/m] of each period.
+        """
+
+    def hub_and_tip(self) -> tuple[float, float, float]:
+        """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now: the
+        fields of :meth:`measure` a PD law and DeePC's data need."""
+        m = self.measure()
+        return m.hub_angle, m.hub_rate, m.tip_angle
+
+    @abc.abstractmethod
+    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+        """An open-loop forecast from the current state, which is left as it was.
+
+        Args:
+            torques: (K,) commanded torques [N·m], one per control period.
+            disturbances: Optional (K, 2) process noise per period (hub
+                torque [N·m], uniform beam load [N/m]).
+
+        Returns:
+            (K, 3): :meth:`hub_and_tip` after each of the K periods.
+        """
+
+    def held_map(self, periods: int) -> HeldMap | None:
+        """The exact affine map of ``periods`` control periods of held
+        torque, for a linear time-invariant plant; None for another."""
+        return None
+
+    @abc.abstractmethod
+    def linear_state(self) -> np.ndarray:
+        """The current state as the state vector of the plant's linear model
+        (:func:`mjsat.linearize.linearize`), a copy."""
+
+
+@dataclasses.dataclass(frozen=True)
+class HeldMap:
+    """``periods`` control periods of a linear plant with the torque held:
+    x' = phi x + torque τ + Σ_i (w_τ,i, w_q,i) · basis[2i : 2i + 2], with
+    τ [N·m] held and the process noise (hub torque [N·m], beam load [N/m])
+    of each period i; the outputs are rows of the state.
+
+    Attributes:
+        periods: Control periods spanned.
+        phi: (s, s) state transition.
+        torque: (s,) response to a held unit torque.
+        basis: (2·periods, s) responses to each period's unit noise.
+        outputs: (3, s) rows giving hub angle [rad], hub rate [rad/s] and
+            tip deflection [m] from the state.
+        length: Beam length L [m] (tip angle = θ + atan2(y(L), L)).
+    """
+
+    periods: int
+    phi: np.ndarray
+    torque: np.ndarray
+    basis: np.ndarray
+    outputs: np.ndarray
+    length: float
+
+
+def check_periods(periods: int) -> int:
+    """``periods`` as an int >= 1, or a ParameterError naming it."""
+    if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
+        raise ParameterError(f"periods={periods!r} must be an integer >= 1 (control periods)")
+    return int(periods)
+
+
+def check_disturbances(disturbances: np.ndarray | None, periods: int) -> np.ndarray | None:
+    """``disturbances`` as a finite (periods, 2) float array (None stays
+    None), or a ParameterError naming its shape."""
+    if disturbances is None:
+        return None
+    rows = np.asarray(disturbances, dtype=float)
+    if rows.shape != (periods, 2):
+        raise ParameterError(f"disturbances of shape {rows.shape} do not match ({periods}, 2)")
+    if not np.all(np.isfinite(rows)):
+        raise ParameterError("disturbances must be finite")
+    return rows
+
+
+def check_torques(torques: np.ndarray) -> np.ndarray:
+    """``torques`` as a finite (K,) float array, or a ParameterError."""
+    values = np.asarray(torques, dtype=float)
+    if values.ndim != 1:
+        raise ParameterError(f"torques of shape {values.shape} must be (K,)")
+    if not np.all(np.isfinite(values)):
+        raise ParameterError("torques must be finite")
+    return values
 
 
 def check_torque_limit(value: float | None) -> float | None:
@@ -194,3 +302,27 @@ def params_per_episode(params: Params | Sequence[Params], episodes: int | None) 
     if episodes is not None and episodes != len(plist):
         raise ParameterError(f"episodes={episodes!r} does not match {len(plist)} Params")
     return plist
+
+
+def per_episode(value, count: int, name: str) -> np.ndarray:
+    """``value`` (scalar or (count,)) as a finite float array of shape (count,)."""
+    arr = (
+        np.broadcast_to(np.asarray(value, dtype=float), (count,))
+        if np.ndim(value) == 0
+        else np.asarray(value, dtype=float)
+    )
+    if arr.shape != (count,):
+        raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
+        raise ParameterError(f"{name} must be finite; episodes {bad} are not")
+    return arr
+
+
+def check_rows(episodes, count: int) -> np.ndarray:
+    """The episode indices ``episodes`` as a flat int array, or a
+    ParameterError unless each lies in [0, ``count``)."""
+    rows = np.asarray(episodes, dtype=int).reshape(-1)
+    if rows.size and (rows.min() < 0 or rows.max() >= count):
+        raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {count})")
+    return rows

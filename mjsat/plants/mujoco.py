@@ -66,9 +66,14 @@ from mjsat.plants.base import (
     Plant,
     cantilever_shape,
     cantilever_slope,
+    check_disturbances,
+    check_periods,
     check_points,
+    check_rows,
     check_torque,
+    check_torques,
     params_per_episode,
+    per_episode,
 )
 
 #: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
@@ -266,6 +271,7 @@ class MujocoPlant(Plant):
         self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
         #: (body ids, beam length [m] each carries) of a uniform beam load
         self.load_points = self._load_points()
+        self._k = 0
         self.reset()
 
     # -- loads -----------------------------------------------------------
@@ -312,25 +318,58 @@ class MujocoPlant(Plant):
         all of them when ``disturbances`` (a (periods, 2) array of hub torque
         [N·m] and beam load [N/m]) is None, one per period otherwise.  The
         divergence checks run once, at the end."""
-        self.data.ctrl[0] = torque
-        if disturbances is None:
+        rows = check_disturbances(disturbances, check_periods(periods))
+        self.data.ctrl[0] = check_torque(torque)
+        if rows is None:
             self._loads_on(0.0, 0.0)
             mujoco.mj_step(self.model, self.data, self.nstep * periods)
         else:
-            for hub_torque, beam_load in disturbances:
+            for hub_torque, beam_load in rows:
                 self._loads_on(hub_torque, beam_load)
                 mujoco.mj_step(self.model, self.data, self.nstep)
         self._k += periods
         self._check()
 
     def hub_and_tip(self) -> tuple[float, float, float]:
-        """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now, the
-        fields of :meth:`measure` a PD law and DeePC's data need."""
         m, d = self.model, self.data
         mujoco.mj_kinematics(m, d)
         theta, origin, R = _hub_frame(m, d, self.layout)
         tip = R.T @ (d.site_xpos[self.layout.tip_site] - origin)
         return theta, float(d.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
+
+    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`Plant.rollout`: without noise through ``mujoco.rollout``
+        (:func:`rollout_mujoco`), with noise one :meth:`hold` per period (the
+        beam load's direction follows the hub); the same physics steps as
+        :meth:`step`, bit for bit."""
+        tau = check_torques(torques)
+        rows = check_disturbances(disturbances, tau.size)
+        m, d, k = self.model, self.data, self._k
+        start, saved = (np.empty(mujoco.mj_stateSize(m, kind)) for kind in (_STATE, _SAVED))
+        mujoco.mj_getState(m, d, start, _STATE)
+        mujoco.mj_getState(m, d, saved, _SAVED)
+        out = np.empty((tau.size, 3))
+        try:
+            if rows is None:
+                for i, x in enumerate(rollout_mujoco(m, start[None], tau[None], self.nstep)[0]):
+                    mujoco.mj_setState(m, d, x, _STATE)
+                    out[i] = self.hub_and_tip()
+            else:
+                for i in range(tau.size):
+                    self.hold(tau[i], 1, rows[i : i + 1])
+                    out[i] = self.hub_and_tip()
+        finally:
+            mujoco.mj_setState(m, d, saved, _SAVED)
+            mujoco.mj_forward(m, d)
+            self._k = k
+        return out
+
+    def linear_state(self) -> np.ndarray:
+        """MuJoCo's state tangent at the rest pose, (δqpos, qvel, act)."""
+        m, d = self.model, self.data
+        dq = np.zeros(m.nv)
+        mujoco.mj_differentiatePos(m, dq, 1.0, m.qpos0, d.qpos)
+        return np.concatenate([dq, d.qvel, d.act])
 
     # -- state -----------------------------------------------------------
     def reset(
@@ -497,6 +536,9 @@ def flex_bending_energy(model, data) -> float:
 ROLLOUT_CHUNK = 100
 #: The state a batch keeps per episode, and what a rollout holds per step.
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+#: What :meth:`MujocoPlant.rollout` restores: the state, its loads and the
+#: solver's warm start.
+_SAVED = mujoco.mjtState.mjSTATE_INTEGRATION
 _CONTROL = (
     mujoco.mjtState.mjSTATE_CTRL
     | mujoco.mjtState.mjSTATE_QFRC_APPLIED
@@ -619,13 +661,18 @@ def _root_curvatures(
     return np.arctan2(y, x) * scale, (x * vy - y * vx) / (x * x + y * y) * scale
 
 
+_ONE_PLANT = (
+    "{} is one plant's; this MuJoCo plant is a batch of {} episodes (use one MujocoPlant each)"
+)
+
+
 def default_threads(episodes: int) -> int:
     """Rollout threads for ``episodes`` episodes: one per core, at most one
     per episode."""
     return max(1, min(os.cpu_count() or 1, episodes))
 
 
-class MujocoBatch:
+class MujocoBatch(Plant):
     """B MuJoCo plants of one :class:`Params`, stepped together: one
     ``mujoco.rollout`` call per control period (``nstep`` physics steps
     with the torque and disturbances held) on a persistent thread pool.
@@ -634,22 +681,37 @@ class MujocoBatch:
     physics steps are those of :meth:`MujocoPlant.step` (the same
     ``mj_step`` calls, bit for bit), the measurement that of :func:`measurement`
     (one ``mj_kinematics`` per episode, then the same formulas on (B,)
-    arrays, to rounding).  The interface is :class:`mjsat.batch.FEBatch`'s:
-    :meth:`reset_episodes`, :meth:`step`, :meth:`measure`, :meth:`beam_points`.
+    arrays, to rounding).  The interface is a batched
+    :class:`mjsat.plants.fe.FEPlant`'s: :meth:`reset_episodes`, :meth:`step`,
+    :meth:`measure`, :meth:`beam_points`.
+
+    It is a batched :class:`Plant` (``batched``), so :func:`mjsat.loop.drive`
+    and :func:`mjsat.experiment.simulate` step it as they step one plant.
 
     Args:
         params: The parameters of every episode.
         episodes: Number of episodes B.
         threads: Rollout threads (default :func:`default_threads`; 1 runs
             on the caller's thread).
+        torque_limit: The actuator's limit [N·m], as :class:`MujocoPlant`'s.
     """
 
-    def __init__(self, params: Params, episodes: int, threads: int | None = None) -> None:
+    name = "mujoco"
+    batched = True
+    params: Any
+
+    def __init__(
+        self,
+        params: Params,
+        episodes: int,
+        threads: int | None = None,
+        torque_limit: float | None = None,
+    ) -> None:
         (params,) = set(params_per_episode(params, episodes))
-        self._plant = MujocoPlant(params)
+        self._plant = MujocoPlant(params, torque_limit)
+        super().__init__(self._plant.params, torque_limit)
         self.params = (self._plant.params,) * episodes
         self.episodes = len(self.params)
-        self.control_dt = self._plant.params.control_dt
         threads = default_threads(self.episodes) if threads is None else threads
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise ParameterError(f"threads={threads!r} must be an integer >= 1")
@@ -683,9 +745,7 @@ class MujocoBatch:
     ) -> None:
         """Restart the episodes ``episodes`` (m indices) from the states of
         :meth:`MujocoPlant.reset` (scalars or (m,) arrays, same units)."""
-        rows = np.asarray(episodes, dtype=int).reshape(-1)
-        if rows.size and (rows.min() < 0 or rows.max() >= self.episodes):
-            raise ParameterError(f"episodes {rows.tolist()[:5]} must lie in [0, {self.episodes})")
+        rows = check_rows(episodes, self.episodes)
         state = [
             np.broadcast_to(np.asarray(v, dtype=float), rows.shape)
             for v in (hub_angle, hub_rate, tip_deflection, tip_rate)
@@ -694,6 +754,12 @@ class MujocoBatch:
         for j, i in enumerate(rows):
             plant.reset(*(float(v[j]) for v in state))
             mujoco.mj_getState(plant.model, plant.data, self._X[i], _STATE)
+
+    def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0) -> Measurement:
+        """Restart every episode at time 0 (:meth:`reset_episodes`)."""
+        self.reset_episodes(np.arange(self.episodes), hub_angle, hub_rate, tip_deflection, tip_rate)
+        self._k = 0
+        return self.measure()
 
     @property
     def state(self) -> np.ndarray:
@@ -705,25 +771,38 @@ class MujocoBatch:
         """Time of the current state [s] (counted from the construction)."""
         return self._k * self.control_dt
 
-    def step(self, torque, hub_torque=None, beam_load=None) -> Measurement:
+    @property
+    def control_dt(self) -> float:
+        """The control period [s] of every episode."""
+        return self._plant.params.control_dt
+
+    def step(self, torque, disturbance=None, beam_load=None) -> Measurement:
         """Advance every episode one control period, as
         :meth:`MujocoPlant.step` with ``Disturbance(hub_torque, beam_load)``.
 
         Args:
             torque: Control torque [N·m], scalar or (B,).
-            hub_torque: Disturbance torque on the hub [N·m], scalar or (B,).
-            beam_load: Uniform transverse load [N/m], scalar or (B,).
+            disturbance: A :class:`Disturbance` of scalar or (B,) fields, or
+                its hub torque [N·m], scalar or (B,).
+            beam_load: Uniform transverse load [N/m], scalar or (B,), when
+                ``disturbance`` is a hub torque.
         """
         if self._pool is None:
             raise SimulationError("MujocoBatch.step after close()")
+        hub_torque = disturbance
+        if isinstance(disturbance, Disturbance):
+            hub_torque, beam_load = disturbance.hub_torque, disturbance.beam_load
         B, c = self.episodes, self._control
-        c[:, :, 0] = np.broadcast_to(np.asarray(torque, dtype=float), (B,))[:, None]
-        if hub_torque is not None:
-            c[:, :, self._hub_force] = np.broadcast_to(hub_torque, (B,))[:, None]
+        c[:, :, 0] = per_episode(torque, B, "torque")[:, None]
+        # The loads of a step without them are zero, not the last step's.
+        hub = 0.0 if hub_torque is None else hub_torque
+        c[:, :, self._hub_force] = per_episode(hub, B, "hub_torque")[:, None]
+        c[:, :, self._load_x] = 0.0
+        c[:, :, self._load_x + 1] = 0.0
         if beam_load is not None:
             # perpendicular to the undeformed beam at the period's start
             theta = self._X[:, self._qpos + self._layout.hub_qpos]
-            load = np.broadcast_to(np.asarray(beam_load, dtype=float), (B,))
+            load = per_episode(beam_load, B, "beam_load")
             c[:, :, self._load_x] = (-np.sin(theta) * load)[:, None, None] * self._load_lengths
             c[:, :, self._load_x + 1] = (np.cos(theta) * load)[:, None, None] * self._load_lengths
         self._pool.rollout(
@@ -777,6 +856,23 @@ class MujocoBatch:
             "root_curvature_rate": kappa_rate,
         }
         return Measurement(time=self.time, **signals)
+
+    def energy(self) -> Any:
+        """(B,) energies [J] of the episodes (:meth:`MujocoPlant.energy`)."""
+        plant, out = self._plant, np.empty(self.episodes)
+        for i in range(self.episodes):
+            mujoco.mj_setState(plant.model, plant.data, self._X[i], _STATE)
+            out[i] = plant.energy()
+        return out
+
+    def hold(self, torque, periods: int, disturbances=None) -> None:
+        raise ParameterError(_ONE_PLANT.format("hold", self.episodes))
+
+    def rollout(self, torques, disturbances=None) -> np.ndarray:
+        raise ParameterError(_ONE_PLANT.format("rollout", self.episodes))
+
+    def linear_state(self) -> np.ndarray:
+        raise ParameterError(_ONE_PLANT.format("linear_state", self.episodes))
 
     def beam_points(self, n: int = 21) -> np.ndarray:
         """(B, n, 3) inertial positions [m] along each appendage, root first
