@@ -35,7 +35,7 @@ from mjsat.control.base import Controller
 from mjsat.control.pd import PD
 from mjsat.control.protocol import Context, controller_factory
 from mjsat.plants import make_plant
-from mjsat.scenarios import make_scenario
+from mjsat.scenarios import Scenario
 from mjsat.spec import PDConfig, RunSpec, make_spec
 
 KEYS = (
@@ -80,7 +80,7 @@ class _Flags(Controller):
 def step_times(spec: RunSpec, flags: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """Per-call times [µs] of the controller of ``spec`` in its run, and
     (``flags="qp"``) whether each call solved a QP."""
-    scenario = make_scenario(spec.scenario, spec.params, spec.torque_limit)
+    scenario = Scenario.from_spec(spec)
     controller, _ = experiment.build_for(spec, scenario)
     policy: Controller = controller
     if flags == "qp":

@@ -171,7 +171,7 @@ class Lyapunov(Controller):
             yxx0,
             yxxt0,
         )
-        if not isinstance(tau, float):  # a batch (mjsat.batch): one torque per episode
+        if not isinstance(tau, float):  # a batched plant: one torque per episode
             return self._batch(measurement, np.asarray(tau, dtype=float))
         if not math.isfinite(tau):
             raise SimulationError(

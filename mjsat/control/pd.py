@@ -63,7 +63,7 @@ class PD(Controller):
         limit = self.torque_limit
         if limit is None:
             return tau
-        if not isinstance(tau, float):  # a batch (mjsat.batch): one torque per episode
+        if not isinstance(tau, float):  # a batched plant: one torque per episode
             return np.clip(tau, -limit, limit)
         return min(max(tau, -limit), limit)
 

@@ -9,7 +9,7 @@ obs, rewards, terminated, truncated, info = envs.step(envs.action_space.sample()
 ```
 
 :class:`FlexSatVectorEnv` steps its ``num_envs`` episodes together as rows
-of one batched plant: on the FE plant a :class:`~mjsat.batch.FEBatch` (one
+of one batched plant: on the FE plant an :class:`~mjsat.plants.fe.FEPlant` of B rows (one
 control period is one matrix product), on MuJoCo a
 :class:`~mjsat.plants.mujoco.MujocoBatch` (one ``mujoco.rollout`` call per
 control period, on ``threads`` threads).  The two backends differ in that
