@@ -46,7 +46,7 @@ from mjsat.errors import ParameterError, SimulationError, check_choice
 from mjsat.loop import ProgressObserver, drive
 from mjsat.lti import convolve, markov_parameters
 from mjsat.plants.base import HeldMap, Measurement, Plant
-from mjsat.scenarios import SENSED
+from mjsat.scenarios import signal_errors
 from mjsat.spec import COLLECTION_METHODS, DataSpec
 
 
@@ -162,7 +162,7 @@ def collect(
     else:
         u, y = _fast_collect(plant, design)
     if sensor is not None:
-        y = y + sensor[hold : steps + 1 : hold, SENSED.index("tip_angle")]
+        y = y + signal_errors(sensor[hold : steps + 1 : hold], "tip_angle")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise SimulationError("collected data are not finite: the PD loop diverged")
     settings = _settings(plant, spec, hold, seed, disturbances is not None, sensor is not None)
@@ -186,7 +186,7 @@ def _sensed_pd_error(
     """The collection PD law's torque error [N·m] at each sample's start from
     the measurement errors: −kp e_θ − kd e_θt (the law feeds back the hub)."""
     starts = sensor[0 : samples * hold : hold]
-    hub, rate = starts[:, SENSED.index("hub_angle")], starts[:, SENSED.index("hub_rate")]
+    hub, rate = signal_errors(starts, "hub_angle"), signal_errors(starts, "hub_rate")
     return pd_torque(kp, kd, hub, 0.0, rate)
 
 

@@ -23,11 +23,11 @@ from mjsat.params import Params
 from mjsat.plants import make_plant
 from mjsat.plants.base import Measurement, Plant
 from mjsat.scenarios import (
-    SENSED,
     STREAM_PERIOD_NOISE,
     STREAM_PERIOD_SENSOR,
     process_noise,
     sensor_noise,
+    signal_errors,
 )
 from mjsat.spec import COLLECTION_METHODS, DataSpec
 
@@ -134,4 +134,4 @@ def _sensed_elastic_error(sensor: np.ndarray, steps: int) -> np.ndarray:
     """The measured elastic tip angle's error after each of ``steps``
     control periods [rad]."""
     after = sensor[1 : steps + 1]
-    return after[:, SENSED.index("tip_angle")] - after[:, SENSED.index("hub_angle")]
+    return signal_errors(after, "tip_angle") - signal_errors(after, "hub_angle")

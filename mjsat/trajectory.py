@@ -119,12 +119,7 @@ def _params_json(params: Params | tuple[Params, ...]) -> str:
 
 def _params_of(value: np.ndarray, name: str) -> Params | tuple[Params, ...]:
     """The parameters stored by :func:`_params_json`, or a DataError."""
-    if value.shape != () or value.dtype.kind != "U":
-        raise DataError(f"{name}: 'params' is not a JSON string")
-    try:
-        obj = json.loads(str(value))
-    except (json.JSONDecodeError, RecursionError):
-        raise DataError(f"{name}: 'params' is not valid JSON") from None
+    obj = _json_value(value, "params", name)
     if isinstance(obj, list) and obj and all(isinstance(p, dict) for p in obj):
         return tuple(Params.from_dict(p) for p in obj)
     return Params.from_dict(_json_object(value, "params", name))
@@ -143,14 +138,19 @@ def _check_members(data: np.lib.npyio.NpzFile, name: str) -> None:
         raise DataError(f"{name} unpacks to {size} bytes, more than a trajectory's {MAX_BYTES}")
 
 
-def _json_object(value: np.ndarray, key: str, name: str) -> dict[str, Any]:
-    """The JSON object stored as the string scalar ``value``, or a DataError."""
+def _json_value(value: np.ndarray, key: str, name: str) -> Any:
+    """The JSON value stored as the string scalar ``value``, or a DataError."""
     if value.shape != () or value.dtype.kind != "U":
         raise DataError(f"{name}: {key!r} is not a JSON string")
     try:
-        obj = json.loads(str(value))
+        return json.loads(str(value))
     except (json.JSONDecodeError, RecursionError):
         raise DataError(f"{name}: {key!r} is not valid JSON") from None
+
+
+def _json_object(value: np.ndarray, key: str, name: str) -> dict[str, Any]:
+    """The JSON object stored as the string scalar ``value``, or a DataError."""
+    obj = _json_value(value, key, name)
     if not isinstance(obj, dict):
         raise DataError(f"{name}: {key!r} must be a JSON object, not {shown(obj)}")
     return obj

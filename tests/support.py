@@ -6,6 +6,7 @@ the suite is one of four kinds, and each kind has its tolerance below, with its 
 
 from __future__ import annotations
 
+import os
 import sqlite3
 import subprocess
 import sys
@@ -98,6 +99,16 @@ def mjsat_command(*args: str) -> list[str]:
     """The argv of ``python -m mjsat ARGS`` (the child finds this checkout through
     PYTHONPATH)."""
     return [sys.executable, "-m", "mjsat", *args]
+
+
+def run_headless(code: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run Python ``code`` in a new interpreter without MUJOCO_GL or DISPLAY (as on a
+    machine with no display and nothing set), its output captured as text; ``timeout``
+    [s] ends a run that hangs."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, env=env
+    )
 
 
 def run_mjsat(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProcess:

@@ -12,13 +12,12 @@ dm_control by now).
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 
 import pytest
 
 from mjsat.registration import GYM_IDS, SCALED_GYM_IDS
+from tests.support import run_headless
 
 #: File names of the OpenGL stack's shared objects (GLVND's libEGL, libGL,
 #: libGLX, libGLdispatch, libOpenGL; Mesa's drivers and its LLVM; GBM;
@@ -47,14 +46,7 @@ def fresh(code: str) -> dict:
     """Run ``code`` then the report in a new interpreter without MUJOCO_GL
     or DISPLAY; returns the report (MUJOCO_GL, top-level modules, GL
     libraries mapped)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
-    result = subprocess.run(
-        [sys.executable, "-c", code + _REPORT],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=env,
-    )
+    result = run_headless(code + _REPORT)
     assert result.returncode == 0, result.stderr[-2000:]
     return json.loads(result.stdout.strip().splitlines()[-1])
 
@@ -124,10 +116,7 @@ def test_render_without_a_gl_backend_names_the_variable():
         "except SimulationError as error:\n"
         "    print('MESSAGE', error)\n"
     )
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
-    result = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env
-    )
+    result = run_headless(code)
     assert result.returncode == 0, result.stderr[-2000:]
     message = [line for line in result.stdout.splitlines() if line.startswith("MESSAGE")]
     assert message, result.stdout

@@ -28,7 +28,7 @@ from mjsat.errors import ParameterError  # noqa: E402
 from mjsat.params import Params  # noqa: E402
 from mjsat.registration import GYM_IDS, SCALED_GYM_IDS  # noqa: E402
 from mjsat.suite.sb3 import FlexSatVecEnv, make_sb3_vec_env  # noqa: E402
-from tests.support import PATHS, assert_same_table  # noqa: E402
+from tests.support import PATHS, assert_same_table, run_headless  # noqa: E402
 
 #: A light, soft plant whose tip passes L/2 within a few steps of full torque.
 DIVERGING = Params(EI=2.0, J=1.0, rho=2.0)
@@ -167,10 +167,7 @@ def test_ppo_learns_next_to_mjsat_without_a_crash():
         "PPO('MlpPolicy', venv, n_steps=32, batch_size=64, n_epochs=1, seed=0).learn(256)\n"
         "print('learned')\n"
     )
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
-    result = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env
-    )
+    result = run_headless(code, timeout=600)
     assert result.returncode == 0, (result.returncode, result.stderr[-2000:])
     assert result.stdout.strip().endswith("learned")
 

@@ -104,7 +104,6 @@ class Plant(abc.ABC):
             return np.clip(torque, -limit, limit)
         return max(-limit, min(torque, limit))
 
-    @abc.abstractmethod
     def reset(
         self,
         hub_angle: float = 0.0,
@@ -117,8 +116,16 @@ class Plant(abc.ABC):
         The beam starts in the static shape of a tip-loaded cantilever,
         y(x) = δ x² (3L − x) / (2 L³), scaled to ``tip_deflection`` [m] and
         moving in the same shape with tip velocity ``tip_rate`` [m/s]; the hub
-        at ``hub_angle`` [rad] turning at ``hub_rate`` [rad/s].
+        at ``hub_angle`` [rad] turning at ``hub_rate`` [rad/s].  A batch
+        takes scalars or (B,) arrays.
         """
+        self._start(hub_angle, hub_rate, tip_deflection, tip_rate)
+        self._k = 0
+        return self.measure()
+
+    @abc.abstractmethod
+    def _start(self, hub_angle, hub_rate, tip_deflection, tip_rate) -> None:
+        """Set the state :meth:`reset` restarts from (its arguments)."""
 
     @abc.abstractmethod
     def step(self, torque: float, disturbance: Disturbance | None = None) -> Measurement:

@@ -315,22 +315,13 @@ class FEPlant(Plant):
             )
 
     # -- state ---------------------------------------------------------
-    def reset(
-        self,
-        hub_angle: float = 0.0,
-        hub_rate: float = 0.0,
-        tip_deflection: float = 0.0,
-        tip_rate: float = 0.0,
-    ) -> Measurement:
-        """:meth:`Plant.reset`; a batch takes scalars or (B,) arrays."""
+    def _start(self, hub_angle, hub_rate, tip_deflection, tip_rate) -> None:
         if self.batched:
             self._x = self._rows.initial(
                 np.arange(self.episodes), hub_angle, hub_rate, tip_deflection, tip_rate
             )
         else:
             self._x = self._initial(hub_angle, hub_rate, tip_deflection, tip_rate)
-        self._k = 0
-        return self.measure()
 
     def _initial(
         self, hub_angle: float, hub_rate: float, tip_deflection: float, tip_rate: float

@@ -372,13 +372,7 @@ class MujocoPlant(Plant):
         return np.concatenate([dq, d.qvel, d.act])
 
     # -- state -----------------------------------------------------------
-    def reset(
-        self,
-        hub_angle: float = 0.0,
-        hub_rate: float = 0.0,
-        tip_deflection: float = 0.0,
-        tip_rate: float = 0.0,
-    ) -> Measurement:
+    def _start(self, hub_angle, hub_rate, tip_deflection, tip_rate) -> None:
         m, d, p = self.model, self.data, self.params
         mujoco.mj_resetData(m, d)
         _last_warning.clear()
@@ -390,8 +384,6 @@ class MujocoPlant(Plant):
         else:
             self._bend_flex(tip_deflection, tip_rate)
         mujoco.mj_forward(m, d)
-        self._k = 0
-        return self.measure()
 
     def _bend_links(self, delta: float, rate: float) -> None:
         """Hinge angles putting each link along the cantilever curve's
@@ -755,11 +747,9 @@ class MujocoBatch(Plant):
             plant.reset(*(float(v[j]) for v in state))
             mujoco.mj_getState(plant.model, plant.data, self._X[i], _STATE)
 
-    def reset(self, hub_angle=0.0, hub_rate=0.0, tip_deflection=0.0, tip_rate=0.0) -> Measurement:
-        """Restart every episode at time 0 (:meth:`reset_episodes`)."""
+    def _start(self, hub_angle, hub_rate, tip_deflection, tip_rate) -> None:
+        """Every episode from the same state (:meth:`reset_episodes`)."""
         self.reset_episodes(np.arange(self.episodes), hub_angle, hub_rate, tip_deflection, tip_rate)
-        self._k = 0
-        return self.measure()
 
     @property
     def state(self) -> np.ndarray:

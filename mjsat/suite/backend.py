@@ -69,16 +69,8 @@ class Accessors:
         """Root curvature rate y_xxt(0) [1/(m·s)]."""
         return self.measurement().root_curvature_rate
 
-    def reset_state(
-        self,
-        hub_angle: float = 0.0,
-        hub_rate: float = 0.0,
-        tip_deflection: float = 0.0,
-        tip_rate: float = 0.0,
-    ) -> None:
-        """Set the plant's initial state (``Plant.reset`` of the physics'
-        ``plant``; the same arguments and units)."""
+    def reset_state(self, **state: float) -> None:
+        """Set the plant's initial state: :meth:`mjsat.plants.base.Plant.reset`
+        of the physics' ``plant``, with its keyword arguments and units."""
         # Each physics has a ``plant``; the mixin does not declare it.
-        self.plant.reset(  # type: ignore[attr-defined]
-            hub_angle=hub_angle, hub_rate=hub_rate, tip_deflection=tip_deflection, tip_rate=tip_rate
-        )
+        self.plant.reset(**state)  # type: ignore[attr-defined]
