@@ -77,6 +77,7 @@ def simulate(
     settings: dict | None = None,
     timings: list[int] | None = None,
     asked: list[float] | None = None,
+    points: int | None = None,
 ) -> Trajectory:
     """Run ``controller`` (reset here) on ``plant`` (already reset) for
     ``duration`` [s] and record the trajectory; on a batched plant (B
@@ -96,6 +97,10 @@ def simulate(
             appended (:func:`mjsat.loop.drive`).
         asked: If given, every torque the controller asked for [N·m] is
             appended, before the actuator's limit (:func:`mjsat.loop.drive`).
+        points: Beam points recorded per step (``beam_points``): default
+            :data:`~mjsat.loop.BEAM_POINTS` for one plant and none for a batch,
+            whose B·K·points·3 floats would be 150 MB at B = 100 and K = 3000
+            (and their computation half of a batched step's time).
     """
     for name, value in (("reference", reference), ("impulse", impulse)):
         if not math.isfinite(value):
@@ -107,7 +112,9 @@ def simulate(
             f"disturbances of shape {np.shape(disturbances)} do not match {(*rows, K, 2)}"
         )
     controller.reset()
-    recorder = Recorder(plant, K, BEAM_POINTS)
+    if points is None:
+        points = 0 if plant.batched else BEAM_POINTS
+    recorder = Recorder(plant, K, points)
     observers = [recorder] + ([ProgressObserver(progress, K)] if progress else [])
     drive(
         plant,

@@ -207,7 +207,7 @@ def check_state(meas: Measurement, limit: Any) -> None:
     """A SimulationError naming the time if ``meas`` shows a diverged run
     (also when a value is NaN: the comparisons are then False); a batch's
     (B,) fields against its (B,) deflection limits [m]."""
-    if np.ndim(meas.tip_angle):
+    if not isinstance(meas.tip_angle, float):
         _check_episodes(meas, limit)
     elif not (abs(meas.tip_angle) <= DIVERGED and abs(meas.tip_deflection) <= limit):
         raise SimulationError(
@@ -231,27 +231,39 @@ def _check_episodes(meas: Measurement, limit: np.ndarray) -> None:
 class Recorder:
     """An observer keeping the trajectory's columns: every measured field at
     step k, the torque held over it and ``points`` beam points (from
-    ``plant.beam_points``, taken before the step).  A batch's columns are
-    (B, steps) and its beam points (B, steps, points, 3); time is (steps,)."""
+    ``plant.beam_points``, taken before the step; none for ``points`` = 0).
+    A batch's columns are (B, steps) and its beam points (B, steps, points,
+    3); time is (steps,)."""
 
     def __init__(self, plant: Plant, steps: int, points: int = BEAM_POINTS) -> None:
-        self.plant = plant
+        self.plant, self._points = plant, points
         rows = (plant.episodes,) if plant.batched else ()
-        self.columns = {
-            name: np.empty(rows + (steps,)) for name in MEASUREMENT_FIELDS + ("torque",)
-        }
-        self.columns["time"] = np.empty(steps)
-        self.beam_points = np.empty(rows + (steps, points, 3))
-        self._points = points
-        self._fields = [(name, self.columns[name]) for name in MEASUREMENT_FIELDS]
-        self._points_now = plant.beam_points(points)
+        # Kept step-major (row k is step k's, a scalar or a batch's (B,)), so that
+        # one step writes one row, as cheaply for one plant as for a batch.
+        self._steps = {name: np.empty((steps, *rows)) for name in MEASUREMENT_FIELDS}
+        self._steps["torque"] = np.empty((steps, *rows))
+        self._steps["time"] = np.empty(steps)
+        self._fields = [(name, self._steps[name]) for name in MEASUREMENT_FIELDS]
+        self._beam = np.empty((steps, *rows, points, 3))
+        self._points_now = plant.beam_points(points) if points else None
 
     def __call__(self, k: int, before: Measurement, torque: float, after: Measurement) -> None:
         for name, column in self._fields:
-            column[..., k] = getattr(before, name)
-        self.columns["torque"][..., k] = torque
-        self.beam_points[..., k, :, :] = self._points_now
-        self._points_now = self.plant.beam_points(self._points)
+            column[k] = getattr(before, name)
+        self._steps["torque"][k] = torque
+        if self._points:
+            self._beam[k] = self._points_now
+            self._points_now = self.plant.beam_points(self._points)
+
+    @property
+    def columns(self) -> dict[str, np.ndarray]:
+        """The recorded columns by field name (and ``torque``, ``time``)."""
+        return {name: np.moveaxis(c, 0, -1).copy() for name, c in self._steps.items()}
+
+    @property
+    def beam_points(self) -> np.ndarray:
+        """The recorded beam points [m]: (steps, points, 3), a batch's (B, steps, points, 3)."""
+        return np.moveaxis(self._beam, 0, -3).copy() if self.plant.batched else self._beam
 
 
 class ProgressObserver:

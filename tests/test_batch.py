@@ -10,6 +10,7 @@ from mjsat import experiment, metrics, mjcf
 from mjsat.control.lyapunov import Lyapunov
 from mjsat.control.pd import PD
 from mjsat.errors import ParameterError, SimulationError
+from mjsat.loop import BEAM_POINTS
 from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS, Disturbance
 from mjsat.plants.fe import FEPlant
@@ -57,7 +58,9 @@ def test_fe_batch_noise_seeds_equal_the_loop():
     fb = FEPlant(p, episodes=B)
     assert fb._rows.shared  # the path under test: one shared Φ
     fb.reset(tip_deflection=tips, hub_angle=0.01)
-    bt = experiment.simulate(fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
+    bt = experiment.simulate(
+        fb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise, points=BEAM_POINTS
+    )
     for i in range(B):
         _assert_same(bt, i, _loop(p, duration, noise[i], tip_deflection=tips[i], hub_angle=0.01))
 
@@ -83,7 +86,9 @@ def test_fe_batch_runs_arithmetic_controllers_unchanged(make, duration):
     noise = np.random.default_rng(3).normal(scale=[0.5, 0.05], size=(B, K, 2))
     fb = FEPlant(p, episodes=B)
     fb.reset()
-    bt = experiment.simulate(fb, make(), duration, reference=0.1, disturbances=noise)
+    bt = experiment.simulate(
+        fb, make(), duration, reference=0.1, disturbances=noise, points=BEAM_POINTS
+    )
     for i in range(B):
         plant = FEPlant(p)
         plant.reset()
@@ -99,7 +104,7 @@ def test_fe_batch_parameter_perturbations_equal_the_loop():
     fb = FEPlant(plist)
     assert not fb._rows.shared  # a stacked Φ
     fb.reset(tip_deflection=0.1)
-    bt = experiment.simulate(fb, PD(), duration, reference=0.1, impulse=2.0)
+    bt = experiment.simulate(fb, PD(), duration, reference=0.1, impulse=2.0, points=BEAM_POINTS)
     for i, p in enumerate(plist):
         _assert_same(bt, i, _loop(p, duration, tip_deflection=0.1))
     # The perturbations matter: the episodes differ by far more than rounding.
@@ -292,7 +297,9 @@ def test_simulate_drives_a_mujoco_batch_as_single_plants():
     noise = np.random.default_rng(9).normal(scale=[0.5, 0.05], size=(B, K, 2))
     mb = MujocoBatch(p, B, threads=1, torque_limit=0.5)
     mb.reset(tip_deflection=0.02)
-    bt = experiment.simulate(mb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise)
+    bt = experiment.simulate(
+        mb, PD(), duration, reference=0.1, impulse=2.0, disturbances=noise, points=BEAM_POINTS
+    )
     energies = []
     for i in range(B):
         plant = MujocoPlant(p, 0.5)
@@ -307,3 +314,22 @@ def test_simulate_drives_a_mujoco_batch_as_single_plants():
     with pytest.raises(ParameterError, match="batch of 3 episodes"):
         mb.rollout(np.zeros(2))
     mb.close()
+
+
+def test_a_batch_records_beam_points_only_when_asked():
+    """By default a batched run keeps no beam points (B·K·21·3 floats, 150 MB at B = 100
+    over 150 s); asked for, they are each episode's own, as one plant records them."""
+    p, B = Params(), 2
+    fb = FEPlant(p, episodes=B)
+    fb.reset(tip_deflection=0.1)
+    K = experiment.steps_for(1.0, p.control_dt)
+    assert experiment.simulate(fb, PD(), 1.0).beam_points.shape == (B, K, 0, 3)
+    fb.reset(tip_deflection=0.1)
+    asked = experiment.simulate(fb, PD(), 1.0, points=5).beam_points
+    plant = FEPlant(p)
+    plant.reset(tip_deflection=0.1)
+    one = experiment.simulate(plant, PD(), 1.0, points=5).beam_points
+    assert asked.shape == (B, K, 5, 3) and one.shape == (K, 5, 3)
+    assert_same_path(asked[1], one)
+    with pytest.raises(ParameterError):
+        experiment.simulate(plant, PD(), 1.0, points=1)

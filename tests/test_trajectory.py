@@ -60,7 +60,7 @@ def test_batched_trajectory_round_trip_and_episodes(tmp_path):
     """A batched run has an episode axis on every array but time; save and
     load keep it and the per-episode parameters; episode(i) is one run."""
     plist = (Params(J=500.0), Params(J=700.0))
-    traj = simulate(FEPlant(plist), ZeroTorque(), 2.0, impulse=5.0)
+    traj = simulate(FEPlant(plist), ZeroTorque(), 2.0, impulse=5.0, points=21)
     assert traj.episodes == 2 and len(traj) == 40
     assert traj.time.shape == (40,) and traj.torque.shape == (2, 40)
     assert traj.beam_points.shape == (2, 40, 21, 3)

@@ -64,7 +64,9 @@ class Disturbance:
     def __post_init__(self) -> None:
         for name in ("hub_torque", "beam_load"):
             value = getattr(self, name)
-            if not (math.isfinite(value) if np.ndim(value) == 0 else np.all(np.isfinite(value))):
+            # floats first: one plant's loads, every step of a run
+            one = isinstance(value, (float, int))
+            if not (math.isfinite(value) if one else np.isfinite(value).all()):
                 raise ParameterError(f"disturbance {name}={value!r} must be finite")
 
 
@@ -313,14 +315,15 @@ def params_per_episode(params: Params | Sequence[Params], episodes: int | None) 
 
 def per_episode(value, count: int, name: str) -> np.ndarray:
     """``value`` (scalar or (count,)) as a finite float array of shape (count,)."""
-    arr = (
-        np.broadcast_to(np.asarray(value, dtype=float), (count,))
-        if np.ndim(value) == 0
-        else np.asarray(value, dtype=float)
-    )
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        arr = value  # a batch's torques or loads, every step: no conversion
+    elif np.ndim(value) == 0:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (count,))
+    else:
+        arr = np.asarray(value, dtype=float)
     if arr.shape != (count,):
         raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
         raise ParameterError(f"{name} must be finite; episodes {bad} are not")
     return arr

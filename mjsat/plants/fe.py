@@ -603,7 +603,7 @@ class _Rows:
         n, (r0, r1) = model.size, model.root_curvature_row[:2]
         theta, tip = X[:, model.hub_index], X[:, model.tip_index]
         # Measurement's fields are annotated as one plant's floats; a batch's
-        # hold (B,) arrays.
+        # hold (B,) arrays (copies: the state is overwritten by the next step).
         signals: dict[str, Any] = {
             "hub_angle": theta.copy(),
             "hub_rate": X[:, model.hub_rate_index].copy(),
