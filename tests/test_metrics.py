@@ -3,6 +3,7 @@ import pytest
 
 from mjsat import experiment, metrics
 from mjsat.params import Params
+from mjsat.plants.base import MEASUREMENT_FIELDS
 from mjsat.trajectory import Trajectory
 
 
@@ -10,14 +11,11 @@ def make(y, torque=None, ref=0.1, dt=0.05):
     y = np.asarray(y, dtype=float)
     k = y.size
     zeros = np.zeros(k)
+    # The hub and the tip at angle y, every other measured signal 0.
+    signals = {name: zeros for name in MEASUREMENT_FIELDS[1:]}
     return Trajectory(
         time=np.arange(k) * dt,
-        hub_angle=y,
-        hub_rate=zeros,
-        tip_deflection=zeros,
-        tip_angle=y,
-        root_curvature=zeros,
-        root_curvature_rate=zeros,
+        **{**signals, "hub_angle": y, "tip_angle": y},
         torque=zeros if torque is None else np.asarray(torque, float),
         reference=np.full(k, ref),
         beam_points=np.zeros((k, 2, 3)),

@@ -377,17 +377,26 @@ def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
 
 @pytest.mark.parametrize("plant", PLANTS)
 def test_suite_spec_maps_each_task_to_its_scenario(plant):
-    expected = {
-        "slew": "nominal",
-        "slew_heavy": "uncertainty",
-        "slew_noisy": "noise",
-        "slew_sensor_noise": "sensor_noise",
-        "stabilize": "nominal",
-        "track": "nominal",
-    }
-    assert set(expected) == set(TASKS)
-    for task, scenario in expected.items():
-        assert policies.suite_spec("pd", load(task, plant)).scenario == scenario
+    """The scenario the spec names is the one the task's own world shows: its process
+    noise, its sensors, its plant's parameters."""
+
+    def shown_by(env) -> str:
+        if env.task.noise is not None:
+            return "noise"
+        if env.task.sensor_noise is not None:
+            return "sensor_noise"
+        p, nominal = env.physics.params, Params()
+        if (p.rho, p.J) != (nominal.rho, nominal.J):
+            assert (p.rho, p.J) == (2 * nominal.rho, 2 * nominal.J)  # the paper's "twice"
+            return "uncertainty"
+        return "nominal"
+
+    names = []
+    for task in TASKS:
+        env = load(task, plant)
+        names.append(shown_by(env))
+        assert policies.suite_spec("pd", env).scenario == names[-1]
+    assert sorted(set(names)) == ["noise", "nominal", "sensor_noise", "uncertainty"]
 
 
 @pytest.mark.parametrize("plant", PLANTS)
