@@ -45,6 +45,7 @@ import mujoco
 from mjsat import datapolicy, experiment, table
 from mjsat.control.deepc import clear_build_cache
 from mjsat.plants.mujoco import MujocoPlant
+from mjsat.scenarios import Scenario
 from mjsat.spec import PAPER_SCENARIOS, RunSpec, make_spec
 
 KEYS = (
@@ -109,9 +110,10 @@ def table_physics_steps(scenarios=PAPER_SCENARIOS) -> int:
         nstep = MujocoPlant(spec.params).nstep
         total += nstep * spec.steps
         if spec.controller == "deepc":
-            params, noisy, sensed, _ = datapolicy.data_params(spec)
+            world = Scenario.from_spec(spec).for_data(spec.data.source)
+            params = world.plant_params
             period = datapolicy.cached_sample_period(
-                "mujoco", params, noisy, spec.seed, spec.data.pulse_duration, sensed
+                "mujoco", params, world.noisy, spec.seed, spec.data.pulse_duration, world.sensed
             )
             hold = int(round(period / params.control_dt))
             pulse = int(round(spec.data.pulse_duration / params.control_dt))

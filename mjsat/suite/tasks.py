@@ -72,6 +72,7 @@ from __future__ import annotations
 
 import collections
 import math
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -79,11 +80,13 @@ import numpy as np
 from mjsat import metrics
 from mjsat.errors import ParameterError, check_choice
 from mjsat.params import Params
+from mjsat.plants.base import Disturbance
 from mjsat.scenarios import (
     STRETCH_DURATION,
     Scenario,
     ScenarioNoise,
     ScenarioSensors,
+    SensorErrors,
     make_scenario,
     sensed,
 )
@@ -245,10 +248,10 @@ class Slew:
     def __init__(
         self,
         reference: float = SLEW_REFERENCE,
-        noise=None,
+        noise: ScenarioNoise | None = None,
         max_torque: float = MAX_TORQUE,
         random: Any = None,
-        sensors=None,
+        sensors: ScenarioSensors | None = None,
         scenario: Scenario | None = None,
     ) -> None:
         for name, value in (("reference", reference), ("max_torque", max_torque)):
@@ -262,10 +265,10 @@ class Slew:
         self._max_torque = float(max_torque)
         self._noise = noise
         self._sensors = sensors
-        self._sensor_errors = None
+        self._sensor_errors: SensorErrors | None = None
         #: The task's world: its plant's and its nominal parameters, its noise.
         self.scenario = scenario
-        self._disturbances = None
+        self._disturbances: Iterator[Disturbance] | None = None
         self._last_cost: float | None = None
         self._torque = 0.0
 
