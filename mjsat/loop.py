@@ -162,7 +162,7 @@ def _actor(
 
 def _finite(tau: Any) -> bool:
     """Whether the torque (a float, or a batch's (B,) array) is finite."""
-    return math.isfinite(tau) if isinstance(tau, float) else bool(np.all(np.isfinite(tau)))
+    return math.isfinite(tau) if isinstance(tau, float) else bool(np.isfinite(tau).all())
 
 
 def _stepper(

@@ -313,8 +313,9 @@ def params_per_episode(params: Params | Sequence[Params], episodes: int | None) 
     return plist
 
 
-def per_episode(value, count: int, name: str) -> np.ndarray:
-    """``value`` (scalar or (count,)) as a finite float array of shape (count,)."""
+def per_episode(value, count: int, name: str, finite: bool = False) -> np.ndarray:
+    """``value`` (scalar or (count,)) as a finite float array of shape (count,);
+    ``finite``: the caller has checked it is finite already."""
     if isinstance(value, np.ndarray) and value.dtype == np.float64:
         arr = value  # a batch's torques or loads, every step: no conversion
     elif np.ndim(value) == 0:
@@ -323,7 +324,7 @@ def per_episode(value, count: int, name: str) -> np.ndarray:
         arr = np.asarray(value, dtype=float)
     if arr.shape != (count,):
         raise ParameterError(f"{name} has shape {arr.shape}; expected ({count},) or a scalar")
-    if not np.isfinite(arr).all():
+    if not finite and not np.isfinite(arr).all():
         bad = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
         raise ParameterError(f"{name} must be finite; episodes {bad} are not")
     return arr

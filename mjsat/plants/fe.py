@@ -564,6 +564,11 @@ class _Rows:
             self.c_w = np.stack([maps[p][2] for p in plist])
         self.length = np.array([p.L for p in plist])
         self.points: dict[int, list[tuple]] = {}
+        # The measured rows of the state (the same layout for every episode),
+        # looked up once: measure runs every step.
+        model = next(iter(self.plants.values())).model
+        self.hub, self.tip, self.rate = model.hub_index, model.tip_index, model.hub_rate_index
+        self.size, (self.r0, self.r1) = model.size, model.root_curvature_row[:2]
 
     def initial(self, rows: np.ndarray, *state) -> np.ndarray:
         """(m, 3n) :meth:`FEPlant.reset` states of the episodes ``rows``."""
@@ -580,16 +585,16 @@ class _Rows:
         tau = per_episode(torque, B, "torque")
         if plant.torque_limit is not None:
             tau = np.clip(tau, -plant.torque_limit, plant.torque_limit)
-        if disturbance is not None:
-            tau = tau + per_episode(disturbance.hub_torque, B, "hub_torque")
+        if disturbance is not None:  # finite: a Disturbance checks its fields
+            tau = tau + per_episode(disturbance.hub_torque, B, "hub_torque", finite=True)
         if self.shared:
             X = plant._x @ self.phi_t
         else:
             X = np.matmul(self.phi, plant._x[:, :, None])[:, :, 0]
         if disturbance is not None:
-            X += per_episode(disturbance.beam_load, B, "beam_load")[:, None] * self.c_w
+            X += per_episode(disturbance.beam_load, B, "beam_load", finite=True)[:, None] * self.c_w
         X += tau[:, None] * self.c_tau
-        bad = ~np.isfinite(X[:, plant.model.hub_index])
+        bad = ~np.isfinite(X[:, self.hub])
         if bad.any():
             raise SimulationError(
                 f"batched FE state is not finite at t={plant.time + plant.control_dt:.3f} s "
@@ -599,14 +604,13 @@ class _Rows:
 
     def measure(self, plant: FEPlant) -> Measurement:
         """The measurements of the rows of ``plant``, each field (B,)."""
-        X, model = plant._x, plant.model
-        n, (r0, r1) = model.size, model.root_curvature_row[:2]
-        theta, tip = X[:, model.hub_index], X[:, model.tip_index]
+        X, n, r0, r1 = plant._x, self.size, self.r0, self.r1
+        theta, tip = X[:, self.hub], X[:, self.tip]
         # Measurement's fields are annotated as one plant's floats; a batch's
         # hold (B,) arrays (copies: the state is overwritten by the next step).
         signals: dict[str, Any] = {
             "hub_angle": theta.copy(),
-            "hub_rate": X[:, model.hub_rate_index].copy(),
+            "hub_rate": X[:, self.rate].copy(),
             "tip_deflection": tip.copy(),
             "tip_angle": theta + np.arctan2(tip, self.length),
             "root_curvature": r0 * X[:, 0] + r1 * X[:, 1],
