@@ -305,6 +305,7 @@ class FEPlant(Plant):
         self._n = n
         self._hub, self._tip = self.model.hub_index, self.model.tip_index
         self._hub_rate = self.model.hub_rate_index
+        self._dt, self._length = p.control_dt, p.L
 
     def _single(self, what: str) -> None:
         """A ParameterError naming ``what`` if this is a batch."""
@@ -377,8 +378,8 @@ class FEPlant(Plant):
             beam_load: Uniform transverse load [N/m] when ``disturbance``
                 is a hub torque (a batch's scalar or (B,)).
         """
-        if not isinstance(disturbance, Disturbance) and (
-            disturbance is not None or beam_load is not None
+        if beam_load is not None or not (
+            disturbance is None or isinstance(disturbance, Disturbance)
         ):
             hub = 0.0 if disturbance is None else disturbance
             disturbance = Disturbance(hub, 0.0 if beam_load is None else beam_load)
@@ -486,11 +487,11 @@ class FEPlant(Plant):
         theta, tip = float(x[self._hub]), float(x[self._tip])
         r0, r1 = self._root[0], self._root[1]
         return Measurement(
-            time=self._k * self.control_dt,
+            time=self._k * self._dt,
             hub_angle=theta,
             hub_rate=float(x[self._hub_rate]),
             tip_deflection=tip,
-            tip_angle=theta + math.atan2(tip, self.params.L),
+            tip_angle=theta + math.atan2(tip, self._length),
             root_curvature=float(r0 * x[0] + r1 * x[1]),
             root_curvature_rate=float(r0 * x[n] + r1 * x[n + 1]),
         )
