@@ -42,7 +42,7 @@ import numpy as np
 
 from mjsat.control.hankel import Dataset
 from mjsat.control.pd import PD, pd_torque
-from mjsat.errors import ParameterError, SimulationError, check_choice
+from mjsat.errors import ParameterError, SimulationError, check_choice, check_integer
 from mjsat.loop import ProgressObserver, drive
 from mjsat.lti import convolve, markov_parameters
 from mjsat.plants.base import HeldMap, Measurement, Plant
@@ -171,8 +171,7 @@ def collect(
 
 def _check_design(spec: DataSpec, hold: int, disturbances: np.ndarray | None) -> None:
     """ParameterErrors for a bad ``hold`` or a noise array of the wrong shape."""
-    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
-        raise ParameterError(f"hold={hold!r} must be an integer >= 1 (control periods)")
+    check_integer("hold", hold, 1, "control periods")
     steps = spec.samples * hold
     if disturbances is not None and np.shape(disturbances) != (steps, 2):
         raise ParameterError(

@@ -10,6 +10,7 @@ working) and 1 for a run that fails at run time (:class:`SimulationError`).
 from __future__ import annotations
 
 import difflib
+import numbers
 from collections.abc import Hashable, Iterable
 from typing import TypeVar
 
@@ -61,3 +62,13 @@ def check_choice(what: str, value: T, choices: Iterable[object]) -> T:
     if not isinstance(value, Hashable) or value not in options:
         raise choice_error(what, value, options)
     return value
+
+
+def check_integer(name: str, value: object, low: int = 1, unit: str | None = None) -> int:
+    """``value`` as an int if it is an integer (Python's or NumPy's, not a
+    bool) >= ``low``, else a ParameterError naming ``name`` (and the ``unit``
+    it counts, if given)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        counted = f" ({unit})" if unit else ""
+        raise ParameterError(f"{name}={value!r} must be an integer >= {low}{counted}")
+    return int(value)

@@ -61,7 +61,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mjsat.errors import ParameterError, check_choice
+from mjsat.errors import ParameterError, check_choice, check_integer
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance, Measurement, check_torque_limit
 from mjsat.spec import DATA_SOURCES, SCENARIOS
@@ -147,7 +147,7 @@ class Scenario:
 
     def seeded(self, seed: int) -> Scenario:
         """This world with the noise streams of the run seeded ``seed``."""
-        return dataclasses.replace(self, seed=_check_count("seed", seed, 0))
+        return dataclasses.replace(self, seed=check_integer("seed", seed, 0))
 
     def disturbances(self, steps: int, purpose: str = "run") -> np.ndarray | None:
         """(steps, 2) process noise (hub torque [N·m], beam load [N/m]) for
@@ -204,7 +204,7 @@ def make_scenario(
     instead of the scenario's; ``seed`` is the run's (its noise streams)."""
     check_scenario(name)
     limit = check_torque_limit(torque_limit)
-    return _world(name, params or Params(), limit, _check_count("seed", seed, 0))
+    return _world(name, params or Params(), limit, check_integer("seed", seed, 0))
 
 
 def _world(name: str, nominal: Params, torque_limit: float | None, seed: int) -> Scenario:
@@ -227,13 +227,6 @@ def _world(name: str, nominal: Params, torque_limit: float | None, seed: int) ->
     )
 
 
-def _check_count(name: str, value: int, low: int) -> int:
-    """``value`` as an int if it is an integer >= ``low``, else a ParameterError."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ParameterError(f"{name}={value!r} must be an integer >= {low}")
-    return int(value)
-
-
 def process_noise(
     steps: int,
     seed: int,
@@ -243,7 +236,7 @@ def process_noise(
 ) -> np.ndarray:
     """(steps, 2) disturbances (hub torque [N·m], beam load [N/m]) of the
     noise model, from ``numpy.random.default_rng([seed, stream])``."""
-    steps, seed = _check_count("steps", steps, 1), _check_count("seed", seed, 0)
+    steps, seed = check_integer("steps", steps, 1), check_integer("seed", seed, 0)
     rng = np.random.default_rng([seed, int(stream)])
     noise = rng.standard_normal((steps, 2))
     return noise * np.array([hub_torque, beam_load])
@@ -253,7 +246,7 @@ def sensor_noise(steps: int, seed: int, stream: int = STREAM_RUN_SENSOR) -> np.n
     """(steps, 6) measurement errors, one row per control step, in the order
     of :data:`SENSED` (std :data:`SENSOR_NOISE`), from
     ``numpy.random.default_rng([seed, stream])``."""
-    steps, seed = _check_count("steps", steps, 1), _check_count("seed", seed, 0)
+    steps, seed = check_integer("steps", steps, 1), check_integer("seed", seed, 0)
     rng = np.random.default_rng([seed, int(stream)])
     return rng.standard_normal((steps, len(SENSED))) * np.array(
         [SENSOR_NOISE[name] for name in SENSED]

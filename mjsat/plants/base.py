@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, check_integer
 from mjsat.params import Params
 
 
@@ -224,9 +224,7 @@ class HeldMap:
 
 def check_periods(periods: int) -> int:
     """``periods`` as an int >= 1, or a ParameterError naming it."""
-    if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
-        raise ParameterError(f"periods={periods!r} must be an integer >= 1 (control periods)")
-    return int(periods)
+    return check_integer("periods", periods, 1, "control periods")
 
 
 def check_disturbances(disturbances: np.ndarray | None, periods: int) -> np.ndarray | None:
@@ -289,22 +287,14 @@ def cantilever_slope(x: np.ndarray, L: float) -> np.ndarray:
 
 def check_points(n: int) -> int:
     """``n`` as an int >= 2, or a ParameterError."""
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ParameterError(f"beam point count n={n!r} must be an integer >= 2")
-    return int(n)
+    return check_integer("beam point count n", n, 2)
 
 
 def params_per_episode(params: Params | Sequence[Params], episodes: int | None) -> list[Params]:
     """One Params per episode: ``params`` repeated ``episodes`` times, or
     the sequence ``params`` itself (``episodes`` None or its length)."""
     if isinstance(params, Params):
-        if (
-            isinstance(episodes, bool)
-            or not isinstance(episodes, (int, np.integer))
-            or episodes < 1
-        ):
-            raise ParameterError(f"episodes={episodes!r} must be an integer >= 1")
-        return [params] * int(episodes)
+        return [params] * check_integer("episodes", episodes)
     plist = list(params)
     if not plist or not all(isinstance(p, Params) for p in plist):
         raise ParameterError("params must be a Params or a non-empty sequence of Params")

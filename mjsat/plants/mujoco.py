@@ -56,7 +56,7 @@ import numpy as np
 from mujoco import rollout
 
 from mjsat import mjcf
-from mjsat.errors import ParameterError, SimulationError
+from mjsat.errors import ParameterError, SimulationError, check_integer
 from mjsat.mjmodes import linear_modes, max_stable_timestep
 from mjsat.modal import check_count
 from mjsat.params import Params
@@ -569,8 +569,7 @@ def _check_rollout(models, X0: np.ndarray, torques: np.ndarray, substeps: int) -
         )
     if not np.all(np.isfinite(torques)):
         raise ParameterError("torques must be finite")
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ParameterError(f"substeps={substeps!r} must be an integer >= 1")
+    check_integer("substeps", substeps)
     single = not isinstance(models, (list, tuple))
     steps_used = {float(m.opt.timestep) for m in ([models] if single else models)}
     if len(steps_used) > 1:
@@ -705,8 +704,7 @@ class MujocoBatch(Plant):
         self.params = (self._plant.params,) * episodes
         self.episodes = len(self.params)
         threads = default_threads(self.episodes) if threads is None else threads
-        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-            raise ParameterError(f"threads={threads!r} must be an integer >= 1")
+        check_integer("threads", threads)
         m = self._plant.model
         self._models = [m] * self.episodes
         self._datas = [mujoco.MjData(m) for _ in range(int(threads))]

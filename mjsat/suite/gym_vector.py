@@ -69,7 +69,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from mjsat.errors import ParameterError, check_choice
+from mjsat.errors import ParameterError, check_choice, check_integer
 from mjsat.params import Params
 from mjsat.scenarios import SENSED, Scenario, sensed_columns
 from mjsat.suite import tasks
@@ -87,12 +87,6 @@ from mjsat.suite.render import check_size, top_view
 
 #: The state arguments of ``reset_state`` (and the batches' reset_episodes).
 _STATE = ("hub_angle", "hub_rate", "tip_deflection", "tip_rate")
-
-
-def _check_count(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ParameterError(f"{name}={value!r} must be an integer >= 1")
-    return int(value)
 
 
 def _check_steps(value: Any) -> int | None:
@@ -207,7 +201,7 @@ class FlexSatVectorEnv(VectorEnv):
         check_render(render_mode, "fe", camera)  # both draw the NumPy top view
         self.scaled = check_flag("scaled", scaled)
         self.autoreset_mode = check_autoreset_mode(autoreset_mode)
-        self.num_envs = _check_count("num_envs", num_envs)
+        self.num_envs = check_integer("num_envs", num_envs)
         self.max_episode_steps = _check_steps(max_episode_steps)
         self.render_mode, self._size = render_mode, check_size(width, height)
         self._tasks = [tasks.make_task(task, math.inf, None, params) for _ in range(self.num_envs)]

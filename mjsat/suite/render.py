@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from mjsat.errors import ParameterError
+from mjsat.errors import check_integer
 
 #: Vertical field of view of the ``top`` camera [deg] (MuJoCo's default).
 FOVY = 45.0
@@ -42,8 +42,7 @@ FLOOR_RGB = ((40, 82, 123), (86, 128, 172))
 def check_size(width: int, height: int) -> tuple[int, int]:
     """``(width, height)`` as ints >= 1, or a ParameterError naming them."""
     for name, value in (("width", width), ("height", height)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ParameterError(f"{name}={value!r} must be an integer >= 1 (pixels)")
+        check_integer(name, value, 1, "pixels")
     return int(width), int(height)
 
 
