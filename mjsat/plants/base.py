@@ -11,11 +11,15 @@ import abc
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import TypeVar
 
 import numpy as np
 
 from mjsat.errors import ParameterError, check_integer
 from mjsat.params import Params
+
+#: One plant's torque [N·m], or a batch's (B,) array of them.
+Torque = TypeVar("Torque", float, np.ndarray)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,9 +100,21 @@ class Plant(abc.ABC):
         self.params = params
         self.torque_limit = check_torque_limit(torque_limit)
 
-    def actuator_torque(self, torque: float) -> float:
-        """The torque [N·m] the actuator applies for the command ``torque``:
-        saturated at ±:attr:`torque_limit`."""
+    def _single(self, what: str) -> None:
+        """Raise :meth:`_batch_error` for ``what`` if this is a batch."""
+        if self.batched:
+            raise self._batch_error(what)
+
+    def _batch_error(self, what: str) -> ParameterError:
+        """The error of a batch asked for ``what``, which is one plant's."""
+        return ParameterError(
+            f"{what} is one plant's; this {self.name} plant is a batch of "
+            f"{self.episodes} episodes (use one plant per episode)"
+        )
+
+    def actuator_torque(self, torque: Torque) -> Torque:
+        """The torque [N·m] the actuator applies for the command ``torque``
+        (a float, or a batch's (B,) array): saturated at ±:attr:`torque_limit`."""
         limit = self.torque_limit
         if limit is None:
             return torque
@@ -220,6 +236,16 @@ class HeldMap:
     basis: np.ndarray
     outputs: np.ndarray
     length: float
+
+
+def as_disturbance(disturbance, beam_load=None) -> Disturbance | None:
+    """A step's load (:meth:`Plant.step`) as a :class:`Disturbance`, or None
+    for none: a Disturbance as given, or its hub torque [N·m] with
+    ``beam_load`` [N/m] beside it (scalars, or a batch's (B,) arrays)."""
+    if beam_load is None and (disturbance is None or isinstance(disturbance, Disturbance)):
+        return disturbance
+    hub = 0.0 if disturbance is None else disturbance
+    return Disturbance(hub, 0.0 if beam_load is None else beam_load)
 
 
 def check_periods(periods: int) -> int:

@@ -33,6 +33,7 @@ from mjsat.plants.base import (
     HeldMap,
     Measurement,
     Plant,
+    as_disturbance,
     cantilever_shape,
     cantilever_slope,
     check_disturbances,
@@ -307,14 +308,6 @@ class FEPlant(Plant):
         self._hub_rate = self.model.hub_rate_index
         self._dt, self._length = p.control_dt, p.L
 
-    def _single(self, what: str) -> None:
-        """A ParameterError naming ``what`` if this is a batch."""
-        if self.batched:
-            raise ParameterError(
-                f"{what} is one plant's; this FE plant is a batch of {self.episodes} "
-                "episodes (use one FEPlant per episode)"
-            )
-
     # -- state ---------------------------------------------------------
     def _start(self, hub_angle, hub_rate, tip_deflection, tip_rate) -> None:
         if self.batched:
@@ -378,11 +371,7 @@ class FEPlant(Plant):
             beam_load: Uniform transverse load [N/m] when ``disturbance``
                 is a hub torque (a batch's scalar or (B,)).
         """
-        if beam_load is not None or not (
-            disturbance is None or isinstance(disturbance, Disturbance)
-        ):
-            hub = 0.0 if disturbance is None else disturbance
-            disturbance = Disturbance(hub, 0.0 if beam_load is None else beam_load)
+        disturbance = as_disturbance(disturbance, beam_load)
         if self.batched:
             self._x = self._rows.step(self, torque, disturbance)
             self._k += 1
@@ -459,8 +448,7 @@ class FEPlant(Plant):
         self._single("rollout")
         tau = check_torques(torques)
         rows = check_disturbances(disturbances, tau.size)
-        if self.torque_limit is not None:
-            tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        tau = self.actuator_torque(tau)
         outputs = self.held_map(1).outputs
         y = markov_parameters(self._phi, outputs, self._phi @ self._x, tau.size)[:, :, 0]
         loads = np.stack([tau, np.zeros_like(tau)], axis=1)
@@ -498,12 +486,12 @@ class FEPlant(Plant):
 
     @property
     def time(self) -> float:
-        return self._k * self.control_dt
+        return self._k * self._dt
 
     @property
     def control_dt(self) -> float:
         """The control period [s], shared by a batch's episodes."""
-        return self.model.params.control_dt
+        return self._dt
 
     def beam_points(self, n: int = 21) -> np.ndarray:
         """:meth:`Plant.beam_points`; a batch's are (B, n, 3)."""
@@ -584,8 +572,7 @@ class _Rows:
         """The (B, 3n) states one control period on (:meth:`FEPlant.step`)."""
         B = plant.episodes
         tau = per_episode(torque, B, "torque")
-        if plant.torque_limit is not None:
-            tau = np.clip(tau, -plant.torque_limit, plant.torque_limit)
+        tau = plant.actuator_torque(tau)
         if disturbance is not None:  # finite: a Disturbance checks its fields
             tau = tau + per_episode(disturbance.hub_torque, B, "hub_torque", finite=True)
         if self.shared:

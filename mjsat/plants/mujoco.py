@@ -64,6 +64,7 @@ from mjsat.plants.base import (
     Disturbance,
     Measurement,
     Plant,
+    as_disturbance,
     cantilever_shape,
     cantilever_slope,
     check_disturbances,
@@ -271,7 +272,6 @@ class MujocoPlant(Plant):
         self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
         #: (body ids, beam length [m] each carries) of a uniform beam load
         self.load_points = self._load_points()
-        self._k = 0
         self.reset()
 
     # -- loads -----------------------------------------------------------
@@ -652,11 +652,6 @@ def _root_curvatures(
     return np.arctan2(y, x) * scale, (x * vy - y * vx) / (x * x + y * y) * scale
 
 
-_ONE_PLANT = (
-    "{} is one plant's; this MuJoCo plant is a batch of {} episodes (use one MujocoPlant each)"
-)
-
-
 def default_threads(episodes: int) -> int:
     """Rollout threads for ``episodes`` episodes: one per core, at most one
     per episode."""
@@ -777,20 +772,18 @@ class MujocoBatch(Plant):
         """
         if self._pool is None:
             raise SimulationError("MujocoBatch.step after close()")
-        hub_torque = disturbance
-        if isinstance(disturbance, Disturbance):
-            hub_torque, beam_load = disturbance.hub_torque, disturbance.beam_load
+        dist = as_disturbance(disturbance, beam_load)
         B, c = self.episodes, self._control
         c[:, :, 0] = per_episode(torque, B, "torque")[:, None]
         # The loads of a step without them are zero, not the last step's.
-        hub = 0.0 if hub_torque is None else hub_torque
+        hub = 0.0 if dist is None else dist.hub_torque
         c[:, :, self._hub_force] = per_episode(hub, B, "hub_torque")[:, None]
         c[:, :, self._load_x] = 0.0
         c[:, :, self._load_x + 1] = 0.0
-        if beam_load is not None:
+        if dist is not None:
             # perpendicular to the undeformed beam at the period's start
             theta = self._X[:, self._qpos + self._layout.hub_qpos]
-            load = per_episode(beam_load, B, "beam_load")
+            load = per_episode(dist.beam_load, B, "beam_load")
             c[:, :, self._load_x] = (-np.sin(theta) * load)[:, None, None] * self._load_lengths
             c[:, :, self._load_x + 1] = (np.cos(theta) * load)[:, None, None] * self._load_lengths
         self._pool.rollout(
@@ -854,13 +847,13 @@ class MujocoBatch(Plant):
         return out
 
     def hold(self, torque, periods: int, disturbances=None) -> None:
-        raise ParameterError(_ONE_PLANT.format("hold", self.episodes))
+        raise self._batch_error("hold")
 
     def rollout(self, torques, disturbances=None) -> np.ndarray:
-        raise ParameterError(_ONE_PLANT.format("rollout", self.episodes))
+        raise self._batch_error("rollout")
 
     def linear_state(self) -> np.ndarray:
-        raise ParameterError(_ONE_PLANT.format("linear_state", self.episodes))
+        raise self._batch_error("linear_state")
 
     def beam_points(self, n: int = 21) -> np.ndarray:
         """(B, n, 3) inertial positions [m] along each appendage, root first
