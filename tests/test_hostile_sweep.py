@@ -51,6 +51,10 @@ controller = ["pd", "lyapunov"]
 seed = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 J = [300.0, 600.0]
 """
+#: BUSY with episodes of 150 s (0.14-0.21 s of work each in process, against 0.035-0.062 s
+#: at 40 s; measured at load 4): a sweep that outlasts six kills 0.3 s apart and the
+#: workers' restarts on a quiet machine too, where BUSY's sweep ended after three kills.
+LONG_BUSY = BUSY.replace("duration = 40.0", "duration = 150.0")
 
 
 def run(argv, limit=120, **kwargs):
@@ -58,10 +62,10 @@ def run(argv, limit=120, **kwargs):
     return run_mjsat(*argv, timeout=limit, **kwargs)
 
 
-def start_busy(tmp_path):
-    """A sweep of BUSY into ``tmp_path``/out on 2 workers, started in a subprocess with
-    its output piped: (spec path, out folder, process)."""
-    spec = write(tmp_path, BUSY)
+def start_busy(tmp_path, text=BUSY):
+    """A sweep of ``text`` (BUSY) into ``tmp_path``/out on 2 workers, started in a
+    subprocess with its output piped: (spec path, out folder, process)."""
+    spec = write(tmp_path, text)
     out = tmp_path / "out"
     proc = start_sweep(spec, out, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return spec, out, proc
@@ -136,7 +140,7 @@ def readonly(folder, argv):
 
 # -- item 2: a burst of killed workers -------------------------------------------------
 def test_a_burst_of_killed_workers_costs_only_their_own_episodes(tmp_path):
-    spec, out, proc = start_busy(tmp_path)
+    spec, out, proc = start_busy(tmp_path, LONG_BUSY)
     db = out / "results.sqlite"
     wait_for_rows(db, 1, proc)
     kills = 0
