@@ -53,7 +53,8 @@ J = [300.0, 600.0]
 """
 #: BUSY with episodes of 150 s (0.14-0.21 s of work each in process, against 0.035-0.062 s
 #: at 40 s; measured at load 4): a sweep that outlasts six kills 0.3 s apart and the
-#: workers' restarts on a quiet machine too, where BUSY's sweep ended after three kills.
+#: workers' restarts on a quiet machine too, where BUSY's sweep ended after three kills
+#: (and one that is still busy when Ctrl-C comes).
 LONG_BUSY = BUSY.replace("duration = 40.0", "duration = 150.0")
 
 
@@ -290,7 +291,7 @@ def test_a_hanging_episode_times_out_on_ray(tmp_path, monkeypatch):
 
 # -- item 8: one Ctrl-C ----------------------------------------------------------------
 def test_one_ctrl_c_stops_a_busy_sweep_at_once_and_a_rerun_resumes(tmp_path):
-    spec, out, proc = start_busy(tmp_path)
+    spec, out, proc = start_busy(tmp_path, LONG_BUSY)  # still busy at the signal
     db = out / "results.sqlite"
     wait_for_rows(db, 3, proc)
     workers = pool_workers(proc.pid)
@@ -301,9 +302,9 @@ def test_one_ctrl_c_stops_a_busy_sweep_at_once_and_a_rerun_resumes(tmp_path):
     stopped = time.monotonic() - clock
     assert proc.returncode == 130
     assert one_line(stderr) and "interrupted" in stderr and stdout == ""
-    # Within a second on a quiet machine (0.45-0.62 s measured); CI runs five suites at once
-    # on two cores, so the test allows 3 s: what it guards against is the old behaviour (three
-    # presses, a traceback, many seconds).
+    # Within a second on a quiet machine (0.45-0.62 s measured); CI runs two suites at once
+    # on two cores (once five, at a load near 20), so the test allows 3 s: what it guards
+    # against is the old behaviour (three presses, a traceback, many seconds).
     assert stopped < 3.0, stopped
     assert not any(map(alive, workers))
     kept = count_rows(db)
