@@ -207,7 +207,7 @@ def plant_cost(plant: str, p: Params) -> tuple[float, float, float]:
 
 def mujoco_substeps(p: Params) -> float:
     """Physics steps per control period on MuJoCo: control_dt / mujoco_timestep, or for
-    ``auto`` from the estimated stiffest mode (as :func:`mjsat.mjcf.physics_timestep`)."""
+    ``auto`` from the estimated stiffest mode (as :func:`mjsat.mjmodes.physics_timestep`)."""
     if p.mujoco_timestep != "auto":
         return max(1.0, p.control_dt / float(p.mujoco_timestep))
     factor = OMEGA_MAX_FACTOR.get(p.mujoco_model, max(OMEGA_MAX_FACTOR.values()))

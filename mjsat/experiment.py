@@ -20,7 +20,7 @@ import numpy as np
 
 from mjsat import metrics, plugins
 from mjsat.control import build_controller
-from mjsat.control.base import Controller, Timed
+from mjsat.control.base import Controller
 from mjsat.control.builtin import deepc_config
 from mjsat.control.deepc import DeePC
 from mjsat.control.hankel import excitation_report
@@ -29,7 +29,7 @@ from mjsat.datapolicy import run_data
 from mjsat.errors import ParameterError
 from mjsat.loop import BEAM_POINTS, ProgressObserver, Recorder, drive
 from mjsat.plants import check_plant, make_plant
-from mjsat.plants.base import Plant
+from mjsat.plants.base import Measurement, Plant
 from mjsat.scenarios import Scenario
 from mjsat.sensors import NoisySensors
 from mjsat.spec import DeePCConfig, LyapunovConfig, NoneConfig, PDConfig, RunSpec, steps_for
@@ -182,6 +182,29 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     diagnostics = _diagnostics(controller, context, timings, over)
     diagnostics["wall_time"] = time.perf_counter() - t0
     return RunResult(spec, traj, metrics.summary(traj), diagnostics)
+
+
+class Timed(Controller):
+    """``controller`` with the wall time of each of its calls [ns]
+    (``time.perf_counter_ns`` around the call alone) appended to ``timings``:
+    the controller's own time, also where a sensor model wraps this (the
+    sensor noise of a scenario is the plant's, not the controller's)."""
+
+    def __init__(self, controller: Controller, timings: list[int]) -> None:
+        self.controller, self.timings = controller, timings
+        self.name = controller.name
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def __call__(self, measurement: Measurement, reference: float) -> float:
+        start = time.perf_counter_ns()
+        tau = self.controller(measurement, reference)
+        self.timings.append(time.perf_counter_ns() - start)
+        return tau
+
+    def settings(self) -> dict:
+        return self.controller.settings()
 
 
 def _diagnostics(

@@ -54,8 +54,8 @@ import os
 import mujoco
 import numpy as np
 
+from mjsat import mjmodes
 from mjsat.errors import ParameterError
-from mjsat.mjmodes import auto_substeps, max_stable_timestep
 from mjsat.params import AUTO, Params
 
 #: Radius [m] of the flexcomp rod's circular section.  Only I = π r⁴/4 enters
@@ -74,42 +74,52 @@ _HUB_RADIUS = 0.25
 
 
 def build_spec(params: Params, scenery: bool = True) -> mujoco.MjSpec:
-    """The MuJoCo spec of the hub and appendage for ``params``, its time step
-    ``mujoco_timestep`` or, for ``"auto"``, :func:`physics_timestep` of it
-    (an explicit step is not checked here; :func:`build_model` does), with
-    the purely visual :func:`_add_scenery` unless ``scenery`` is False (the
-    dynamics are the same bit for bit either way).
+    """The MuJoCo spec of the hub and appendage for ``params`` at its physics
+    step (:func:`mjsat.mjmodes.physics_timestep`, so ParameterError for an
+    explicit step it refuses), with the purely visual :func:`_add_scenery`
+    unless ``scenery`` is False (the dynamics are the same bit for bit
+    either way).
 
     Raises ParameterError for parameters the chosen model cannot represent.
     """
+    spec = _dynamics_spec(params, scenery)
+    spec.option.timestep = mjmodes.physics_timestep(spec.compile(), params)
+    return spec
+
+
+def build_model(params: Params) -> mujoco.MjModel:
+    """The compiled model at its physics step
+    (:func:`mjsat.mjmodes.physics_timestep`); raises ParameterError if an
+    explicit ``mujoco_timestep`` does not divide ``control_dt`` or is too
+    large for the explicit integrator on the model's stiffest mode."""
+    model = _dynamics_spec(params, scenery=True).compile()
+    # No compiled quantity depends on the step, so it is set on the model.
+    model.opt.timestep = mjmodes.physics_timestep(model, params)
+    return model
+
+
+def _dynamics_spec(params: Params, scenery: bool) -> mujoco.MjSpec:
+    """The spec of the chosen model (MuJoCo's default step), with the
+    scenery if ``scenery``; ParameterError for parameters it cannot
+    represent."""
     _check_representable(params)
     if params.mujoco_model == "links":
         spec = _links_spec(params)
     else:
         spec = _flexcomp_spec(params)
-    if params.mujoco_timestep == AUTO:
-        spec.option.timestep = physics_timestep(spec.compile(), params)
     if scenery:
         _add_scenery(spec, params)
     return spec
 
 
-def build_model(params: Params) -> mujoco.MjModel:
-    """The compiled model; raises ParameterError if an explicit
-    ``mujoco_timestep`` does not divide ``control_dt`` or is too large for
-    the explicit integrator on the model's stiffest mode."""
-    model = build_spec(params).compile()
-    if params.mujoco_timestep != AUTO:
-        check_timestep(model, params)
-    return model
-
-
 def resolve_timestep(params: Params) -> Params:
     """``params`` with ``mujoco_timestep`` the step [s] the MuJoCo plant
-    uses: ``"auto"`` resolved (:func:`physics_timestep`), a number kept."""
+    uses: ``"auto"`` resolved (:func:`mjsat.mjmodes.physics_timestep`), a
+    number kept."""
     if params.mujoco_timestep != AUTO:
         return params
-    return params.replace(mujoco_timestep=float(build_spec(params).option.timestep))
+    model = _dynamics_spec(params, scenery=False).compile()
+    return params.replace(mujoco_timestep=mjmodes.physics_timestep(model, params))
 
 
 def to_xml(params: Params) -> str:
@@ -134,7 +144,7 @@ def write_mjcf(params: Params, path: str | None = None) -> str:
     text = to_xml(params)
     model = mujoco.MjModel.from_xml_string(text)
     # the written model must be stable at the step written
-    _check_stable(model, params, float(model.opt.timestep))
+    mjmodes.check_stable(model, params, float(model.opt.timestep))
     if path is None:
         path = default_path(params)
         os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -144,54 +154,11 @@ def write_mjcf(params: Params, path: str | None = None) -> str:
 
 
 # ----------------------------------------------------------------------
-def physics_timestep(model: mujoco.MjModel, params: Params) -> float:
-    """The physics step [s] of ``params`` on its compiled ``model``.
-
-    ``"auto"``: control_dt / n for the fewest whole n that keeps the step at
-    most :func:`mjsat.mjmodes.max_stable_timestep` (STABILITY_MARGIN · 2/ω_max
-    of ``model``) and at most ``mjmodes.MAX_AUTO_TIMESTEP`` (0.005 s).  A
-    number: itself, ParameterError unless :func:`check_timestep` passes.
-    """
-    if params.mujoco_timestep == AUTO:
-        limit = max_stable_timestep(model)
-        return params.control_dt / auto_substeps(params.control_dt, limit)
-    check_timestep(model, params)
-    return float(params.mujoco_timestep)
-
-
 def substeps(params: Params) -> int:
     """Physics steps per control period, control_dt / mujoco_timestep
     (``"auto"`` resolved), or a ParameterError unless that is a whole number
-    >= 1."""
-    ratio = params.control_dt / float(resolve_timestep(params).mujoco_timestep)
-    steps = int(round(ratio))
-    if steps < 1 or abs(ratio - steps) > 1e-9 * ratio:
-        raise ParameterError(
-            f"mujoco_timestep={params.mujoco_timestep!r} must divide "
-            f"control_dt={params.control_dt!r} into a whole number of steps"
-        )
-    return steps
-
-
-def check_timestep(model: mujoco.MjModel, params: Params) -> None:
-    """ParameterError unless ``params.mujoco_timestep`` (``"auto"``
-    resolved) divides the control period and is at most
-    :func:`max_stable_timestep` of ``model``."""
-    substeps(params)
-    _check_stable(model, params, float(resolve_timestep(params).mujoco_timestep))
-
-
-def _check_stable(model: mujoco.MjModel, params: Params, timestep: float) -> None:
-    """ParameterError unless ``timestep`` [s] is at most
-    :func:`max_stable_timestep` of ``model``."""
-    limit = max_stable_timestep(model)
-    if timestep > limit:
-        raise ParameterError(
-            f"mujoco_timestep={timestep!r} is too large for the "
-            f"stiffest mode of the {params.mujoco_model} model with "
-            f"segments={params.segments} (explicit Euler needs < {limit:.3g} s); "
-            f"use a smaller mujoco_timestep, 'auto', or fewer segments"
-        )
+    >= 1 (:func:`mjsat.mjmodes.substeps`)."""
+    return mjmodes.substeps(params.control_dt, resolve_timestep(params).mujoco_timestep)
 
 
 def check_params(params: Params) -> None:

@@ -4,8 +4,8 @@ Both MuJoCo models integrate with semi-implicit Euler, which is stable on a
 mode of natural frequency ω [rad/s] for ω·dt < 2.  The model's stiffest mode
 ω_max therefore bounds the step; :func:`max_stable_timestep` keeps the
 margin :data:`STABILITY_MARGIN` below 2/ω_max.  It is the one definition of
-the limit: ``mjsat.mjcf`` checks explicit steps against it and derives the
-``"auto"`` step from it (:func:`auto_substeps`).
+the limit: :func:`physics_timestep` checks an explicit step against it
+and derives the ``"auto"`` step from it (:func:`auto_substeps`).
 
 The flexcomp model's inextensible edges are soft equality constraints; the
 modes here are those of the constrained motion (edges eliminated), and its
@@ -27,6 +27,9 @@ import math
 import mujoco
 import numpy as np
 import scipy.linalg
+
+from mjsat.errors import ParameterError
+from mjsat.params import AUTO, Params
 
 #: Safety factor on the explicit-Euler stability limit ω_max·dt < 2 [-].
 STABILITY_MARGIN = 0.9
@@ -114,3 +117,46 @@ def auto_substeps(control_dt: float, limit: float) -> int:
     while control_dt / n > bound:
         n += 1
     return n
+
+
+def physics_timestep(model: mujoco.MjModel, params: Params) -> float:
+    """The physics step [s] of ``params`` on its compiled ``model``.
+
+    ``"auto"``: control_dt / n for the fewest whole n that keeps the step at
+    most :func:`max_stable_timestep` of ``model`` and at most
+    :data:`MAX_AUTO_TIMESTEP` (:func:`auto_substeps`).  A number: itself,
+    after :func:`substeps` and :func:`check_stable` (ParameterErrors).
+    """
+    if params.mujoco_timestep == AUTO:
+        limit = max_stable_timestep(model)
+        return params.control_dt / auto_substeps(params.control_dt, limit)
+    substeps(params.control_dt, params.mujoco_timestep)
+    check_stable(model, params, float(params.mujoco_timestep))
+    return float(params.mujoco_timestep)
+
+
+def substeps(control_dt: float, timestep: float) -> int:
+    """Physics steps per control period, ``control_dt`` / ``timestep`` [s],
+    or a ParameterError unless that is a whole number >= 1."""
+    ratio = control_dt / float(timestep)
+    steps = int(round(ratio))
+    if steps < 1 or abs(ratio - steps) > 1e-9 * ratio:
+        raise ParameterError(
+            f"mujoco_timestep={timestep!r} must divide "
+            f"control_dt={control_dt!r} into a whole number of steps"
+        )
+    return steps
+
+
+def check_stable(model: mujoco.MjModel, params: Params, timestep: float) -> None:
+    """ParameterError unless ``timestep`` [s] is at most
+    :func:`max_stable_timestep` of ``model`` (built from ``params``, which
+    the message names)."""
+    limit = max_stable_timestep(model)
+    if timestep > limit:
+        raise ParameterError(
+            f"mujoco_timestep={timestep!r} is too large for the "
+            f"stiffest mode of the {params.mujoco_model} model with "
+            f"segments={params.segments} (explicit Euler needs < {limit:.3g} s); "
+            f"use a smaller mujoco_timestep, 'auto', or fewer segments"
+        )

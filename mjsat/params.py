@@ -65,7 +65,7 @@ class Params:
             ``"auto"`` (default): the largest step that divides
             ``control_dt`` into a whole number of sub-steps and stays below
             the model's explicit-Euler stability limit (at most 0.005 s;
-            0.005 s for the paper's parameters; :func:`mjsat.mjcf.physics_timestep`).
+            0.005 s for the paper's parameters; :func:`mjsat.mjmodes.physics_timestep`).
             A number must divide ``control_dt`` and be below that limit
             (checked when a MuJoCo model is built).
         mujoco_model: Which MuJoCo appendage model to build: ``links`` (rigid

@@ -151,7 +151,7 @@ def test_xml_round_trip_keeps_the_modes(kind):
 
 def test_timestep_too_large_is_rejected(kind):
     m = mjcf.build_model(Params(mujoco_model=kind))
-    limit = mjcf.max_stable_timestep(m)
+    limit = mjmodes.max_stable_timestep(m)
     omega_max = mjmodes.linear_modes(m)[-1]
     assert limit == pytest.approx(mjmodes.STABILITY_MARGIN * 2 / omega_max)
     assert m.opt.timestep < limit

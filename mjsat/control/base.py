@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import abc
-import time
 
 from mjsat.plants.base import Measurement
 
@@ -33,26 +32,3 @@ class ZeroTorque(Controller):
 
     def __call__(self, measurement: Measurement, reference: float) -> float:
         return 0.0
-
-
-class Timed(Controller):
-    """``controller`` with the wall time of each of its calls [ns]
-    (``time.perf_counter_ns`` around the call alone) appended to ``timings``:
-    the controller's own time, also where a sensor model wraps this (the
-    sensor noise of a scenario is the plant's, not the controller's)."""
-
-    def __init__(self, controller: Controller, timings: list[int]) -> None:
-        self.controller, self.timings = controller, timings
-        self.name = controller.name
-
-    def reset(self) -> None:
-        self.controller.reset()
-
-    def __call__(self, measurement: Measurement, reference: float) -> float:
-        start = time.perf_counter_ns()
-        tau = self.controller(measurement, reference)
-        self.timings.append(time.perf_counter_ns() - start)
-        return tau
-
-    def settings(self) -> dict:
-        return self.controller.settings()

@@ -7,10 +7,10 @@ integrator with the torque held.  Semi-implicit Euler is stable for
 rad/s (the half link at the tip), so the limit is 5.76 ms, 5.18 ms with the
 safety factor ``mjmodes.STABILITY_MARGIN``.  The default
 ``mujoco_timestep="auto"`` takes the largest step dividing the control
-period below that (and at most 0.005 s), :func:`mjsat.mjcf.physics_timestep`:
+period below that (and at most 0.005 s), :func:`mjsat.mjmodes.physics_timestep`:
 0.005 s (10 sub-steps per 0.05 s) for the paper's parameters, 1.43 ms (35)
 for EI 50, J 100, ρ 5, L 3, whose ω_max is 1246 rad/s.  An explicit step is
-checked against the same limit (:func:`mjsat.mjcf.check_timestep`); the
+checked against the same limit (:func:`mjsat.mjmodes.check_stable`); the
 flexcomp model (ω_max = 155.9 rad/s) allows up to 11.5 ms.  The plant's
 ``params`` carry the step used.  Energy of the free
 20-link model from a 0.1 m tip deflection, sampled every 10 s over 600 s at
@@ -58,6 +58,7 @@ from mujoco import rollout
 from mjsat import mjcf
 from mjsat.errors import ParameterError, SimulationError, check_integer
 from mjsat.mjmodes import linear_modes, max_stable_timestep
+from mjsat.mjmodes import substeps as steps_per_period
 from mjsat.modal import check_count
 from mjsat.params import Params
 from mjsat.plants.base import (
@@ -257,16 +258,15 @@ class MujocoPlant(Plant):
     def __init__(self, params: Params | None = None, torque_limit: float | None = None) -> None:
         params = params or Params()
         self.model = mjcf.build_model(params)
+        timestep = float(self.model.opt.timestep)
+        self.nstep = steps_per_period(params.control_dt, timestep)
         # the parameters as simulated: "auto" replaced by the step it gave
-        super().__init__(
-            params.replace(mujoco_timestep=float(self.model.opt.timestep)), torque_limit
-        )
+        super().__init__(params.replace(mujoco_timestep=timestep), torque_limit)
         p = self.params
         if self.torque_limit is not None:
             self.model.actuator_ctrllimited[0] = 1
             self.model.actuator_ctrlrange[0] = (-self.torque_limit, self.torque_limit)
         self.data = mujoco.MjData(self.model)
-        self.nstep = mjcf.substeps(p)
         self.layout = Layout(self.model, p)
         self._bad_warnings = [int(w) for w in _BAD_WARNINGS]
         self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
