@@ -134,6 +134,13 @@ def timed(fn: Callable[[], Any], repeats: int) -> dict:
     return {"s": statistics.median(walls), "cpu_s": statistics.median(cpus), "runs": walls}
 
 
+#: The keys of :func:`spread`, for a benchmark's ``KEYS``.
+SPREAD_KEYS = ("min_s", "median_s", "max_s", "median_cpu_s")
+#: The last keys of a benchmark with one target: the target, whether it was
+#: met, and whether this was a smoke run.
+VERDICT_KEYS = ("target_s", "pass", "smoke")
+
+
 def spread(timing: dict) -> dict:
     """A :func:`timed` result as a benchmark's ``min_s``, ``median_s``, ``max_s`` (wall
     time [s]) and ``median_cpu_s`` (CPU time [s])."""
@@ -144,6 +151,12 @@ def spread(timing: dict) -> dict:
         "max_s": max(runs),
         "median_cpu_s": timing["cpu_s"],
     }
+
+
+def verdict(seconds: float, target: float, smoke: bool) -> dict:
+    """A one-target benchmark's last keys (:data:`VERDICT_KEYS`): the target
+    [s], whether ``seconds`` [s] beat it, and whether this was a smoke run."""
+    return {"target_s": target, "pass": seconds < target, "smoke": smoke}
 
 
 def wall(cmd: list[str], repeats: int, env: dict | None = None) -> dict:

@@ -23,20 +23,8 @@ from mjsat import experiment, record
 from mjsat.spec import make_spec
 
 TARGET_S = 0.2
-KEYS = (
-    "benchmark",
-    "steps",
-    "beam_points",
-    "repeats",
-    "min_s",
-    "median_s",
-    "max_s",
-    "median_cpu_s",
-    "file_bytes",
-    "target_s",
-    "pass",
-    "smoke",
-)
+KEYS = ("benchmark", "steps", "beam_points", "repeats", *harness.SPREAD_KEYS)
+KEYS += ("file_bytes", *harness.VERDICT_KEYS)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,9 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         "repeats": args.repeats,
         **harness.spread(timing),
         "file_bytes": size,
-        "target_s": TARGET_S,
-        "pass": timing["s"] < TARGET_S,
-        "smoke": args.smoke,
+        **harness.verdict(timing["s"], TARGET_S, args.smoke),
     }
     print(harness.to_json(result))
     return 0

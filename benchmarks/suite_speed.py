@@ -24,22 +24,8 @@ from mjsat.control.pd import PD
 from mjsat.suite import policies
 
 TARGET_S = 2.0
-KEYS = (
-    "benchmark",
-    "plant",
-    "policy",
-    "steps",
-    "episode_seconds",
-    "repeats",
-    "min_s",
-    "median_s",
-    "max_s",
-    "median_cpu_s",
-    "return",
-    "target_s",
-    "pass",
-    "smoke",
-)
+KEYS = ("benchmark", "plant", "policy", "steps", "episode_seconds", "repeats", *harness.SPREAD_KEYS)
+KEYS += ("return", *harness.VERDICT_KEYS)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,9 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         "repeats": args.repeats,
         **harness.spread(timing),
         "return": episodes[0][0],
-        "target_s": TARGET_S,
-        "pass": timing["s"] < TARGET_S,
-        "smoke": args.smoke,
+        **harness.verdict(timing["s"], TARGET_S, args.smoke),
     }
     print(harness.to_json(result))
     return 0

@@ -120,7 +120,7 @@ def spec_file(folder: str, name: str, **fields) -> str:
 def timed_sweep(engine, spec: str, out: str) -> dict:
     timed = Timed(engine)
     start = time.perf_counter()
-    result = driver.run_sweep(spec, out, engine=timed, progress=False)
+    result = driver.run_sweep(spec, out, launch=driver.Launch(timed, progress=False))
     wall = time.perf_counter() - start
     n = len(timed.times)
     rate = (n - 1) / (timed.times[-1] - timed.times[0])
@@ -160,7 +160,9 @@ def overhead(folder: str, episodes: int) -> dict:
     specfile.load(spec)
     build = (time.perf_counter() - start) / episodes
     instant = Timed(Instant())
-    driver.run_sweep(spec, os.path.join(folder, "instant"), engine=instant, progress=False)
+    driver.run_sweep(
+        spec, os.path.join(folder, "instant"), launch=driver.Launch(instant, progress=False)
+    )
     store = (instant.times[-1] - instant.times[0]) / (len(instant.times) - 1)
     local = timed_sweep(LocalEngine(2), spec, os.path.join(folder, "trivial"))
     with Store(os.path.join(folder, "trivial")) as db:

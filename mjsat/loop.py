@@ -73,10 +73,11 @@ def drive(
     plant: Plant,
     policy: Policy,
     steps: int,
+    *,
+    observers: Sequence[Observer] = (),
     reference: float = 0.0,
     impulse: float = 0.0,
     disturbances: np.ndarray | None = None,
-    observers: Sequence[Observer] = (),
     check: bool = True,
     timings: list[int] | None = None,
     asked: list[float] | None = None,
@@ -86,6 +87,9 @@ def drive(
     Args:
         policy: ``policy(measurement, reference) -> torque`` [N·m] (any
             :class:`~mjsat.control.base.Controller`).
+        observers: Called as ``observer(k, m_k, τ_k, m_{k+1})``, τ_k the
+            torque the plant held (saturated by its actuator limit, impulse
+            included).
         reference: Tip-angle reference [rad] given to the policy.
         impulse: Extra hub torque [N·m] in the first control period: an
             unmeasured disturbance, given to the plant with the process
@@ -93,9 +97,6 @@ def drive(
             torque includes it.
         disturbances: Optional (steps, 2) process noise per step (hub torque
             [N·m], uniform beam load [N/m]).
-        observers: Called as ``observer(k, m_k, τ_k, m_{k+1})``, τ_k the
-            torque the plant held (saturated by its actuator limit, impulse
-            included).
         check: Raise a SimulationError naming the time when the policy's
             torque is not finite or the state leaves the physical bounds
             (:data:`DIVERGED`, :data:`DEFLECTION_LIMIT`).

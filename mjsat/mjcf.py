@@ -447,28 +447,19 @@ def _visual_line(
 
 def _add_materials(spec: mujoco.MjSpec) -> None:
     """dm_control's skybox, grid texture and the materials used here."""
-    spec.add_texture(
-        name="skybox",
-        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        rgb1=[0.4, 0.6, 0.8],
-        rgb2=[0.0, 0.0, 0.0],
-        width=800,
-        height=800,
-        mark=mujoco.mjtMark.mjMARK_RANDOM,
-        markrgb=[1.0, 1.0, 1.0],
-    )
-    spec.add_texture(
-        name="grid",
-        type=mujoco.mjtTexture.mjTEXTURE_2D,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        rgb1=[0.1, 0.2, 0.3],
-        rgb2=[0.2, 0.3, 0.4],
-        width=300,
-        height=300,
-        mark=mujoco.mjtMark.mjMARK_EDGE,
-        markrgb=[0.2, 0.3, 0.4],
-    )
+    T, B, K = mujoco.mjtTexture, mujoco.mjtBuiltin, mujoco.mjtMark
+    # (name, type, builtin, rgb1, rgb2, size [px], mark, markrgb)
+    textures = (
+        ("skybox", T.mjTEXTURE_SKYBOX, B.mjBUILTIN_GRADIENT, [0.4, 0.6, 0.8], [0.0, 0.0, 0.0],
+         800, K.mjMARK_RANDOM, [1.0, 1.0, 1.0]),
+        ("grid", T.mjTEXTURE_2D, B.mjBUILTIN_CHECKER, [0.1, 0.2, 0.3], [0.2, 0.3, 0.4],
+         300, K.mjMARK_EDGE, [0.2, 0.3, 0.4]),
+    )  # fmt: skip
+    for name, kind, builtin, rgb1, rgb2, size, mark, markrgb in textures:
+        spec.add_texture(
+            name=name, type=kind, builtin=builtin, rgb1=rgb1, rgb2=rgb2,
+            width=size, height=size, mark=mark, markrgb=markrgb,
+        )  # fmt: skip
     grid = spec.add_material(
         name="grid",
         texuniform=True,

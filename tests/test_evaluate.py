@@ -20,10 +20,13 @@ from mjsat.errors import ParameterError
 from mjsat.evaluate import command, leaderboard, scoring, tracks
 from mjsat.plugins import controller_factory
 from mjsat.spec import RunSpec
+from mjsat.sweep.driver import Launch
 from tests.support import assert_same_table
 
 DATA = Path(__file__).resolve().parent / "data"
 LEADERBOARD = Path(__file__).resolve().parent.parent / "docs" / "leaderboard.md"
+#: How the tests run their evaluations: locally, without progress bars.
+QUIET = Launch(progress=False)
 
 
 # -- tracks ---------------------------------------------------------------------------
@@ -167,7 +170,7 @@ def quick(tmp_path_factory):
     """``pd`` with two baselines on the quick track, into one folder."""
     out = tmp_path_factory.mktemp("evaluate")
     first = command.evaluate(
-        "pd", ["quick"], out=str(out), baselines=["none", "lyapunov"], progress=False
+        "pd", ["quick"], out=str(out), baselines=["none", "lyapunov"], launch=QUIET
     )
     return out, first
 
@@ -207,12 +210,12 @@ def test_the_scorecard_is_the_runs(quick):
 def test_a_second_controller_reuses_every_baseline_row(quick):
     out, _ = quick
     second = command.evaluate(
-        "lqg", ["quick"], out=str(out), baselines=["none", "lyapunov"], progress=False
+        "lqg", ["quick"], out=str(out), baselines=["none", "lyapunov"], launch=QUIET
     )
     assert (second["ran"], second["reused"]) == (3, 6)
     assert second["baselines"] == {"episodes": 6, "ran": 0, "reused": 6, "failed": 0}
     again = command.evaluate(
-        "lqg", ["quick"], out=str(out), baselines=["none", "lyapunov"], progress=False
+        "lqg", ["quick"], out=str(out), baselines=["none", "lyapunov"], launch=QUIET
     )
     assert (again["ran"], again["reused"]) == (0, 9)
 
@@ -224,7 +227,7 @@ def test_a_controller_beyond_its_limit_fails_the_gate_at_the_top(tmp_path):
         out=str(tmp_path),
         baselines=[],
         label="greedy",
-        progress=False,
+        launch=QUIET,
     )
     gate = result["gate"]
     steps = 30.0 / 0.05  # the saturation episode: every step asks 1 N·m of a 0.5 N·m limit
@@ -266,7 +269,7 @@ def test_leaderboard_quick_rows_match_docs(tmp_path):
     recomputed here (the timing columns, which differ from run to run, aside)."""
     if not LEADERBOARD.exists():
         pytest.skip("docs/leaderboard.md is not beside the tests")
-    result = leaderboard.leaderboard(["quick"], out=str(tmp_path), progress=False)
+    result = leaderboard.leaderboard(["quick"], out=str(tmp_path), launch=QUIET)
     heading = "quick@1 on fe"
     ours = leaderboard.parse_table(result["markdown"], heading)
     docs = leaderboard.parse_table(LEADERBOARD.read_text(), heading)
@@ -310,13 +313,13 @@ def test_evaluate_on_ray_gives_the_local_rows(quick, tmp_path):
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         command.evaluate(
-            "pd", ["quick"], out=str(tmp_path), baselines=["none", "lyapunov"], engine="ray",
-            workers=2, progress=False,
+            "pd", ["quick"], out=str(tmp_path), baselines=["none", "lyapunov"],
+            launch=Launch(engine="ray", workers=2, progress=False),
         )  # fmt: skip
     finally:
         ray.shutdown()
     # the local card of the same evaluation (every row reused from the first run)
-    command.evaluate("pd", ["quick"], out=str(out), baselines=["none", "lyapunov"], progress=False)
+    command.evaluate("pd", ["quick"], out=str(out), baselines=["none", "lyapunov"], launch=QUIET)
 
     def rows(folder):
         card = json.loads((folder / "scorecard.json").read_text())
@@ -330,7 +333,12 @@ def test_a_controller_given_twice_is_one_row(quick):
     """A built-in under a label of its own is that baseline: it is run (and shown) once."""
     out, _ = quick
     result = command.evaluate(
-        "pd", ["quick"], out=str(out), baselines=["pd", "none"], label="mine", progress=False
+        "pd",
+        ["quick"],
+        out=str(out),
+        baselines=["pd", "none"],
+        label="mine",
+        launch=QUIET,
     )
     card = json.loads((out / "scorecard.json").read_text())
     assert [r["controller"] for r in card["rows"]] == ["mine", "none"]

@@ -105,7 +105,7 @@ def tiny(tmp_path_factory):
     """A finished store of TINY: (spec path, folder)."""
     folder = tmp_path_factory.mktemp("tiny")
     spec = write(folder, TINY)
-    driver.run_sweep(spec, str(folder / "out"), workers=2, progress=False)
+    driver.run_sweep(spec, str(folder / "out"), launch=driver.Launch(workers=2, progress=False))
     return spec, folder / "out"
 
 
@@ -309,7 +309,7 @@ def test_one_ctrl_c_stops_a_busy_sweep_at_once_and_a_rerun_resumes(tmp_path):
     assert not any(map(alive, workers))
     kept = count_rows(db)
     assert 3 <= kept < 40
-    resumed = driver.run_sweep(spec, str(out), workers=2, progress=False)
+    resumed = driver.run_sweep(spec, str(out), launch=driver.Launch(workers=2, progress=False))
     assert (resumed["reused"], resumed["ran"]) == (kept, 40 - kept)
 
 
@@ -527,7 +527,7 @@ def test_a_store_that_cannot_grow_stops_the_sweep_with_exit_1_and_keeps_its_rows
     assert "could not be read or written" in proc.stderr and proc.stdout == ""
     kept = count_rows(out / "results.sqlite")
     assert 1 <= kept < 40
-    resumed = driver.run_sweep(spec, str(out), workers=2, progress=False)
+    resumed = driver.run_sweep(spec, str(out), launch=driver.Launch(workers=2, progress=False))
     assert (resumed["reused"], resumed["ran"], resumed["failed"]) == (kept, 40 - kept, 0)
 
 

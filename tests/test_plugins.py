@@ -361,7 +361,9 @@ def test_measurement_fields_map_to_the_observation_order():
 def test_run_sweep_accepts_plugins_in_process(installed, tmp_path):
     study = tmp_path / "s.toml"
     study.write_text('[base]\nduration = 2.0\ncontroller = "tip-pd"\n[grid]\nseed = [0]\n')
-    result = driver.run_sweep(str(study), str(tmp_path / "o"), workers=1, progress=False)
+    result = driver.run_sweep(
+        str(study), str(tmp_path / "o"), launch=driver.Launch(workers=1, progress=False)
+    )
     assert result["ran"] == 1 and result["failed"] == 0
 
 

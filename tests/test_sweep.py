@@ -79,7 +79,9 @@ def pairs(tmp_path_factory):
     """The STUDY run on the local engine: (spec path, store folder, result)."""
     folder = tmp_path_factory.mktemp("pairs")
     spec = write(folder, STUDY)
-    result = driver.run_sweep(spec, str(folder / "local"), workers=2, progress=False)
+    result = driver.run_sweep(
+        spec, str(folder / "local"), launch=driver.Launch(workers=2, progress=False)
+    )
     return spec, folder / "local", result
 
 
@@ -159,14 +161,16 @@ def test_rows_are_the_runs_and_local_equals_ray_bit_for_bit(pairs, ray_cluster, 
     for e in specfile.load(spec).episodes:
         metrics, _ = worker.execute(e.spec)
         assert rows[e.key] == ("ok", metrics)
-    on_ray = driver.run_sweep(spec, str(tmp_path / "ray"), engine="ray", workers=2, progress=False)
+    on_ray = driver.run_sweep(
+        spec, str(tmp_path / "ray"), launch=driver.Launch(engine="ray", workers=2, progress=False)
+    )
     assert on_ray["ran"] == 9
     assert stored(tmp_path / "ray") == rows
 
 
 def test_rerun_recomputes_nothing(pairs):
     spec, local, first = pairs
-    again = driver.run_sweep(spec, str(local), workers=2, progress=False)
+    again = driver.run_sweep(spec, str(local), launch=driver.Launch(workers=2, progress=False))
     assert (again["ran"], again["reused"], again["episodes"]) == (0, 9, 9)
     assert again["rows"] == first["rows"]
 
@@ -177,7 +181,7 @@ def test_store_refuses_another_study_but_not_a_new_comment(pairs, tmp_path, caps
     assert cli.main(["sweep", other, "--out", str(local)]) == 2
     assert "another study" in capsys.readouterr().err
     commented = write(tmp_path, "# the same study\n" + STUDY, "commented.toml")
-    assert driver.run_sweep(commented, str(local), progress=False)["ran"] == 0
+    assert driver.run_sweep(commented, str(local), launch=driver.Launch(progress=False))["ran"] == 0
 
 
 def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
@@ -202,9 +206,11 @@ def test_driver_killed_mid_sweep_resumes_to_the_same_rows(tmp_path):
     while any(map(alive, pids)) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(map(alive, pids))
-    resumed = driver.run_sweep(spec, str(killed), workers=2, progress=False)
+    resumed = driver.run_sweep(spec, str(killed), launch=driver.Launch(workers=2, progress=False))
     assert (resumed["ran"], resumed["reused"]) == (48 - len(partial), len(partial))
-    whole = driver.run_sweep(spec, str(tmp_path / "whole"), workers=2, progress=False)
+    whole = driver.run_sweep(
+        spec, str(tmp_path / "whole"), launch=driver.Launch(workers=2, progress=False)
+    )
     assert stored(killed) == stored(tmp_path / "whole")
     with sqlite3.connect(db) as conn:
         assert conn.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM episodes").fetchone() == (
@@ -223,7 +229,9 @@ def test_worker_killed_mid_episode_is_retried(pairs, tmp_path, monkeypatch, engi
     faults = fault_folder(tmp_path, {key: "once" for key in keys[1:3]})
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     out = tmp_path / engine
-    result = driver.run_sweep(spec, str(out), engine=engine, workers=2, progress=False)
+    result = driver.run_sweep(
+        spec, str(out), launch=driver.Launch(engine=engine, workers=2, progress=False)
+    )
     assert list(faults.iterdir()) == []  # both workers did die once
     assert result["ran"] == 9 and result["failed"] == 0
     assert stored(out) == stored(local)
@@ -237,7 +245,7 @@ def test_a_worker_that_always_dies_is_an_error_row_and_spares_the_others(
     faults = fault_folder(tmp_path, {keys[4]: "always"})
     monkeypatch.setenv(worker.FAULT_ENV, str(faults))
     out = tmp_path / "out"
-    result = driver.run_sweep(spec, str(out), workers=2, progress=False)
+    result = driver.run_sweep(spec, str(out), launch=driver.Launch(workers=2, progress=False))
     rows = {r["key"]: r for r in result["rows"]}
     assert rows[keys[4]]["status"] == "error"
     assert "died 4 times" in rows[keys[4]]["message"]
@@ -273,7 +281,9 @@ def test_diverged_and_failed_episodes_are_rows(tmp_path):
         '[grid]\npreset = ["reproduce", "as_written"]\n'
     )
     result = driver.run_sweep(
-        write(tmp_path, text), str(tmp_path / "out"), workers=1, progress=False
+        write(tmp_path, text),
+        str(tmp_path / "out"),
+        launch=driver.Launch(workers=1, progress=False),
     )
     ok, diverged = result["rows"]
     assert ok["status"] == "ok" and ok["metrics"]["cost"] > 0
@@ -386,7 +396,9 @@ def test_figures_plot_the_settle_rate_per_parameter(tmp_path):
         "J = [200.0, 400.0, 3000.0]\n"
     )
     out = tmp_path / "out"
-    result = driver.run_sweep(write(tmp_path, text), str(out), workers=2, progress=False)
+    result = driver.run_sweep(
+        write(tmp_path, text), str(out), launch=driver.Launch(workers=2, progress=False)
+    )
     files = cli.main(["sweep", "figures", str(out)])
     assert files == 0
     assert sorted(os.listdir(out)) == ["results.sqlite", "sweep_cost_cdf.png", "sweep_settle_J.png"]

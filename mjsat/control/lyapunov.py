@@ -244,14 +244,11 @@ def conditions(
 
 
 def admissible_gains(
-    gains: LyapunovGains,
-    a3: float,
-    a4: float,
-    delta: float,
-    eta: float,
-    params: Params | None = None,
+    gains: LyapunovGains, *multipliers: float, params: Params | None = None
 ) -> bool:
-    """True if (gains, a3, a4, δ, η) satisfy every condition of Appendix B."""
+    """True if ``gains`` with the ``multipliers`` a3, a4, δ, η satisfy every
+    condition of Appendix B (:func:`conditions`)."""
+    a3, a4, delta, eta = multipliers
     if min(a3, a4, delta, eta) <= 0:
         return False
     c = conditions(gains, a3, a4, delta, eta, params)
@@ -286,7 +283,7 @@ def paper_construction(
     if not 0 < delta_min < delta_max:
         return None
     delta = math.sqrt(delta_min * delta_max)
-    if not admissible_gains(gains, a3, a4, delta, eta, p):
+    if not admissible_gains(gains, a3, a4, delta, eta, params=p):
         return None
     return {
         "a3": a3,

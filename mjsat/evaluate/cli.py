@@ -10,6 +10,7 @@ from typing import Any
 from mjsat.errors import ParameterError
 from mjsat.evaluate import command, tracks
 from mjsat.evaluate.leaderboard import leaderboard as make_leaderboard
+from mjsat.sweep.driver import Launch
 
 
 def _common(args: argparse.Namespace, default_tracks: tuple[str, ...]) -> dict[str, Any]:
@@ -28,11 +29,7 @@ def _common(args: argparse.Namespace, default_tracks: tuple[str, ...]) -> dict[s
         "track_names": names or list(default_tracks),
         "plants": plants,
         "out": args.out,
-        "engine": args.engine,
-        "workers": args.workers,
-        "address": args.address,
-        "progress": not args.json,
-        "notify": _note,
+        "launch": Launch(args.engine, args.workers, args.address, None, not args.json, _note),
     }
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from mjsat import __version__
@@ -94,18 +94,15 @@ def evaluate(
     track_names: Sequence[str] = ("quick",),
     plants: Sequence[str] = PLANTS,
     out: str = "out/evaluate",
-    engine: str = "local",
-    workers: int | None = None,
-    address: str | None = None,
     baselines: Sequence[str] = BASELINES,
     label: str | None = None,
     extra: Sequence[str] = (),
-    progress: bool = True,
-    notify: Callable[[str], None] | None = None,
+    launch: driver.Launch | None = None,
 ) -> dict[str, Any]:
     """Evaluate ``controller`` (see :func:`entrant`; None: the baselines
     alone, as the leaderboard does) with ``baselines`` on the tracks, into
-    folder ``out``, and write its scorecard there.
+    folder ``out``, as ``launch`` says (:class:`mjsat.sweep.driver.Launch`),
+    and write its scorecard there.
 
     Returns ``controller``, ``tracks``, ``plants``, ``episodes``, ``ran``,
     ``reused`` and ``failed`` (over every study, as ``sweep`` counts them),
@@ -135,14 +132,8 @@ def evaluate(
         )
     unique = _unique(items)
     longest_first = sorted(unique.values(), key=lambda pair: -_expected_cost(pair[0]))
-    results = driver.run_studies(
-        [(study, folder, f"track {study.name}") for study, folder in longest_first],
-        engine=engine,
-        workers=workers,
-        address=address,
-        progress=progress,
-        notify=notify,
-    )
+    plans = [(study, folder, f"track {study.name}") for study, folder in longest_first]
+    results = driver.run_studies(plans, launch)
     by_folder = {folder: r for (_, folder), r in zip(longest_first, results, strict=True)}
     card = scorecard(chosen, items, candidate)
     written = cards.write(card, out, cards.figures(card))

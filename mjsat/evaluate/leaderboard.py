@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from mjsat.evaluate import card as cards
 from mjsat.evaluate import command, scoring, tracks
 from mjsat.metrics import MODAL_MODES
 from mjsat.spec import PLANTS
+from mjsat.sweep.driver import Launch
 
 #: The columns of a leaderboard table: (header, row field or None for a
 #: computed one).  The two timing columns differ from run to run: a test
@@ -50,27 +51,13 @@ def leaderboard(
     plants: Sequence[str] = PLANTS,
     out: str = "out/leaderboard",
     extra: Sequence[str] = (),
-    engine: str = "local",
-    workers: int | None = None,
-    address: str | None = None,
-    progress: bool = True,
-    notify: Callable[[str], None] | None = None,
+    launch: Launch | None = None,
 ) -> dict[str, Any]:
     """Run the baselines and the controller files ``extra`` on the tracks
-    into ``out``; returns the evaluation's counts (:func:`command.evaluate`)
-    with ``markdown`` (the page) and ``rows`` (the scorecard rows)."""
-    result = command.evaluate(
-        None,
-        track_names,
-        plants,
-        out,
-        engine=engine,
-        workers=workers,
-        address=address,
-        extra=extra,
-        progress=progress,
-        notify=notify,
-    )
+    into ``out``, as ``launch`` says (:class:`mjsat.sweep.driver.Launch`);
+    returns the evaluation's counts (:func:`command.evaluate`) with
+    ``markdown`` (the page) and ``rows`` (the scorecard rows)."""
+    result = command.evaluate(None, track_names, plants, out, extra=extra, launch=launch)
     card = _read_card(result["scorecard"]["json"])
     command_line = " ".join(
         ["mjsat leaderboard"]

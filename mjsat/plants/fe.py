@@ -28,23 +28,8 @@ from mjsat.errors import ParameterError, SimulationError
 from mjsat.lti import convolve, markov_parameters
 from mjsat.modal import check_count
 from mjsat.params import Params
-from mjsat.plants.base import (
-    Disturbance,
-    HeldMap,
-    Measurement,
-    Plant,
-    as_disturbance,
-    cantilever_shape,
-    cantilever_slope,
-    check_disturbances,
-    check_periods,
-    check_points,
-    check_rows,
-    check_torque,
-    check_torques,
-    params_per_episode,
-    per_episode,
-)
+from mjsat.plants import base
+from mjsat.plants.base import Disturbance, HeldMap, Measurement, Plant
 
 # 5-point Gauss-Legendre on [0, 1]: exact for the degree-7 products used here.
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
@@ -278,7 +263,7 @@ class FEPlant(Plant):
     ) -> None:
         params = Params() if params is None else params
         single = episodes is None and isinstance(params, Params)
-        plist = params_per_episode(params, 1 if single else episodes)
+        plist = base.params_per_episode(params, 1 if single else episodes)
         _check_shared(plist)
         super().__init__(plist[0], torque_limit)
         self.batched, self.episodes = not single, len(plist)
@@ -324,8 +309,8 @@ class FEPlant(Plant):
         n, p = self._n, self.params
         x_nodes = np.arange(1, p.segments + 1) * p.element_length
         shape = np.zeros(n)
-        shape[0 : self._hub : 2] = cantilever_shape(x_nodes, p.L)
-        shape[1 : self._hub : 2] = cantilever_slope(x_nodes, p.L)
+        shape[0 : self._hub : 2] = base.cantilever_shape(x_nodes, p.L)
+        shape[1 : self._hub : 2] = base.cantilever_slope(x_nodes, p.L)
         d = tip_deflection * shape
         v = tip_rate * shape
         d[self._hub], v[self._hub] = hub_angle, hub_rate
@@ -340,12 +325,13 @@ class FEPlant(Plant):
         states (scalars or (m,) arrays, as :meth:`reset`); the others go on.
         :attr:`time` keeps counting from the last :meth:`reset`: a caller
         that restarts episodes at different times counts their steps."""
-        rows = check_rows(episodes, self.episodes)
+        rows = base.check_rows(episodes, self.episodes)
         state = (hub_angle, hub_rate, tip_deflection, tip_rate)
         if self.batched:
             self._x[rows] = self._rows.initial(rows, *state)
         elif rows.size:
-            args = [per_episode(v, rows.size, k)[-1] for v, k in zip(state, _STATE, strict=True)]
+            pairs = zip(state, _STATE, strict=True)
+            args = [base.per_episode(v, rows.size, k)[-1] for v, k in pairs]
             self._x = self._initial(*(float(v) for v in args))
 
     @property
@@ -371,12 +357,12 @@ class FEPlant(Plant):
             beam_load: Uniform transverse load [N/m] when ``disturbance``
                 is a hub torque (a batch's scalar or (B,)).
         """
-        disturbance = as_disturbance(disturbance, beam_load)
+        disturbance = base.as_disturbance(disturbance, beam_load)
         if self.batched:
             self._x = self._rows.step(self, torque, disturbance)
             self._k += 1
             return self.measure()
-        tau = check_torque(torque)
+        tau = base.check_torque(torque)
         if self.torque_limit is not None:
             tau = self.actuator_torque(tau)
         x = self._phi @ self._x
@@ -392,7 +378,7 @@ class FEPlant(Plant):
         """The affine map of ``periods`` control periods (:class:`HeldMap`),
         built from :meth:`period_map` once per ``periods``."""
         self._single("held_map")
-        periods = check_periods(periods)
+        periods = base.check_periods(periods)
         if periods not in self._held:
             self._held[periods] = self._build_held_map(periods)
         return self._held[periods]
@@ -419,8 +405,8 @@ class FEPlant(Plant):
     def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
         """:meth:`Plant.hold` as one affine map (:meth:`held_map`)."""
         held = self.held_map(periods)
-        rows = check_disturbances(disturbances, held.periods)
-        tau = self.actuator_torque(check_torque(torque))
+        rows = base.check_disturbances(disturbances, held.periods)
+        tau = self.actuator_torque(base.check_torque(torque))
         x = held.phi @ self._x + tau * held.torque
         if rows is not None:
             x += rows.reshape(-1) @ held.basis
@@ -446,8 +432,8 @@ class FEPlant(Plant):
         response C Φ^(k+1) x plus the loads convolved with the Markov
         parameters C Φⁱ [c_τ, c_w] (:mod:`mjsat.lti`)."""
         self._single("rollout")
-        tau = check_torques(torques)
-        rows = check_disturbances(disturbances, tau.size)
+        tau = base.check_torques(torques)
+        rows = base.check_disturbances(disturbances, tau.size)
         tau = self.actuator_torque(tau)
         outputs = self.held_map(1).outputs
         y = markov_parameters(self._phi, outputs, self._phi @ self._x, tau.size)[:, :, 0]
@@ -496,9 +482,9 @@ class FEPlant(Plant):
     def beam_points(self, n: int = 21) -> np.ndarray:
         """:meth:`Plant.beam_points`; a batch's are (B, n, 3)."""
         if self.batched:
-            return self._rows.beam_points(self._x, check_points(n))
+            return self._rows.beam_points(self._x, base.check_points(n))
         if n not in self._points:
-            n = check_points(n)
+            n = base.check_points(n)
             xs = np.linspace(0.0, self.params.L, n)
             # Rows (x_i, y_i) of the points in the hub frame: x fixed, y = P q.
             frame = np.zeros((2, n))
@@ -561,7 +547,7 @@ class _Rows:
 
     def initial(self, rows: np.ndarray, *state) -> np.ndarray:
         """(m, 3n) :meth:`FEPlant.reset` states of the episodes ``rows``."""
-        args = [per_episode(v, rows.size, name) for v, name in zip(state, _STATE, strict=True)]
+        args = [base.per_episode(v, rows.size, name) for v, name in zip(state, _STATE, strict=True)]
         first = next(iter(self.plants.values()))
         X = np.empty((rows.size, 3 * first.model.size))
         for j, i in enumerate(rows):
@@ -571,16 +557,17 @@ class _Rows:
     def step(self, plant: FEPlant, torque, disturbance: Disturbance | None) -> np.ndarray:
         """The (B, 3n) states one control period on (:meth:`FEPlant.step`)."""
         B = plant.episodes
-        tau = per_episode(torque, B, "torque")
+        tau = base.per_episode(torque, B, "torque")
         tau = plant.actuator_torque(tau)
         if disturbance is not None:  # finite: a Disturbance checks its fields
-            tau = tau + per_episode(disturbance.hub_torque, B, "hub_torque", finite=True)
+            tau = tau + base.per_episode(disturbance.hub_torque, B, "hub_torque", finite=True)
         if self.shared:
             X = plant._x @ self.phi_t
         else:
             X = np.matmul(self.phi, plant._x[:, :, None])[:, :, 0]
         if disturbance is not None:
-            X += per_episode(disturbance.beam_load, B, "beam_load", finite=True)[:, None] * self.c_w
+            load = base.per_episode(disturbance.beam_load, B, "beam_load", finite=True)
+            X += load[:, None] * self.c_w
         X += tau[:, None] * self.c_tau
         bad = ~np.isfinite(X[:, self.hub])
         if bad.any():

@@ -42,17 +42,10 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     overrides = {name: getattr(params, name) for name in names}
     timeout = None if args.timeout is None else specfile.check_timeout("--timeout", args.timeout)
     try:
-        return driver.run_sweep(
-            args.target,
-            args.out,
-            engine=args.engine,
-            workers=args.workers,
-            address=args.address,
-            overrides=overrides,
-            progress=not args.json,
-            timeout=timeout,
-            notify=_note,
+        launch = driver.Launch(
+            args.engine, args.workers, args.address, timeout, not args.json, _note
         )
+        return driver.run_sweep(args.target, args.out, overrides, launch)
     except KeyboardInterrupt:
         print(
             "mjsat sweep: interrupted; every row stored so far is kept: run the same "

@@ -16,6 +16,7 @@ caller sets one).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import sys
 from collections.abc import Callable, Mapping
@@ -32,6 +33,31 @@ from mjsat.sweep.store import Store
 
 #: Statuses counted as failed.
 FAILED = ("diverged", "error")
+
+
+@dataclasses.dataclass(frozen=True)
+class Launch:
+    """How a sweep's episodes run (the same for ``sweep``, ``evaluate`` and
+    ``leaderboard``).
+
+    Attributes:
+        engine: ``local``, ``ray`` or an :class:`Engine` (used as it is).
+        workers: As :func:`make_engine` (None: the engine's default),
+            capped by :func:`worker_count`.
+        address: A Ray cluster to join (``engine="ray"`` alone).
+        timeout: Seconds one episode may run (None: ``[sweep] timeout`` of
+            the first study, else DEFAULT_TIMEOUT).
+        progress: Show progress bars on stderr (when it is a terminal).
+        notify: Called with a one-line note for the user (a capped worker
+            count).
+    """
+
+    engine: str | Engine = "local"
+    workers: int | None = None
+    address: str | None = None
+    timeout: float | None = None
+    progress: bool = True
+    notify: Callable[[str], None] | None = None
 
 
 def make_engine(
@@ -87,26 +113,12 @@ def worker_count(
 def run_sweep(
     spec_path: str,
     out: str,
-    engine: str | Engine = "local",
-    workers: int | None = None,
-    address: str | None = None,
     overrides: Mapping[str, Any] | None = None,
-    progress: bool = True,
-    timeout: float | None = None,
-    notify: Callable[[str], None] | None = None,
+    launch: Launch | None = None,
 ) -> dict[str, Any]:
-    """Run the study in ``spec_path`` into the store in folder ``out``.
-
-    Args:
-        engine: ``local``, ``ray`` or an :class:`Engine` (used as it is).
-        workers: As :func:`make_engine`, capped (:func:`worker_count`).
-        address: As :func:`make_engine`.
-        overrides: Fields set on top of the file's [base].
-        progress: Show progress bars on stderr (when it is a terminal).
-        timeout: Seconds one episode may run (default: ``[sweep] timeout``
-            of the file, else DEFAULT_TIMEOUT).
-        notify: Called with a one-line note for the user (a capped
-            worker count).
+    """Run the study in ``spec_path`` into the store in folder ``out``, with
+    the fields ``overrides`` set on top of the file's [base], as ``launch``
+    says (default :class:`Launch`).
 
     Returns:
         ``sweep`` (name), ``episodes``, ``ran`` (run by this call),
@@ -116,50 +128,33 @@ def run_sweep(
         ``message``, ``sample``, ``point``, ``spec``, ``metrics``), in
         study order.
     """
-    if isinstance(engine, str):
-        check_engine(engine, address)
-    study = specfile.load(spec_path, overrides, progress=progress)
-    (result,) = run_studies(
-        [(study, out, spec_path)],
-        engine=engine,
-        workers=workers,
-        address=address,
-        progress=progress,
-        timeout=timeout,
-        notify=notify,
-    )
+    launch = launch or Launch()
+    if isinstance(launch.engine, str):
+        check_engine(launch.engine, launch.address)
+    study = specfile.load(spec_path, overrides, progress=launch.progress)
+    (result,) = run_studies([(study, out, spec_path)], launch)
     return result
 
 
 def run_studies(
-    plans: list[tuple[specfile.Study, str, str]],
-    engine: str | Engine = "local",
-    workers: int | None = None,
-    address: str | None = None,
-    progress: bool = True,
-    timeout: float | None = None,
-    notify: Callable[[str], None] | None = None,
+    plans: list[tuple[specfile.Study, str, str]], launch: Launch | None = None
 ) -> list[dict[str, Any]]:
     """Run several studies, each into its own store, through one engine
-    (one pool of workers, or one Ray session, for all of them).
+    (one pool of workers, or one Ray session, for all of them), as
+    ``launch`` says (default :class:`Launch`; its workers are capped at the
+    episodes of every plan, its default timeout is the first study's).
 
-    Args:
-        plans: (study, store folder, source) triples; ``source`` is what the
-            store records the study came from (a file's path, a track's name).
-        engine: As :func:`run_sweep`.
-        workers: As :func:`run_sweep`, capped at the episodes of every plan.
-        address: As :func:`run_sweep`.
-        progress: As :func:`run_sweep`.
-        timeout: As :func:`run_sweep`; the default is the first study's.
-        notify: As :func:`run_sweep`.
-
+    ``plans`` are (study, store folder, source) triples; ``source`` is what
+    the store records the study came from (a file's path, a track's name).
     Returns one :func:`run_sweep` result per plan, in order.
     """
+    launch = launch or Launch()
+    engine, address = launch.engine, launch.address
     if isinstance(engine, str):
         check_engine(engine, address)
     if not plans:
         return []
-    limit = timeout or plans[0][0].timeout or DEFAULT_TIMEOUT
+    limit = launch.timeout or plans[0][0].timeout or DEFAULT_TIMEOUT
     with contextlib.ExitStack() as stack:
         stores = [stack.enter_context(Store(out, create=True)) for _, out, _ in plans]
         todos = []
@@ -169,14 +164,14 @@ def run_studies(
             todos.append([e for e in study.episodes if e.key not in done])
         pending = sum(len(t) for t in todos)
         if isinstance(engine, str):
-            count, note = worker_count(workers, pending, remote=address is not None)
-            if note and notify:
-                notify(note)
+            count, note = worker_count(launch.workers, pending, remote=address is not None)
+            if note and launch.notify:
+                launch.notify(note)
             runner = make_engine(engine, count, address, limit)
         else:
             runner = engine
         total = sum(len(study.episodes) for study, _, _ in plans)
-        ran = _run(list(zip(stores, todos, strict=True)), runner, total, progress)
+        ran = _run(list(zip(stores, todos, strict=True)), runner, total, launch.progress)
         results = []
         for store, (study, _, _), todo, count_ran in zip(stores, plans, todos, ran, strict=True):
             rows = store.rows()
