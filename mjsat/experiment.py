@@ -157,8 +157,7 @@ def run(spec: RunSpec, progress: Callable[[int, int], None] | None = None) -> Ru
     scenario = Scenario.from_spec(spec)
     # The world's draws first, then the pieces from the highest layer down:
     # each layer is entered once.
-    disturbances = scenario.disturbances(spec.steps)
-    errors = scenario.sensor_errors(spec.steps)
+    disturbances, errors = scenario.draws(spec.steps)
     settings = _record(spec, scenario)
     controller, context = _build(spec, scenario)
     timings: list[int] = []

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -89,6 +89,10 @@ SENSOR_NOISE = {
 }
 #: The measured signals, in the column order of :func:`sensor_noise`.
 SENSED = tuple(SENSOR_NOISE)
+#: Standard deviations of the process noise (hub torque [N·m], beam load
+#: [N/m]) and of the sensor errors (the order of :data:`SENSED`).
+_PROCESS_STD = np.array([NOISE_HUB_TORQUE, NOISE_BEAM_LOAD])
+_SENSOR_STD = np.array([SENSOR_NOISE[name] for name in SENSED])
 #: Factor on ρ and J of the plant in the uncertainty scenario [-].
 UNCERTAINTY_FACTOR = 2.0
 
@@ -160,6 +164,15 @@ class Scenario:
         for ``purpose`` (:data:`PURPOSES`), or None with exact sensors."""
         stream = _streams(purpose)[1]
         return sensor_noise(steps, self.seed, stream) if self.sensed else None
+
+    def draws(self, steps: int, purpose: str = "run") -> tuple[np.ndarray | None, ...]:
+        """(:meth:`disturbances`, :meth:`sensor_errors`) of one episode of
+        ``steps`` control steps for ``purpose``: the same numbers, drawn
+        together."""
+        noise, sensor = _streams(purpose)
+        process = (noise, _PROCESS_STD) if self.noisy else None
+        sensors = (sensor, _SENSOR_STD) if self.sensed else None
+        return tuple(_normal(steps, self.seed, [process, sensors]))
 
     def for_data(self, source: str) -> Scenario:
         """The world DeePC's data come from (``source``,
@@ -236,21 +249,32 @@ def process_noise(
 ) -> np.ndarray:
     """(steps, 2) disturbances (hub torque [N·m], beam load [N/m]) of the
     noise model, from ``numpy.random.default_rng([seed, stream])``."""
-    steps, seed = check_integer("steps", steps, 1), check_integer("seed", seed, 0)
-    rng = np.random.default_rng([seed, int(stream)])
-    noise = rng.standard_normal((steps, 2))
-    return noise * np.array([hub_torque, beam_load])
+    return _normal(steps, seed, [(stream, np.array([hub_torque, beam_load]))])[0]
 
 
 def sensor_noise(steps: int, seed: int, stream: int = STREAM_RUN_SENSOR) -> np.ndarray:
     """(steps, 6) measurement errors, one row per control step, in the order
     of :data:`SENSED` (std :data:`SENSOR_NOISE`), from
     ``numpy.random.default_rng([seed, stream])``."""
+    return _normal(steps, seed, [(stream, _SENSOR_STD)])[0]
+
+
+def _normal(
+    steps: int, seed: int, draws: Sequence[tuple[int, np.ndarray] | None]
+) -> list[np.ndarray | None]:
+    """For each (stream, std) of ``draws`` a (steps, len(std)) array of
+    independent normal errors of standard deviations ``std`` (their units),
+    from ``numpy.random.default_rng([seed, stream])``; None for a None."""
     steps, seed = check_integer("steps", steps, 1), check_integer("seed", seed, 0)
-    rng = np.random.default_rng([seed, int(stream)])
-    return rng.standard_normal((steps, len(SENSED))) * np.array(
-        [SENSOR_NOISE[name] for name in SENSED]
-    )
+    out: list[np.ndarray | None] = []
+    for draw in draws:
+        if draw is None:
+            out.append(None)
+        else:
+            stream, std = draw
+            rng = np.random.default_rng([seed, int(stream)])
+            out.append(rng.standard_normal((steps, std.size)) * std)
+    return out
 
 
 # -- the sensors --------------------------------------------------------------

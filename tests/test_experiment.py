@@ -78,6 +78,19 @@ def test_a_scenario_s_noise_is_the_noise_model_s_stream(purpose, noise, sensor):
     assert noisy.sensor_errors(30, purpose) is None and sensed.disturbances(30, purpose) is None
     quiet = make_scenario("nominal", seed=5)
     assert quiet.disturbances(30, purpose) is None and quiet.sensor_errors(30, purpose) is None
+    # the noise model written out: numpy's generator seeded [seed, stream], times the stds
+    rng = np.random.default_rng([5, noise])
+    expected = rng.standard_normal((30, 2)) * [
+        scenarios.NOISE_HUB_TORQUE,
+        scenarios.NOISE_BEAM_LOAD,
+    ]
+    assert np.array_equal(noisy.disturbances(30, purpose), expected)
+    # an episode's draws together are the same numbers as drawn one by one
+    for world in (noisy, sensed, quiet):
+        pair = world.draws(31, purpose)
+        alone = (world.disturbances(31, purpose), world.sensor_errors(31, purpose))
+        for together, single in zip(pair, alone, strict=True):
+            assert (together is None and single is None) or np.array_equal(together, single)
 
 
 def test_a_scenario_refuses_an_unknown_purpose_or_a_bad_seed():
