@@ -92,10 +92,16 @@ def build_model(params: Params) -> mujoco.MjModel:
     (:func:`mjsat.mjmodes.physics_timestep`); raises ParameterError if an
     explicit ``mujoco_timestep`` does not divide ``control_dt`` or is too
     large for the explicit integrator on the model's stiffest mode."""
+    return compiled(params)[0]
+
+
+def compiled(params: Params) -> tuple[mujoco.MjModel, Layout]:
+    """(:func:`build_model`, its :class:`Layout`)."""
     model = _dynamics_spec(params, scenery=True).compile()
+    layout = Layout(model, params)
     # No compiled quantity depends on the step, so it is set on the model.
     model.opt.timestep = mjmodes.physics_timestep(model, params)
-    return model
+    return model, layout
 
 
 def _dynamics_spec(params: Params, scenery: bool) -> mujoco.MjSpec:
@@ -120,6 +126,65 @@ def resolve_timestep(params: Params) -> Params:
         return params
     model = _dynamics_spec(params, scenery=False).compile()
     return params.replace(mujoco_timestep=mjmodes.physics_timestep(model, params))
+
+
+class Layout:
+    """Where a generated model keeps what the measurement, the beam points
+    and the loads use (ids and addresses, looked up by name once; ``model``
+    a compiled model of ``params``, or dm_control's wrapper of one)."""
+
+    def __init__(self, model, params: Params) -> None:
+        model = mjmodes.raw(model)
+        hub = model.joint("hub").id
+        self.hub_body = model.body("hub").id
+        self.hub_qpos, self.hub_dof = int(model.jnt_qposadr[hub]), int(model.jnt_dofadr[hub])
+        self.tip_site, self.root_site = model.site("tip").id, model.site("root").id
+        l, n = params.element_length, params.segments
+        self.links = params.mujoco_model == "links"
+        if self.links:
+            j = model.joint("hinge_1").id
+            # the first elastic joint's (qpos address, dof address), and for
+            # flexcomp its body id
+            self.root: tuple[int, ...] = (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
+            self.arc = np.concatenate([[0.0], (np.arange(1, n + 1) - 0.5) * l, [params.L]])
+            self.inner = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
+        else:
+            body = model.body(f"{FLEX_NAME}_2").id
+            self.root = (
+                int(model.jnt_qposadr[model.body_jntadr[body]]),
+                int(model.jnt_dofadr[model.body_jntadr[body]]),
+                body,
+            )
+            self.arc = np.concatenate([[0.0], l * np.arange(1, n + 1)])
+            self.inner = [model.body(f"{FLEX_NAME}_{i}").id for i in range(2, n + 1)]
+        self.length = params.L
+        #: (body ids, beam length [m] each carries) of a uniform beam load
+        self.load_points = _load_points(model, params)
+        self._weights: dict[int, np.ndarray] = {}
+
+    def weights(self, n: int) -> np.ndarray:
+        """(n, k) matrix W: W @ P are the n points equally spaced in arc
+        length on the polyline P of :func:`chain` (linear interpolation)."""
+        if n not in self._weights:
+            q = np.linspace(0.0, self.length, n)
+            self._weights[n] = np.stack(
+                [np.interp(q, self.arc, e) for e in np.eye(self.arc.size)], axis=1
+            )
+        return self._weights[n]
+
+
+def _load_points(model: mujoco.MjModel, p: Params) -> tuple[np.ndarray, np.ndarray]:
+    """(body ids, length [m] of beam each carries) for a uniform load."""
+    l = p.element_length
+    if p.mujoco_model == "links":
+        ids = [model.body("hub").id] + [
+            model.body(f"link_{j}").id for j in range(1, p.segments + 1)
+        ]
+        lengths = [l / 2.0] + [l] * (p.segments - 1) + [l / 2.0]
+    else:  # lumped: the root's half segment acts on the hub axis (no moment)
+        ids = [model.body(f"{FLEX_NAME}_{i}").id for i in range(2, p.segments + 2)]
+        lengths = [l] * (p.segments - 1) + [l / 2.0]
+    return np.array(ids), np.array(lengths)
 
 
 def to_xml(params: Params) -> str:

@@ -41,7 +41,7 @@ STABILITY_MARGIN = 0.9
 MAX_AUTO_TIMESTEP = 0.005
 
 
-def _raw(obj):
+def raw(obj):
     """The raw mujoco object behind a dm_control wrapper (or ``obj``)."""
     return getattr(obj, "ptr", obj)
 
@@ -51,7 +51,7 @@ def linear_matrices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     reduced to the motions the equality constraints allow (inextensible
     flexcomp edges).  K = −∂qfrc_passive/∂qpos by central differences
     (exact for the links model's joint springs)."""
-    model = _raw(model)
+    model = raw(model)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))

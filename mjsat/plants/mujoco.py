@@ -57,7 +57,8 @@ from mujoco import rollout
 
 from mjsat import mjcf
 from mjsat.errors import ParameterError, SimulationError, check_integer
-from mjsat.mjmodes import linear_modes, max_stable_timestep
+from mjsat.mjcf import Layout
+from mjsat.mjmodes import linear_modes, max_stable_timestep, raw
 from mjsat.mjmodes import substeps as steps_per_period
 from mjsat.modal import check_count
 from mjsat.params import Params
@@ -104,11 +105,6 @@ if mujoco.get_mju_user_warning() is None:
     mujoco.set_mju_user_warning(_keep_warning)
 
 
-def _raw(obj):
-    """The raw mujoco object behind a dm_control wrapper (or ``obj``)."""
-    return getattr(obj, "ptr", obj)
-
-
 # ---------------------------------------------------------------- modes
 def frequencies(params: Params, count: int = 4) -> np.ndarray:
     """The first ``count`` flexible natural frequencies [rad/s] of the MuJoCo
@@ -122,48 +118,6 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
 
 
 # ----------------------------------------------------------- geometry
-class Layout:
-    """Where a generated model keeps what the measurement and the beam
-    points read (ids and addresses, looked up by name once)."""
-
-    def __init__(self, model, params: Params) -> None:
-        model = _raw(model)
-        hub = model.joint("hub").id
-        self.hub_body = model.body("hub").id
-        self.hub_qpos, self.hub_dof = int(model.jnt_qposadr[hub]), int(model.jnt_dofadr[hub])
-        self.tip_site, self.root_site = model.site("tip").id, model.site("root").id
-        l, n = params.element_length, params.segments
-        self.links = params.mujoco_model == "links"
-        if self.links:
-            j = model.joint("hinge_1").id
-            # the first elastic joint's (qpos address, dof address), and for
-            # flexcomp its body id
-            self.root: tuple[int, ...] = (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
-            self.arc = np.concatenate([[0.0], (np.arange(1, n + 1) - 0.5) * l, [params.L]])
-            self.inner = [model.joint(f"hinge_{j}").id for j in range(1, n + 1)]
-        else:
-            body = model.body(f"{mjcf.FLEX_NAME}_2").id
-            self.root = (
-                int(model.jnt_qposadr[model.body_jntadr[body]]),
-                int(model.jnt_dofadr[model.body_jntadr[body]]),
-                body,
-            )
-            self.arc = np.concatenate([[0.0], l * np.arange(1, n + 1)])
-            self.inner = [model.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, n + 1)]
-        self.length = params.L
-        self._weights: dict[int, np.ndarray] = {}
-
-    def weights(self, n: int) -> np.ndarray:
-        """(n, k) matrix W: W @ P are the n points equally spaced in arc
-        length on the polyline P of :func:`chain` (linear interpolation)."""
-        if n not in self._weights:
-            q = np.linspace(0.0, self.length, n)
-            self._weights[n] = np.stack(
-                [np.interp(q, self.arc, e) for e in np.eye(self.arc.size)], axis=1
-            )
-        return self._weights[n]
-
-
 def _hub_frame(model, data, layout: Layout) -> tuple[float, np.ndarray, np.ndarray]:
     """(θ, origin, R) of the hub: its angle [rad], position and rotation."""
     hub = layout.hub_body
@@ -198,7 +152,7 @@ def measurement(
     ``mj_step`` are never read.  ``time`` [s] defaults to ``data.time``;
     ``layout`` (the model's :class:`Layout`) saves the lookups by name.
     """
-    model, data = _raw(model), _raw(data)
+    model, data = raw(model), raw(data)
     layout = layout or Layout(model, params)
     mujoco.mj_kinematics(model, data)
     theta, origin, R = _hub_frame(model, data, layout)
@@ -234,7 +188,7 @@ def beam_points(
     """(n, 3) inertial positions [m] of points equally spaced in arc length
     along the appendage, root first (linear along the model's polyline)."""
     n = check_points(n)
-    model, data = _raw(model), _raw(data)
+    model, data = raw(model), raw(data)
     layout = layout or Layout(model, params)
     mujoco.mj_kinematics(model, data)
     _, P = chain(model, data, params, layout)
@@ -257,35 +211,22 @@ class MujocoPlant(Plant):
 
     def __init__(self, params: Params | None = None, torque_limit: float | None = None) -> None:
         params = params or Params()
-        self.model = mjcf.build_model(params)
+        self.model, self.layout = mjcf.compiled(params)
         timestep = float(self.model.opt.timestep)
         self.nstep = steps_per_period(params.control_dt, timestep)
         # the parameters as simulated: "auto" replaced by the step it gave
         super().__init__(params.replace(mujoco_timestep=timestep), torque_limit)
-        p = self.params
         if self.torque_limit is not None:
             self.model.actuator_ctrllimited[0] = 1
             self.model.actuator_ctrlrange[0] = (-self.torque_limit, self.torque_limit)
         self.data = mujoco.MjData(self.model)
-        self.layout = Layout(self.model, p)
         self._bad_warnings = [int(w) for w in _BAD_WARNINGS]
         self._hub_dof, self._hub_qpos = self.layout.hub_dof, self.layout.hub_qpos
         #: (body ids, beam length [m] each carries) of a uniform beam load
-        self.load_points = self._load_points()
+        self.load_points = self.layout.load_points
         self.reset()
 
     # -- loads -----------------------------------------------------------
-    def _load_points(self) -> tuple[np.ndarray, np.ndarray]:
-        """(body ids, length [m] of beam each carries) for a uniform load."""
-        m, p, l = self.model, self.params, self.params.element_length
-        if p.mujoco_model == "links":
-            ids = [m.body("hub").id] + [m.body(f"link_{j}").id for j in range(1, p.segments + 1)]
-            lengths = [l / 2.0] + [l] * (p.segments - 1) + [l / 2.0]
-        else:  # lumped: the root's half segment acts on the hub axis (no moment)
-            ids = [m.body(f"{mjcf.FLEX_NAME}_{i}").id for i in range(2, p.segments + 2)]
-            lengths = [l] * (p.segments - 1) + [l / 2.0]
-        return np.array(ids), np.array(lengths)
-
     def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
         """Set the hub torque [N·m] and the disturbance loads on ``data``
         without stepping (``step`` uses it; so does the dm_control suite,
@@ -502,7 +443,7 @@ def flex_bending_energy(model, data) -> float:
     records of ``mjModel.flex_bending`` (MuJoCo's discrete elastic rod with
     a straight reference: k = EI/(ℓ₀ + ℓ₁), |κb| = 2 tan(φ/2) for the
     turning angle φ).  Needs current ``flexvert_xpos``."""
-    model, data = _raw(model), _raw(data)
+    model, data = raw(model), raw(data)
     total = 0.0
     for f in range(model.nflex):
         if model.flex_dim[f] != 1:
