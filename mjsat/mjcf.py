@@ -105,9 +105,10 @@ def compiled(params: Params) -> tuple[mujoco.MjModel, Layout]:
 
 
 def _dynamics_spec(params: Params, scenery: bool) -> mujoco.MjSpec:
-    """The spec of the chosen model (MuJoCo's default step), with the
-    scenery if ``scenery``; ParameterError for parameters it cannot
-    represent."""
+    """The spec of the chosen model, with the scenery if ``scenery``, at an
+    explicit ``mujoco_timestep`` as given (unchecked) and at the control
+    period for ``"auto"`` (a placeholder: the step never changes the
+    compiled dynamics); ParameterError for parameters it cannot represent."""
     _check_representable(params)
     if params.mujoco_model == "links":
         spec = _links_spec(params)

@@ -330,6 +330,8 @@ def check_spec(spec: RunSpec) -> None:
     (:func:`mjsat.experiment.check`, and the run's time and memory budget,
     :func:`mjsat.budget.check_budget`)."""
     from mjsat import budget, experiment  # here: they import the simulators; readers never do
+    from mjsat.scenarios import Scenario
 
-    experiment.check(spec)
-    budget.check_budget(spec)
+    world = Scenario.from_spec(spec)
+    experiment.check(spec, world)
+    budget.check_budget(spec, world)
