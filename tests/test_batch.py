@@ -17,7 +17,10 @@ from mjsat.plants.fe import FEPlant
 from mjsat.plants.mujoco import (
     MujocoBatch,
     MujocoPlant,
+    measurement,
     mujoco_initial_states,
+    planar_chain,
+    planar_tips,
     rollout_mujoco,
 )
 from tests.support import PATHS, assert_same_path
@@ -203,6 +206,54 @@ def test_mujoco_batch_equals_single_plants_with_disturbances_and_restarts(kind, 
     mb.close()
     with pytest.raises(SimulationError, match="close"):
         mb.step(0.0)
+
+
+def test_mujoco_batch_sends_only_the_loads_a_period_has():
+    """Periods without loads, with the hub load alone and with both, in
+    turn: rollout zeroes the inputs a period does not send, so each state is
+    the single plant's bit for bit (the last period's loads never linger)."""
+    p = Params()
+    plants = [MujocoPlant(p) for _ in range(3)]
+    mb = MujocoBatch(p, 3, threads=2)
+    zero = np.zeros(3)
+    loads = [(None, None), (np.array([0.1, -0.2, 0.0]), zero), (zero, np.array([0.0, 0.05, -0.1]))]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for k in range(9):
+        hub, load = loads[(2 * k) % 3]
+        tau = np.array([0.3, -0.1, 0.2]) * (k + 1)
+        mb.step(tau, hub, load)
+        for i, plant in enumerate(plants):
+            d = None if hub is None else Disturbance(float(hub[i]), float(load[i]))
+            plant.step(float(tau[i]), d)
+    for i, plant in enumerate(plants):
+        state = np.empty(mujoco.mj_stateSize(plant.model, spec))
+        mujoco.mj_getState(plant.model, plant.data, state, spec)
+        np.testing.assert_array_equal(mb.state[i, 1:], state[1:])
+    mb.close()
+
+
+def test_planar_chain_tips_equal_mujocos_kinematics():
+    """The links model's tip in the hub frame from its hinge angles equals
+    MuJoCo's kinematics to rounding; flexcomp is no hinge chain."""
+    p = Params()
+    plant = MujocoPlant(p)
+    chain = planar_chain(plant.model, plant.layout)
+    assert chain is not None and chain[0].size == p.segments
+    flex = MujocoPlant(Params(mujoco_model="flexcomp"))
+    assert planar_chain(flex.model, flex.layout) is None
+    rng = np.random.default_rng(2)
+    qpos, expected = [], []
+    for _ in range(5):
+        plant.reset(hub_angle=rng.normal(), tip_deflection=rng.normal(scale=0.5))
+        plant.step(rng.normal())
+        meas = measurement(plant.model, plant.data, p, layout=plant.layout)
+        qpos.append(plant.data.qpos.copy())
+        expected.append((meas.tip_deflection, meas.tip_angle - meas.hub_angle))
+    tips = planar_tips(np.array(qpos), chain)
+    np.testing.assert_allclose(tips[:, 1], [e[0] for e in expected], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        np.arctan2(tips[:, 1], tips[:, 0]), [e[1] for e in expected], rtol=0, atol=1e-14
+    )
 
 
 def test_mujoco_batch_rejects_bad_threads():

@@ -359,7 +359,7 @@ def assert_same_info(info, info_s, tol):
 
 # Kind 2 of the tolerance policy (tests/support.py): the vector env's rows against single
 # envs; the FE matrix product rounds differently from the single plant's step, by ~1e-12,
-# MuJoCo's vectorized measurement from the single one's, by ~1e-17 (same mj_step calls).
+# MuJoCo's vectorized measurement from the single one's, by ~1e-16 (same mj_step calls).
 # The observations and rewards are of order one or less, so PATHS both relative and absolute
 # is PATHS of their range or tighter.
 def assert_same_step(got, expected, tol=PATHS):

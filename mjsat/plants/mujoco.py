@@ -536,6 +536,14 @@ _CONTROL = (
     | mujoco.mjtState.mjSTATE_QFRC_APPLIED
     | mujoco.mjtState.mjSTATE_XFRC_APPLIED
 )
+#: A period's inputs without the beam load, and with the torque alone.
+_CTRL_HUB = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED)
+_CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
+#: Jobs per rollout thread in :class:`MujocoBatch`'s calls: enough for a
+#: thread that another process delays to leave rows to the others, few
+#: enough that the pool's per-job locking and wake-ups stay small (64 rows
+#: on 2 threads: 8 rows a job, 8 % faster than rollout's default of 3).
+_JOBS_PER_THREAD = 4
 
 
 def mujoco_initial_states(
@@ -652,6 +660,51 @@ def _root_curvatures(
     return np.arctan2(y, x) * scale, (x * vy - y * vx) / (x * x + y * y) * scale
 
 
+def planar_chain(model, layout: Layout) -> tuple[np.ndarray, np.ndarray] | None:
+    """The ``tip`` site of a links model as a planar chain in the hub frame:
+    (qpos addresses (n,) of the hinges from the root out, offsets (n + 1, 2)
+    [m], each body's origin in its parent's frame then the site's in the
+    last body's), so that the tip is Σ_j R(α_j) o_j with α_0 = 0 and α_j
+    the sum of the first j hinge angles.  None unless every body from the
+    hub to the site has one hinge about z at its origin, an unrotated frame
+    and no z offset (then :func:`measurement`'s kinematics is needed)."""
+    model = _raw(model)
+    if not layout.links:
+        return None
+    site = layout.tip_site
+    frames, adrs = [model.site_pos[site]], []
+    body = int(model.site_bodyid[site])
+    while body != layout.hub_body:
+        joint = int(model.body_jntadr[body])
+        if (
+            body == 0
+            or model.body_jntnum[body] != 1
+            or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE
+            or not np.array_equal(model.jnt_axis[joint], [0.0, 0.0, 1.0])
+            or model.jnt_pos[joint].any()
+            or not np.array_equal(model.body_quat[body], [1.0, 0.0, 0.0, 0.0])
+        ):
+            return None
+        frames.append(model.body_pos[body])
+        adrs.append(int(model.jnt_qposadr[joint]))
+        body = int(model.body_parentid[body])
+    offsets = np.array(frames[::-1])
+    if offsets[:, 2].any():
+        return None
+    return np.array(adrs[::-1]), offsets[:, :2].copy()
+
+
+def planar_tips(qpos: np.ndarray, chain: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(B, 2) tip positions [m] in the hub frame of the B rows of ``qpos``
+    (B, nq), from a :func:`planar_chain`."""
+    adrs, offsets = chain
+    angles = np.zeros((qpos.shape[0], adrs.size + 1))
+    np.cumsum(qpos[:, adrs], axis=1, out=angles[:, 1:])
+    c, s = np.cos(angles), np.sin(angles)
+    x, y = offsets[:, 0], offsets[:, 1]
+    return np.stack([c @ x - s @ y, s @ x + c @ y], axis=1)
+
+
 def default_threads(episodes: int) -> int:
     """Rollout threads for ``episodes`` episodes: one per core, at most one
     per episode."""
@@ -666,8 +719,12 @@ class MujocoBatch(Plant):
     Each episode is a full physics state (``mjSTATE_FULLPHYSICS``) row; the
     physics steps are those of :meth:`MujocoPlant.step` (the same
     ``mj_step`` calls, bit for bit), the measurement that of :func:`measurement`
-    (one ``mj_kinematics`` per episode, then the same formulas on (B,)
-    arrays, to rounding).  The interface is a batched
+    to rounding (~1e-16 m of the tip): the same formulas on (B,) arrays, the
+    tip in the hub frame from the hinge angles (:func:`planar_chain`) or,
+    for other models, one ``mj_kinematics`` per episode.  A period sends
+    ``mujoco.rollout`` only the inputs that are not zero (the torque, the
+    hub load, the beam load) and splits the batch into a few jobs per
+    thread.  The interface is a batched
     :class:`mjsat.plants.fe.FEPlant`'s: :meth:`reset_episodes`, :meth:`step`,
     :meth:`measure`, :meth:`beam_points`.
 
@@ -713,7 +770,14 @@ class MujocoBatch(Plant):
         ids, self._load_lengths = self._plant.load_points
         self._load_x = m.nu + m.nv + 6 * ids  # xfrc_applied's force x entries
         nstate = mujoco.mj_stateSize(m, _STATE)
-        self._control = np.zeros((self.episodes, self._nstep, mujoco.mj_stateSize(m, _CONTROL)))
+        # One control array per spec: a period without a beam load (or without
+        # any load) sends only what is not zero; rollout zeroes the rest.
+        self._controls = {
+            spec: np.zeros((self.episodes, self._nstep, mujoco.mj_stateSize(m, spec)))
+            for spec in (_CTRL, _CTRL_HUB, _CONTROL)
+        }
+        self._chunk = max(1, self.episodes // (_JOBS_PER_THREAD * int(threads)))
+        self._chain = planar_chain(m, self._layout)
         self._out = np.empty((self.episodes, self._nstep, nstate))
         self._X = np.empty((self.episodes, nstate))
         self._k = 0
@@ -772,23 +836,11 @@ class MujocoBatch(Plant):
         """
         if self._pool is None:
             raise SimulationError("MujocoBatch.step after close()")
-        dist = as_disturbance(disturbance, beam_load)
-        B, c = self.episodes, self._control
-        c[:, :, 0] = per_episode(torque, B, "torque")[:, None]
-        # The loads of a step without them are zero, not the last step's.
-        hub = 0.0 if dist is None else dist.hub_torque
-        c[:, :, self._hub_force] = per_episode(hub, B, "hub_torque")[:, None]
-        c[:, :, self._load_x] = 0.0
-        c[:, :, self._load_x + 1] = 0.0
-        if dist is not None:
-            # perpendicular to the undeformed beam at the period's start
-            theta = self._X[:, self._qpos + self._layout.hub_qpos]
-            load = per_episode(dist.beam_load, B, "beam_load")
-            c[:, :, self._load_x] = (-np.sin(theta) * load)[:, None, None] * self._load_lengths
-            c[:, :, self._load_x + 1] = (np.cos(theta) * load)[:, None, None] * self._load_lengths
+        torques = per_episode(torque, self.episodes, "torque")
+        spec, c = self._controls_for(torques, as_disturbance(disturbance, beam_load))
         self._pool.rollout(
-            self._models, self._datas, self._X, c,
-            control_spec=_CONTROL, state=self._out, skip_checks=True, nstep=self._nstep,
+            self._models, self._datas, self._X, c, control_spec=spec, state=self._out,
+            skip_checks=True, nstep=self._nstep, chunk_size=self._chunk,
         )  # fmt: skip
         X = self._out[:, -1]
         bad = ~np.isfinite(X[:, self._qvel - 1])
@@ -801,6 +853,28 @@ class MujocoBatch(Plant):
         self._k += 1
         return self.measure()
 
+    def _controls_for(self, torque: np.ndarray, dist: Disturbance | None) -> tuple[int, np.ndarray]:
+        """(control spec, (B, nstep, ncontrol) controls) of a period: the
+        torques [N·m] and the loads of ``dist`` held over it.  The loads of a
+        step without them are zero, not the last step's: rollout zeroes the
+        inputs a spec leaves out, so zero loads are not sent."""
+        B = self.episodes
+        hub = None if dist is None else per_episode(dist.hub_torque, B, "hub_torque")
+        load = None if dist is None else per_episode(dist.beam_load, B, "beam_load")
+        spec = _CONTROL if load is not None and load.any() else _CTRL_HUB
+        if spec == _CTRL_HUB and (hub is None or not hub.any()):
+            spec = _CTRL
+        c = self._controls[spec]
+        c[:, :, 0] = torque[:, None]
+        if hub is not None and spec != _CTRL:
+            c[:, :, self._hub_force] = hub[:, None]
+        if load is not None and spec == _CONTROL:
+            # perpendicular to the undeformed beam at the period's start
+            theta = self._X[:, self._qpos + self._layout.hub_qpos]
+            c[:, :, self._load_x] = (-np.sin(theta) * load)[:, None, None] * self._load_lengths
+            c[:, :, self._load_x + 1] = (np.cos(theta) * load)[:, None, None] * self._load_lengths
+        return spec, c
+
     def _kinematics(self, i: int) -> mujoco.MjData:
         """The scratch MjData at episode ``i``'s positions, kinematics done."""
         d = self._scratch
@@ -811,18 +885,9 @@ class MujocoBatch(Plant):
     def measure(self) -> Measurement:
         """The current measurements (:func:`measurement`), each field a (B,)
         array (time a float)."""
-        B, lay, m, d = self.episodes, self._layout, self._plant.model, self._scratch
+        lay = self._layout
         qpos = self._X[:, self._qpos : self._qvel]
-        tips, hubs, R = np.empty((B, 3)), np.empty((B, 3)), np.empty((B, 9))
-        # The per-episode loop is the measurement's Python cost: bind once.
-        q, kinematics = d.qpos, mujoco.mj_kinematics
-        site, body, frame = d.site_xpos[lay.tip_site], d.xpos[lay.hub_body], d.xmat[lay.hub_body]
-        for i in range(B):
-            q[:] = qpos[i]
-            kinematics(m, d)
-            tips[i], hubs[i], R[i] = site, body, frame
-        # R.T @ (tip - hub): the tip in the hub frame
-        tip = np.einsum("bji,bj->bi", R.reshape(B, 3, 3), tips - hubs)
+        tip = self._tips(qpos) if self._chain is None else planar_tips(qpos, self._chain)
         qvel = self._X[:, self._qvel : self._qvel + self._plant.model.nv]
         kappa, kappa_rate = _root_curvatures(self._plant.model, qpos, qvel, self._plant.params, lay)
         theta = qpos[:, lay.hub_qpos].copy()
@@ -837,6 +902,21 @@ class MujocoBatch(Plant):
             "root_curvature_rate": kappa_rate,
         }
         return Measurement(time=self.time, **signals)
+
+    def _tips(self, qpos: np.ndarray) -> np.ndarray:
+        """(B, 3) tip positions [m] in the hub frame from MuJoCo's kinematics
+        of each row of ``qpos`` (B, nq), for models that are no planar chain."""
+        B, lay, m, d = self.episodes, self._layout, self._plant.model, self._scratch
+        tips, hubs, R = np.empty((B, 3)), np.empty((B, 3)), np.empty((B, 9))
+        # The per-episode loop is the measurement's Python cost: bind once.
+        q, kinematics = d.qpos, mujoco.mj_kinematics
+        site, body, frame = d.site_xpos[lay.tip_site], d.xpos[lay.hub_body], d.xmat[lay.hub_body]
+        for i in range(B):
+            q[:] = qpos[i]
+            kinematics(m, d)
+            tips[i], hubs[i], R[i] = site, body, frame
+        # R.T @ (tip - hub): the tip in the hub frame
+        return np.einsum("bji,bj->bi", R.reshape(B, 3, 3), tips - hubs)
 
     def energy(self) -> Any:
         """(B,) energies [J] of the episodes (:meth:`MujocoPlant.energy`)."""

@@ -19,7 +19,7 @@ rows); the task core here is shared.  It reproduces, row by row,
 of the same backend) in a ``SyncVectorEnv`` with the same seeds and
 actions: observations, rewards, terminations, truncations, infos and
 autoresets (FE to the rounding of the matrix product, ~1e-12; MuJoCo to the
-rounding of the vectorized measurement, ~1e-17: the physics steps are the
+rounding of the vectorized measurement, ~1e-16: the physics steps are the
 same ``mj_step`` calls; tests/test_gym.py).  Each row owns a task object
 and a generator seeded as the single environment's, and draws the same
 numbers in the same order (reference, initial state, noise seeds; a
