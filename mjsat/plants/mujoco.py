@@ -542,7 +542,7 @@ _CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 #: Jobs per rollout thread in :class:`MujocoBatch`'s calls: enough for a
 #: thread that another process delays to leave rows to the others, few
 #: enough that the pool's per-job locking and wake-ups stay small (64 rows
-#: on 2 threads: 8 rows a job, 8 % faster than rollout's default of 3).
+#: on 2 threads: 8 rows a job, 5–8 % faster than rollout's default of 3).
 _JOBS_PER_THREAD = 4
 
 
