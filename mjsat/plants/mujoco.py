@@ -609,7 +609,7 @@ def planar_chain(model, layout: Layout) -> tuple[np.ndarray, np.ndarray] | None:
     the sum of the first j hinge angles.  None unless every body from the
     hub to the site has one hinge about z at its origin, an unrotated frame
     and no z offset (then :func:`measurement`'s kinematics is needed)."""
-    model = _raw(model)
+    model = raw(model)
     if not layout.links:
         return None
     site = layout.tip_site
