@@ -172,16 +172,23 @@ class Plant(abc.ABC):
         """The control period [s]: one :meth:`step`."""
         return self.params.control_dt
 
-    @abc.abstractmethod
     def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
         """Advance ``periods`` control periods with ``torque`` [N·m] held, as
         that many :meth:`step` calls would, without a Measurement per period
         (read the state after with :meth:`hub_and_tip` or :meth:`measure`).
+        One plant's alone.
 
         Args:
             disturbances: Optional (periods, 2) process noise, hub torque
                 [N·m] and uniform beam load [N/m] of each period.
         """
+        self._single("hold")
+        periods = check_periods(periods)
+        self._hold(check_torque(torque), periods, check_disturbances(disturbances, periods))
+
+    def _hold(self, torque: float, periods: int, rows: np.ndarray | None) -> None:
+        """:meth:`hold` with checked inputs (``rows``: the disturbances)."""
+        raise NotImplementedError(f"the {self.name} plant does not hold a torque")
 
     def hub_and_tip(self) -> tuple[float, float, float]:
         """(hub angle [rad], hub rate [rad/s], tip angle [rad]) now: the
@@ -189,9 +196,9 @@ class Plant(abc.ABC):
         m = self.measure()
         return m.hub_angle, m.hub_rate, m.tip_angle
 
-    @abc.abstractmethod
     def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
-        """An open-loop forecast from the current state, which is left as it was.
+        """An open-loop forecast from the current state, which is left as it
+        was.  One plant's alone.
 
         Args:
             torques: (K,) commanded torques [N·m], one per control period.
@@ -201,6 +208,13 @@ class Plant(abc.ABC):
         Returns:
             (K, 3): :meth:`hub_and_tip` after each of the K periods.
         """
+        self._single("rollout")
+        tau = check_torques(torques)
+        return self._rollout(tau, check_disturbances(disturbances, tau.size))
+
+    def _rollout(self, torques: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
+        """:meth:`rollout` with checked inputs (``rows``: the disturbances)."""
+        raise NotImplementedError(f"the {self.name} plant has no rollout")
 
     def held_map(self, periods: int) -> HeldMap | None:
         """The exact affine map of ``periods`` control periods of held

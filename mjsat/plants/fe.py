@@ -402,11 +402,10 @@ class FEPlant(Plant):
             self.params.L,
         )
 
-    def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
+    def _hold(self, torque: float, periods: int, rows: np.ndarray | None) -> None:
         """:meth:`Plant.hold` as one affine map (:meth:`held_map`)."""
         held = self.held_map(periods)
-        rows = base.check_disturbances(disturbances, held.periods)
-        tau = self.actuator_torque(base.check_torque(torque))
+        tau = self.actuator_torque(torque)
         x = held.phi @ self._x + tau * held.torque
         if rows is not None:
             x += rows.reshape(-1) @ held.basis
@@ -427,14 +426,11 @@ class FEPlant(Plant):
         theta = float(x[self._hub])
         return theta, float(x[self._hub_rate]), theta + math.atan2(x[self._tip], self.params.L)
 
-    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+    def _rollout(self, torques: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
         """:meth:`Plant.rollout` by the plant's impulse response: the free
         response C Φ^(k+1) x plus the loads convolved with the Markov
         parameters C Φⁱ [c_τ, c_w] (:mod:`mjsat.lti`)."""
-        self._single("rollout")
-        tau = base.check_torques(torques)
-        rows = base.check_disturbances(disturbances, tau.size)
-        tau = self.actuator_torque(tau)
+        tau = self.actuator_torque(torques)
         outputs = self.held_map(1).outputs
         y = markov_parameters(self._phi, outputs, self._phi @ self._x, tau.size)[:, :, 0]
         loads = np.stack([tau, np.zeros_like(tau)], axis=1)

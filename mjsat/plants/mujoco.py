@@ -69,12 +69,9 @@ from mjsat.plants.base import (
     as_disturbance,
     cantilever_shape,
     cantilever_slope,
-    check_disturbances,
-    check_periods,
     check_points,
     check_rows,
     check_torque,
-    check_torques,
     params_per_episode,
     per_episode,
 )
@@ -252,15 +249,12 @@ class MujocoPlant(Plant):
             d.xfrc_applied[ids, 0] = -math.sin(theta) * beam_load * lengths
             d.xfrc_applied[ids, 1] = math.cos(theta) * beam_load * lengths
 
-    def hold(self, torque: float, periods: int, disturbances: np.ndarray | None = None) -> None:
-        """Advance ``periods`` control periods with ``torque`` [N·m] held,
-        as that many :meth:`step` calls would (the same physics steps), but
-        without building a Measurement per period: one ``mj_step`` call for
-        all of them when ``disturbances`` (a (periods, 2) array of hub torque
-        [N·m] and beam load [N/m]) is None, one per period otherwise.  The
-        divergence checks run once, at the end."""
-        rows = check_disturbances(disturbances, check_periods(periods))
-        self.data.ctrl[0] = check_torque(torque)
+    def _hold(self, torque: float, periods: int, rows: np.ndarray | None) -> None:
+        """:meth:`Plant.hold` with the same physics steps as that many
+        :meth:`step` calls, but without building a Measurement per period:
+        one ``mj_step`` call for all of them without disturbances, one per
+        period otherwise.  The divergence checks run once, at the end."""
+        self.data.ctrl[0] = torque
         if rows is None:
             self._loads_on(0.0, 0.0)
             mujoco.mj_step(self.model, self.data, self.nstep * periods)
@@ -278,13 +272,11 @@ class MujocoPlant(Plant):
         tip = R.T @ (d.site_xpos[self.layout.tip_site] - origin)
         return theta, float(d.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
 
-    def rollout(self, torques: np.ndarray, disturbances: np.ndarray | None = None) -> np.ndarray:
+    def _rollout(self, tau: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
         """:meth:`Plant.rollout`: without noise through ``mujoco.rollout``
         (:func:`rollout_mujoco`), with noise one :meth:`hold` per period (the
         beam load's direction follows the hub); the same physics steps as
         :meth:`step`, bit for bit."""
-        tau = check_torques(torques)
-        rows = check_disturbances(disturbances, tau.size)
         m, d, k = self.model, self.data, self._k
         start, saved = (np.empty(mujoco.mj_stateSize(m, kind)) for kind in (_STATE, _SAVED))
         mujoco.mj_getState(m, d, start, _STATE)
@@ -866,12 +858,6 @@ class MujocoBatch(Plant):
             mujoco.mj_setState(plant.model, plant.data, self._X[i], _STATE)
             out[i] = plant.energy()
         return out
-
-    def hold(self, torque, periods: int, disturbances=None) -> None:
-        raise self._batch_error("hold")
-
-    def rollout(self, torques, disturbances=None) -> np.ndarray:
-        raise self._batch_error("rollout")
 
     def linear_state(self) -> np.ndarray:
         raise self._batch_error("linear_state")
