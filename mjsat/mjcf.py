@@ -224,7 +224,7 @@ def substeps(params: Params) -> int:
     """Physics steps per control period, control_dt / mujoco_timestep
     (``"auto"`` resolved), or a ParameterError unless that is a whole number
     >= 1 (:func:`mjsat.mjmodes.substeps`)."""
-    return mjmodes.substeps(params.control_dt, resolve_timestep(params).mujoco_timestep)
+    return mjmodes.substeps(params.control_dt, float(resolve_timestep(params).mujoco_timestep))
 
 
 def check_params(params: Params) -> None:

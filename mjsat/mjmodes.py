@@ -130,7 +130,7 @@ def physics_timestep(model: mujoco.MjModel, params: Params) -> float:
     if params.mujoco_timestep == AUTO:
         limit = max_stable_timestep(model)
         return params.control_dt / auto_substeps(params.control_dt, limit)
-    substeps(params.control_dt, params.mujoco_timestep)
+    substeps(params.control_dt, float(params.mujoco_timestep))
     check_stable(model, params, float(params.mujoco_timestep))
     return float(params.mujoco_timestep)
 

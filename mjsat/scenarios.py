@@ -57,7 +57,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterator, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -249,14 +249,14 @@ def process_noise(
 ) -> np.ndarray:
     """(steps, 2) disturbances (hub torque [N·m], beam load [N/m]) of the
     noise model, from ``numpy.random.default_rng([seed, stream])``."""
-    return _normal(steps, seed, [(stream, np.array([hub_torque, beam_load]))])[0]
+    return cast(np.ndarray, _normal(steps, seed, [(stream, np.array([hub_torque, beam_load]))])[0])
 
 
 def sensor_noise(steps: int, seed: int, stream: int = STREAM_RUN_SENSOR) -> np.ndarray:
     """(steps, 6) measurement errors, one row per control step, in the order
     of :data:`SENSED` (std :data:`SENSOR_NOISE`), from
     ``numpy.random.default_rng([seed, stream])``."""
-    return _normal(steps, seed, [(stream, _SENSOR_STD)])[0]
+    return cast(np.ndarray, _normal(steps, seed, [(stream, _SENSOR_STD)])[0])
 
 
 def _normal(
