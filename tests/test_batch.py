@@ -250,10 +250,9 @@ def test_planar_chain_tips_equal_mujocos_kinematics():
         qpos.append(plant.data.qpos.copy())
         expected.append((meas.tip_deflection, meas.tip_angle - meas.hub_angle))
     tips = planar_tips(np.array(qpos), chain)
-    np.testing.assert_allclose(tips[:, 1], [e[0] for e in expected], rtol=0, atol=1e-14)
-    np.testing.assert_allclose(
-        np.arctan2(tips[:, 1], tips[:, 0]), [e[1] for e in expected], rtol=0, atol=1e-14
-    )
+    # two code paths of the same geometry: the tolerance policy's PATHS
+    assert_same_path(tips[:, 1], [e[0] for e in expected])
+    assert_same_path(np.arctan2(tips[:, 1], tips[:, 0]), [e[1] for e in expected])
 
 
 def test_mujoco_batch_rejects_bad_threads():
