@@ -134,13 +134,6 @@ def timed(fn: Callable[[], Any], repeats: int) -> dict:
     return {"s": statistics.median(walls), "cpu_s": statistics.median(cpus), "runs": walls}
 
 
-#: The keys of :func:`spread`, for a benchmark's ``KEYS``.
-SPREAD_KEYS = ("min_s", "median_s", "max_s", "median_cpu_s")
-#: The last keys of a benchmark with one target: the target, whether it was
-#: met, and whether this was a smoke run.
-VERDICT_KEYS = ("target_s", "pass", "smoke")
-
-
 def spread(timing: dict) -> dict:
     """A :func:`timed` result as a benchmark's ``min_s``, ``median_s``, ``max_s`` (wall
     time [s]) and ``median_cpu_s`` (CPU time [s])."""
@@ -154,8 +147,8 @@ def spread(timing: dict) -> dict:
 
 
 def verdict(seconds: float, target: float, smoke: bool) -> dict:
-    """A one-target benchmark's last keys (:data:`VERDICT_KEYS`): the target
-    [s], whether ``seconds`` [s] beat it, and whether this was a smoke run."""
+    """A one-target benchmark's last keys: ``target_s`` (the target [s]),
+    ``pass`` (whether ``seconds`` [s] beat it) and ``smoke`` (a smoke run)."""
     return {"target_s": target, "pass": seconds < target, "smoke": smoke}
 
 

@@ -23,8 +23,10 @@ from mjsat import experiment, record
 from mjsat.spec import make_spec
 
 TARGET_S = 0.2
-KEYS = ("benchmark", "steps", "beam_points", "repeats", *harness.SPREAD_KEYS)
-KEYS += ("file_bytes", *harness.VERDICT_KEYS)
+KEYS = (
+    "benchmark", "steps", "beam_points", "repeats", "min_s", "median_s", "max_s",
+    "median_cpu_s", "file_bytes", "target_s", "pass", "smoke",
+)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,8 +24,10 @@ from mjsat.control.pd import PD
 from mjsat.suite import policies
 
 TARGET_S = 2.0
-KEYS = ("benchmark", "plant", "policy", "steps", "episode_seconds", "repeats", *harness.SPREAD_KEYS)
-KEYS += ("return", *harness.VERDICT_KEYS)
+KEYS = (
+    "benchmark", "plant", "policy", "steps", "episode_seconds", "repeats", "min_s",
+    "median_s", "max_s", "median_cpu_s", "return", "target_s", "pass", "smoke",
+)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
