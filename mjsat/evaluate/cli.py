@@ -10,7 +10,7 @@ from typing import Any
 from mjsat.errors import ParameterError
 from mjsat.evaluate import command, tracks
 from mjsat.evaluate.leaderboard import leaderboard as make_leaderboard
-from mjsat.sweep.driver import Launch
+from mjsat.sweep.driver import Launch, check_engine
 
 
 def _common(args: argparse.Namespace, default_tracks: tuple[str, ...]) -> dict[str, Any]:
@@ -19,8 +19,7 @@ def _common(args: argparse.Namespace, default_tracks: tuple[str, ...]) -> dict[s
         raise ParameterError("--param does not apply: a track's episodes are frozen")
     if args.out is None:
         raise ParameterError("--out DIR (the results folder) is required")
-    if args.engine != "ray" and args.address is not None:
-        raise ParameterError(f"--address {args.address!r} is for --engine ray")
+    check_engine(args.engine, args.address)
     names = [n.strip() for flag in (args.track or []) for n in flag.split(",") if n.strip()]
     plants = [p.strip() for p in args.plants.split(",") if p.strip()]
     if not plants:
@@ -29,7 +28,9 @@ def _common(args: argparse.Namespace, default_tracks: tuple[str, ...]) -> dict[s
         "track_names": names or list(default_tracks),
         "plants": plants,
         "out": args.out,
-        "launch": Launch(args.engine, args.workers, args.address, None, not args.json, _note),
+        "launch": Launch(
+            args.engine, args.workers, args.address, progress=not args.json, notify=_note
+        ),
     }
 
 

@@ -43,7 +43,7 @@ def command(args: argparse.Namespace, params: Params) -> dict[str, Any]:
     timeout = None if args.timeout is None else specfile.check_timeout("--timeout", args.timeout)
     try:
         launch = driver.Launch(
-            args.engine, args.workers, args.address, timeout, not args.json, _note
+            args.engine, args.workers, args.address, timeout, progress=not args.json, notify=_note
         )
         return driver.run_sweep(args.target, args.out, overrides, launch)
     except KeyboardInterrupt:
