@@ -76,6 +76,7 @@ PATH_FORM = "package.module:factory"
 #: Attributes :func:`controller_factory` sets on a factory.
 CONFIG_ATTR = "mjsat_config"
 USES_DATA_ATTR = "mjsat_uses_data"
+IDENTITY_ATTR = "mjsat_identity"
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -85,7 +86,11 @@ class _NoConfig:
     """The config of a factory that declares none: no fields."""
 
 
-def controller_factory(config: type | None = None, uses_data: bool = True) -> Callable[[F], F]:
+def controller_factory(
+    config: type | None = None,
+    uses_data: bool = True,
+    identity: Callable[[Any], Mapping[str, Any]] | None = None,
+) -> Callable[[F], F]:
     """Mark ``factory(context, config) -> Controller`` as a controller
     plug-in.
 
@@ -96,6 +101,10 @@ def controller_factory(config: type | None = None, uses_data: bool = True) -> Ca
         uses_data: Whether the factory may collect data
             (``context.collect``): then a spec's data spec is part of its
             key.  Declare False only for a factory that never collects.
+        identity: ``identity(config) -> {name: JSON value}``, the versions
+            of what the config names and the key must cover besides the
+            config's own text (a trained policy it loads, say: see
+            :func:`version_of`).  None: the config's fields alone.
     """
     if config is not None and not dataclasses.is_dataclass(config):
         raise TypeError(f"controller config {config!r} must be a dataclass type")
@@ -103,6 +112,7 @@ def controller_factory(config: type | None = None, uses_data: bool = True) -> Ca
     def mark(factory: F) -> F:
         setattr(factory, CONFIG_ATTR, config or _NoConfig)
         setattr(factory, USES_DATA_ATTR, bool(uses_data))
+        setattr(factory, IDENTITY_ATTR, identity)
         return factory
 
     return mark
@@ -123,6 +133,8 @@ class Plugin:
             module of no distribution).
         version: That distribution's version, or ``sha256:<16 hex>`` of
             the module's source for a module of no distribution.
+        config_identity: The factory's ``identity(config)``, if it
+            declared one (:func:`controller_factory`).
     """
 
     name: str
@@ -132,6 +144,7 @@ class Plugin:
     uses_data: bool
     distribution: str | None
     version: str | None
+    config_identity: Callable[[Any], Mapping[str, Any]] | None = None
 
     @property
     def builtin(self) -> bool:
@@ -142,6 +155,14 @@ class Plugin:
     def identity(self) -> dict[str, Any]:
         """What a spec's key holds of the plug-in besides its config."""
         return {"path": self.path, "distribution": self.distribution, "version": self.version}
+
+    def identity_of(self, config: Any) -> dict[str, Any]:
+        """:attr:`identity`, with the factory's ``identity(config)`` under
+        ``"config"`` when it declared one."""
+        identity = self.identity
+        if self.config_identity is not None:
+            identity["config"] = dict(self.config_identity(config))
+        return identity
 
 
 _CACHE: dict[str, Plugin] = {}
@@ -220,6 +241,7 @@ def _load(name: str) -> Plugin:
         uses_data=bool(getattr(factory, USES_DATA_ATTR, True)),
         distribution=dist[0] if dist else None,
         version=dist[1] if dist else _source_hash(path.partition(":")[0]),
+        config_identity=getattr(factory, IDENTITY_ATTR, None),
     )
 
 
@@ -246,6 +268,21 @@ def import_object(name: str, path: str) -> Any:
                 f"has no attribute {attribute!r}"
             ) from None
     return target
+
+
+def version_of(name: str, path: str) -> str | None:
+    """The version of the object at ``module:attribute``, imported: its
+    module's ``__version__`` when that is a string (a module that loads a
+    file can name the file's hash there), else the version of the
+    distribution that provides it, else ``sha256:<16 hex>`` of the module's
+    source (None without one).  ``name`` is shown in errors."""
+    import_object(name, path)
+    module_name = path.partition(":")[0]
+    declared = getattr(sys.modules[module_name], "__version__", None)
+    if isinstance(declared, str):
+        return declared
+    dist = _distribution_of(module_name)
+    return f"{dist[0]}=={dist[1]}" if dist else _source_hash(module_name)
 
 
 def _mjsat_distribution() -> tuple[str, str] | None:

@@ -476,14 +476,15 @@ class RunSpec(_Config):
         hashed only for controllers that collect data (DeePC, SPC, and any
         plug-in that does not declare otherwise); ``torque_limit`` only
         when set (so the keys of unlimited runs stay as they were); a
-        plug-in's identity (import path, distribution, version:
-        :attr:`mjsat.plugins.Plugin.identity`) unless it is mjsat's own."""
+        plug-in's identity (import path, distribution, version, and the
+        versions of what its config names:
+        :meth:`mjsat.plugins.Plugin.identity_of`) unless it is mjsat's own."""
         payload = self.to_dict()
         plugin = plugins.resolve(self.controller)
         if not plugin.uses_data:
             payload.pop("data")
         if not plugin.builtin:
-            payload["plugin"] = plugin.identity
+            payload["plugin"] = plugin.identity_of(self.config)
         if payload["torque_limit"] is None:
             payload.pop("torque_limit")
         return content_key(payload)

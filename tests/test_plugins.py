@@ -343,6 +343,30 @@ def test_policy_controller_runs_through_mjsat_run_by_its_config(example):
     np.testing.assert_allclose(result.trajectory.torque, 10.0)
 
 
+def test_a_policy_s_version_is_in_its_spec_s_key(monkeypatch, tmp_path):
+    # The policy module's __version__ (examples/rl names its weights' hash there), else
+    # its source's hash: a retrained policy never shares a key with the one before.
+    keys = []
+    for n, header in enumerate(("__version__ = 'a'\n", "__version__ = 'b'\n", "", "# 2\n")):
+        folder = tmp_path / str(n)
+        folder.mkdir()
+        (folder / "loose_policy.py").write_text(header + "def act(obs):\n    return [0.0]\n")
+        monkeypatch.syspath_prepend(str(folder))
+        sys.modules.pop("loose_policy", None)
+        spec = make_spec(
+            controller="mjsat.suite.gym_policy:factory",
+            duration=1.0,
+            **{"config.policy": "loose_policy:act"},
+        )
+        identity = plugins.resolve(spec.controller).identity_of(spec.config)
+        version = identity["config"]["policy"]
+        assert version == ("a", "b")[n] if n < 2 else version.startswith("sha256:")
+        assert RunSpec.from_json(spec.to_json()).key == spec.key
+        keys.append(spec.key)
+    sys.modules.pop("loose_policy", None)
+    assert len(set(keys)) == 4
+
+
 def saturating_policy(observation: np.ndarray) -> np.ndarray:
     assert observation.shape == (7,) and observation.dtype == np.float64
     return np.array([5.0])

@@ -120,7 +120,16 @@ class GymPolicyConfig:
     hold: int = 1
 
 
-@controller_factory(GymPolicyConfig, uses_data=False)
+def policy_identity(config: GymPolicyConfig) -> dict[str, str | None]:
+    """The policy's version for a spec's key (:func:`mjsat.plugins.version_of`:
+    its module's ``__version__``, its distribution's, or its source's hash),
+    so that results of two trainings never share a key."""
+    from mjsat.plugins import version_of
+
+    return {"policy": version_of("gym_policy", config.policy) if config.policy else None}
+
+
+@controller_factory(GymPolicyConfig, uses_data=False, identity=policy_identity)
 def factory(context: Context, config: GymPolicyConfig) -> Controller:
     """The policy ``config.policy`` names, as a controller."""
     from mjsat.plugins import import_object
