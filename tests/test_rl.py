@@ -172,20 +172,34 @@ def test_ppo_learns_next_to_mjsat_without_a_crash():
     assert result.stdout.strip().endswith("learned")
 
 
-def test_the_trained_policy_runs_as_a_controller_with_the_training_scripts_cost():
+#: The stored costs of the trained policy (result_seed0.json, made on the machine that trained
+#: it) against this machine's: the policy is a float32 torch MLP, and another CPU's kernels
+#: round its 64-wide sums differently (float32's eps is 1.2e-7), which the closed loop carries
+#: into the cost. Measured: 1.3e-8 relative on an AMD EPYC against the Intel Xeon's value.
+FLOAT32_RTOL = 1e-6
+
+
+def test_the_trained_policy_runs_as_a_controller_with_the_training_scripts_cost(monkeypatch):
     """examples/rl's PPO policy through ``mjsat run`` (mjsat.suite.gym_policy, scaled
     observations, actions held 10 periods) against the training script's own evaluation of
-    it on the Gymnasium env (result_seed0.json): the same episode by another path, so the
-    cost agrees to rounding (kind 2; measured 3e-16 relative on FE)."""
+    it on the Gymnasium env, on this machine: the same episode by another path, so the cost
+    agrees to rounding (kind 2; measured 3e-16 relative on FE). The training script's value
+    also matches the stored one (result_seed0.json) to float32 rounding."""
     import json
     from pathlib import Path
 
     folder = Path(__file__).resolve().parents[1] / "examples" / "rl"
     if not (folder / "ppo_slew.zip").exists():
         pytest.skip("examples/rl is not beside the tests")
+    monkeypatch.syspath_prepend(str(folder))
+    import policy
+    import train_ppo
+
     expected = json.loads((folder / "result_seed0.json").read_text())
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), *sys.path])}
     for plant in ("fe", "mujoco"):
+        here = train_ppo.evaluate(policy.POLICY, plant, k=expected["repeat"])["cost"]
+        assert here == pytest.approx(expected[plant]["cost"], rel=FLOAT32_RTOL), plant
         result = subprocess.run(
             [sys.executable, "-m", "mjsat", "run", "--spec", str(folder / "ppo_controller.json"),
              "--plant", plant, "--json"],
@@ -193,7 +207,7 @@ def test_the_trained_policy_runs_as_a_controller_with_the_training_scripts_cost(
         )  # fmt: skip
         assert result.returncode == 0, result.stderr
         cost = json.loads(result.stdout)["cost"]
-        assert cost == pytest.approx(expected[plant]["cost"], rel=PATHS), plant
+        assert cost == pytest.approx(here, rel=PATHS), plant
 
 
 def test_the_trained_policys_leaderboard_row_is_recomputed(tmp_path):
