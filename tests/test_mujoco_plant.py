@@ -137,6 +137,27 @@ def test_flexcomp_energy_conserved_over_60_s():
     assert plant.energy() == pytest.approx(e0, rel=0.01)
 
 
+def test_mujoco_counts_the_rods_bending_energy_as_the_plant_assumes():
+    """At rest with a 0.1 m tip deflection the rod's energy is all bending. MuJoCo's
+    mj_energyPos counts it (4.2 and later: equal to the plant's own sum of the discrete
+    rod's bending records, to rounding) or counts none of it (before 4.2, where the model
+    has no joint springs), and ENERGY_COUNTS_FLEX_BENDING says which: a release that
+    changes this fails here rather than doubling or dropping the plant's energy."""
+    import mujoco
+
+    from mjsat.plants.mujoco import ENERGY_COUNTS_FLEX_BENDING, flex_bending_energy
+
+    plant = MujocoPlant(Params(mujoco_model="flexcomp"))
+    plant.reset(tip_deflection=0.1)
+    mujoco.mj_forward(plant.model, plant.data)
+    mujoco.mj_energyPos(plant.model, plant.data)
+    bending = flex_bending_energy(plant.model, plant.data)
+    assert bending > 1e-3  # J: the deflected rod stores energy
+    counted = bending if ENERGY_COUNTS_FLEX_BENDING else 0.0
+    assert plant.data.energy[0] == pytest.approx(counted, rel=1e-9, abs=1e-12)
+    assert plant.energy() == pytest.approx(bending, rel=1e-9)
+
+
 @pytest.mark.parametrize("kind", ["links", "flexcomp"])
 def test_reset_state_and_measurement(kind):
     params = Params(mujoco_model=kind)

@@ -79,6 +79,11 @@ from mjsat.plants.base import (
 #: |qvel| above this [rad/s or m/s] counts as divergence (physical motions of
 #: this system are below 10).
 VELOCITY_LIMIT = 1e4
+
+#: Whether MuJoCo's ``mj_energyPos`` counts a 1D flex's bending energy: from
+#: MuJoCo 4.2 it does (equal to :func:`flex_bending_energy` to 1e-17 J for the
+#: flexcomp rod at a 0.1 m tip deflection); before, it counted none of it.
+ENERGY_COUNTS_FLEX_BENDING = tuple(int(p) for p in mujoco.__version__.split(".")[:2]) >= (4, 2)
 #: MuJoCo warnings that mean the integration went bad.
 _BAD_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -418,14 +423,14 @@ class MujocoPlant(Plant):
     def energy(self) -> float:
         """Kinetic ½ q̇ᵀM(q)q̇ plus elastic energy [J]: MuJoCo's
         ``mj_energyVel`` and ``mj_energyPos`` (joint springs); for the
-        flexcomp rod, whose bending MuJoCo does not count there,
-        :func:`flex_bending_energy`."""
+        flexcomp rod, whose bending MuJoCo before 4.2 does not count there
+        (:data:`ENERGY_COUNTS_FLEX_BENDING`), :func:`flex_bending_energy`."""
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
         energy = float(d.energy[0] + d.energy[1])
-        if self.params.mujoco_model == "flexcomp":
+        if self.params.mujoco_model == "flexcomp" and not ENERGY_COUNTS_FLEX_BENDING:
             energy += flex_bending_energy(m, d)
         return energy
 
