@@ -84,6 +84,7 @@ VELOCITY_LIMIT = 1e4
 #: MuJoCo 4.2 it does (equal to :func:`flex_bending_energy` to 1e-17 J for the
 #: flexcomp rod at a 0.1 m tip deflection); before, it counted none of it.
 ENERGY_COUNTS_FLEX_BENDING = tuple(int(p) for p in mujoco.__version__.split(".")[:2]) >= (4, 2)
+
 #: MuJoCo warnings that mean the integration went bad.
 _BAD_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
