@@ -23,8 +23,8 @@ from collections.abc import Sequence
 from typing import Any
 
 from mjsat import __version__, plugins
-from mjsat.errors import MjsatError, ParameterError, SimulationError
-from mjsat.params import MAX_ECHO, Params, shown
+from mjsat.errors import MAX_ECHO, MjsatError, ParameterError, SimulationError, shown
+from mjsat.params import Params
 from mjsat.spec import (
     DATA_SOURCES,
     DEFAULT_PRESET,

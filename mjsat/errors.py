@@ -10,11 +10,15 @@ working) and 1 for a run that fails at run time (:class:`SimulationError`).
 from __future__ import annotations
 
 import difflib
+import math
 import numbers
 from collections.abc import Hashable, Iterable
-from typing import TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
+
+#: Longest echo of a value in an error message [characters].
+MAX_ECHO = 200
 
 
 class MjsatError(Exception):
@@ -72,3 +76,49 @@ def check_integer(name: str, value: object, low: int = 1, unit: str | None = Non
         counted = f" ({unit})" if unit else ""
         raise ParameterError(f"{name}={value!r} must be an integer >= {low}{counted}")
     return int(value)
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` cut to :data:`MAX_ECHO` characters, for error messages that echo input."""
+    try:
+        text = repr(value)
+    except RecursionError:  # a value nested deeper than repr goes
+        text = f"<{type(value).__name__} nested too deeply to show>"
+    if len(text) <= MAX_ECHO:
+        return text
+    return f"{text[:MAX_ECHO]}... ({len(text)} characters)"
+
+
+def check_number(
+    name: str, value: Any, *, positive: bool = False, nonnegative: bool = False
+) -> float:
+    """``value`` as a finite float (0.0 for −0.0), > 0 if ``positive``, >= 0
+    if ``nonnegative``; else a ParameterError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(f"{name}={shown(value)} must be a finite number")
+    if positive and not value > 0:
+        raise ParameterError(f"{name}={value!r} must be > 0")
+    if nonnegative and not value >= 0:
+        raise ParameterError(f"{name}={value!r} must be >= 0")
+    return float(value) + 0.0
+
+
+def check_whole(name: str, value: Any, minimum: int) -> int:
+    """``value`` as an int >= ``minimum``; an integral float (20.0, as JSON
+    and TOML files may give it) counts as its integer."""
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ParameterError(f"{name}={shown(value)} must be an integer >= {minimum}")
+    return int(value)
+
+
+def check_pair(name: str, value: Any, strict: bool = False) -> tuple[float, float]:
+    """``value`` as a pair (lo, hi) of finite floats with lo <= hi (lo < hi
+    if ``strict``)."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ParameterError(f"{name}={shown(value)} must be a pair [lo, hi]")
+    lo, hi = (check_number(name, v) for v in value)
+    if not (lo < hi if strict else lo <= hi):
+        raise ParameterError(f"{name}={value!r} must satisfy lo {'<' if strict else '<='} hi")
+    return lo, hi

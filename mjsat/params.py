@@ -10,17 +10,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from mjsat.errors import ParameterError
+from mjsat.errors import ParameterError, check_integer, check_number, shown
 
 MUJOCO_MODELS = ("links", "flexcomp")
 #: ``mujoco_timestep`` value asking for the step to be derived from the model.
 AUTO = "auto"
-#: Longest echo of a value in an error message [characters].
-MAX_ECHO = 200
 
 #: The accepted range (lowest, highest, unit) of every numeric parameter.  Generous around the
 #: physics (the paper's values are 120, 400, 20, 5, 20, 0.05): J reaches 1e±12 so that the
@@ -89,25 +86,23 @@ class Params:
 
     def __post_init__(self) -> None:
         for name in ("EI", "J", "rho", "L", "control_dt"):
-            _check_float(name, getattr(self, name))
             # One spelling per value: 80 and 80.0 must hash (and compare) alike.
-            object.__setattr__(self, name, float(getattr(self, name)))
+            object.__setattr__(self, name, check_number(name, getattr(self, name)))
             check_range(name, getattr(self, name))
-        if self.mujoco_timestep != AUTO:
-            _check_timestep(self.mujoco_timestep)
-            object.__setattr__(self, "mujoco_timestep", float(self.mujoco_timestep))
-            check_range("mujoco_timestep", float(self.mujoco_timestep))
+        step = self.mujoco_timestep
+        if step != AUTO:
+            if isinstance(step, str):
+                expected = f"a number > 0 or {AUTO!r}"
+                raise ParameterError(f"mujoco_timestep={shown(step)} must be {expected}")
+            step = check_number("mujoco_timestep", step, positive=True)
+            object.__setattr__(self, "mujoco_timestep", step)
+            check_range("mujoco_timestep", step)
         for name in ("segments", "fe_substeps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(f"{name}={shown(value)} must be an integer")
-            if value < 1:
-                raise ParameterError(f"{name}={value!r} must be >= 1")
-            check_range(name, value)
-        value = self.rho_inf
-        _check_float("rho_inf", value)
-        if not 0.0 <= value <= 1.0:
-            raise ParameterError(f"rho_inf={value!r} must lie in [0, 1]")
+            object.__setattr__(self, name, check_integer(name, getattr(self, name)))
+            check_range(name, getattr(self, name))
+        check_number("rho_inf", self.rho_inf)
+        if not 0.0 <= self.rho_inf <= 1.0:
+            raise ParameterError(f"rho_inf={self.rho_inf!r} must lie in [0, 1]")
         if self.mujoco_model not in MUJOCO_MODELS:
             raise ParameterError(
                 f"mujoco_model={shown(self.mujoco_model)} is not one of {', '.join(MUJOCO_MODELS)}"
@@ -196,33 +191,3 @@ def check_range(name: str, value: float) -> None:
             f"{name}={value!r} is outside its accepted range [{lo:g}, {hi:g}]{units} "
             "(mjsat.params.RANGES)"
         )
-
-
-def shown(value: Any) -> str:
-    """``repr(value)`` cut to :data:`MAX_ECHO` characters, for error messages that echo input."""
-    try:
-        text = repr(value)
-    except RecursionError:  # a value nested deeper than repr goes
-        text = f"<{type(value).__name__} nested too deeply to show>"
-    if len(text) <= MAX_ECHO:
-        return text
-    return f"{text[:MAX_ECHO]}... ({len(text)} characters)"
-
-
-def _check_float(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name}={shown(value)} must be a number")
-    if not math.isfinite(value):
-        raise ParameterError(f"{name}={value!r} must be finite")
-
-
-def _check_timestep(value: Any) -> None:
-    if isinstance(value, str):
-        raise ParameterError(f"mujoco_timestep={shown(value)} must be a number > 0 or {AUTO!r}")
-    _check_positive_float("mujoco_timestep", value)
-
-
-def _check_positive_float(name: str, value: Any) -> None:
-    _check_float(name, value)
-    if value <= 0:
-        raise ParameterError(f"{name}={value!r} must be > 0")

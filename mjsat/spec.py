@@ -24,8 +24,16 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from mjsat import plugins
-from mjsat.errors import ParameterError, check_choice, choice_error
-from mjsat.params import Params, field_names, shown
+from mjsat.errors import (
+    ParameterError,
+    check_choice,
+    check_number,
+    check_pair,
+    check_whole,
+    choice_error,
+    shown,
+)
+from mjsat.params import Params, field_names
 
 #: Version of the hashed payload; bump it when a field's meaning changes.
 SCHEMA = 1
@@ -59,39 +67,6 @@ MAX_IMPULSE = 1e9
 MAX_SPEC_BYTES = 2**20
 #: Deepest nesting of a spec file's JSON (a run spec nests 3 deep).
 MAX_SPEC_DEPTH = 32
-
-
-# -- value checks ------------------------------------------------------------
-def _number(
-    owner: str, name: str, value: Any, *, positive: bool = False, nonnegative: bool = False
-) -> float:
-    """``value`` as a finite float (0.0 for −0.0), or a ParameterError."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{owner}{name}={shown(value)} must be a finite number")
-    if positive and not value > 0:
-        raise ParameterError(f"{owner}{name}={value!r} must be > 0")
-    if nonnegative and not value >= 0:
-        raise ParameterError(f"{owner}{name}={value!r} must be >= 0")
-    return float(value) + 0.0
-
-
-def _integer(owner: str, name: str, value: Any, minimum: int) -> int:
-    """``value`` as an int >= ``minimum`` (integral floats accepted)."""
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ParameterError(f"{owner}{name}={shown(value)} must be an integer >= {minimum}")
-    return int(value)
-
-
-def _pair(owner: str, name: str, value: Any) -> tuple[float, float]:
-    """``value`` as a pair (lo, hi) of finite floats with lo <= hi."""
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-        raise ParameterError(f"{owner}{name}={shown(value)} must be a pair [lo, hi]")
-    lo, hi = (_number(owner, name, v) for v in value)
-    if not lo <= hi:
-        raise ParameterError(f"{owner}{name}={value!r} must satisfy lo <= hi")
-    return lo, hi
 
 
 def unknown_fields(what: str, given: Mapping[str, Any], valid: tuple[str, ...]) -> None:
@@ -154,7 +129,8 @@ class PDConfig(_Config):
 
     def __post_init__(self) -> None:
         for name in ("kp", "kd"):
-            object.__setattr__(self, name, _number("PD ", name, getattr(self, name), positive=True))
+            value = check_number(f"PD {name}", getattr(self, name), positive=True)
+            object.__setattr__(self, name, value)
         check_choice("PD output", self.output, ERROR_DEFINITIONS)
 
 
@@ -182,9 +158,8 @@ class LyapunovConfig(_Config):
 
     def __post_init__(self) -> None:
         for name in ("a1", "a2", "k1", "k2"):
-            object.__setattr__(
-                self, name, _number("Lyapunov gain ", name, getattr(self, name), positive=True)
-            )
+            value = check_number(f"Lyapunov gain {name}", getattr(self, name), positive=True)
+            object.__setattr__(self, name, value)
         check_choice("curvature source", self.curvature, CURVATURE_SOURCES)
         check_choice("error definition", self.error, ERROR_DEFINITIONS)
 
@@ -228,27 +203,25 @@ class DeePCConfig(_Config):
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         for name in ("t_ini", "horizon"):
-            set_(self, name, _integer("DeePC ", name, getattr(self, name), 1))
+            set_(self, name, check_whole(f"DeePC {name}", getattr(self, name), 1))
         for name in ("q", "r", "lambda_g", "lambda_y"):
-            set_(self, name, _number("DeePC weight ", name, getattr(self, name), nonnegative=True))
+            value = check_number(f"DeePC weight {name}", getattr(self, name), nonnegative=True)
+            set_(self, name, value)
         if isinstance(self.rank, str):
             if self.rank not in RANK_CHOICES:
                 raise choice_error("DeePC rank", self.rank, RANK_CHOICES + ("an integer r",))
         else:
-            set_(self, "rank", _integer("DeePC ", "rank", self.rank, 1))
+            set_(self, "rank", check_whole("DeePC rank", self.rank, 1))
         if self.sample_period != "auto":
             set_(
                 self,
                 "sample_period",
-                _number("DeePC ", "sample_period", self.sample_period, positive=True),
+                check_number("DeePC sample_period", self.sample_period, positive=True),
             )
         check_choice("DeePC start", self.start, START_CHOICES)
         check_choice("DeePC solver", self.solver, SOLVER_CHOICES)
         if self.torque_bounds is not None:
-            bounds = _pair("DeePC ", "torque_bounds", self.torque_bounds)
-            if not bounds[0] < bounds[1]:
-                raise ParameterError(f"DeePC torque_bounds={list(bounds)!r} must satisfy min < max")
-            set_(self, "torque_bounds", bounds)
+            set_(self, "torque_bounds", check_pair("DeePC torque_bounds", self.torque_bounds, True))
             if self.solver == "linear":
                 raise ParameterError(
                     "DeePC solver='linear' solves the problem without inequalities; "
@@ -332,14 +305,14 @@ class DataSpec(_Config):
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "samples", _integer("data ", "samples", self.samples, 2))
-        set_(self, "dither", _number("data ", "dither", self.dither, nonnegative=True))
-        set_(self, "angles", _pair("data ", "angles", self.angles))
-        set_(self, "dwell", _pair("data ", "dwell", self.dwell))
+        set_(self, "samples", check_whole("data samples", self.samples, 2))
+        set_(self, "dither", check_number("data dither", self.dither, nonnegative=True))
+        set_(self, "angles", check_pair("data angles", self.angles))
+        set_(self, "dwell", check_pair("data dwell", self.dwell))
         if self.dwell[0] <= 0:
             raise ParameterError(f"data dwell={list(self.dwell)!r} must be > 0 (seconds)")
         for name in ("kp", "kd", "pulse_duration"):
-            set_(self, name, _number("data ", name, getattr(self, name), positive=True))
+            set_(self, name, check_number(f"data {name}", getattr(self, name), positive=True))
         check_choice("data source", self.source, DATA_SOURCES)
 
     @property
@@ -419,8 +392,8 @@ class RunSpec(_Config):
             set_(self, "params", Params.from_dict(self.params))
         elif not isinstance(self.params, Params):
             raise ParameterError(f"params {shown(self.params)} must be a Params or a table")
-        set_(self, "reference", _number("", "reference", self.reference))
-        set_(self, "impulse", _number("", "impulse", self.impulse))
+        set_(self, "reference", check_number("reference", self.reference))
+        set_(self, "impulse", check_number("impulse", self.impulse))
         bounds = (("reference", MAX_REFERENCE, "rad"), ("impulse", MAX_IMPULSE, "N·m"))
         for name, limit, unit in bounds:
             if abs(getattr(self, name)) > limit:
@@ -428,11 +401,11 @@ class RunSpec(_Config):
                     f"{name}={getattr(self, name)!r} is outside its accepted range "
                     f"[{-limit:g}, {limit:g}] {unit}"
                 )
-        set_(self, "duration", _number("", "duration", self.duration, positive=True))
-        set_(self, "seed", _integer("", "seed", self.seed, 0))
+        set_(self, "duration", check_number("duration", self.duration, positive=True))
+        set_(self, "seed", check_whole("seed", self.seed, 0))
         if self.torque_limit is not None:
             set_(
-                self, "torque_limit", _number("", "torque_limit", self.torque_limit, positive=True)
+                self, "torque_limit", check_number("torque_limit", self.torque_limit, positive=True)
             )
         steps_for(self.duration, self.params.control_dt)
 

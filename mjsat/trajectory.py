@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from mjsat.errors import DataError, ParameterError
-from mjsat.params import Params, shown
+from mjsat.errors import DataError, ParameterError, shown
+from mjsat.params import Params
 from mjsat.plants.base import MEASUREMENT_FIELDS
 
 FORMAT = "mjsat-trajectory/1"

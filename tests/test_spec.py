@@ -155,6 +155,16 @@ BAD = [
     ({"data.dwell": [0.0, 1.0]}, "dwell"),
     ({"data.source": "elsewhere"}, "source 'elsewhere'"),
     ({"data.bogus": 1}, "data field 'bogus'"),
+    # The baselines' configs go through the same value checks (mjsat.errors), so a
+    # non-finite weight is refused everywhere: SPC took q = inf before they shared them.
+    ({"controller": "spc", "config.q": float("inf")}, "SPC q=inf must be a finite number"),
+    ({"controller": "spc", "config.r": -1.0}, "SPC r=-1.0 must be >= 0"),
+    ({"controller": "spc", "config.t_ini": 1.5}, "SPC t_ini=1.5 must be an integer >= 1"),
+    ({"controller": "spc", "config.torque_bounds": [1.0, 1.0]}, "must satisfy lo < hi"),
+    ({"controller": "lqg", "config.r": float("nan")}, "LQG r=nan must be a finite number"),
+    ({"controller": "lqg", "config.q": 0.0}, "LQG q=0.0 must be > 0"),
+    ({"controller": "mpc", "config.torque_bounds": [0.1, 1.0]}, "must have lo < 0 < hi"),
+    ({"controller": "mpc", "config.torque_bounds": [-1.0, "x"]}, "MPC torque_bounds='x'"),
 ]
 
 

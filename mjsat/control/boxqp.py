@@ -52,7 +52,7 @@ from scipy.linalg.lapack import dposv
 
 #: OSQP settings of every solve: DeePC's (tight, warm started, no polishing).
 from mjsat.control.deepc import _INACCURATE, _SOLVED, OSQP_SETTINGS, SolveStats
-from mjsat.errors import ParameterError, check_choice
+from mjsat.errors import ParameterError, check_choice, check_integer
 
 METHODS = ("active_set", "osqp")
 #: Guesses of one active-set solve (pivoting and projected Newton) before
@@ -127,9 +127,7 @@ class BoxQP:
         self.size = self.hessian.shape[0]
         self.bounds = bounds
         self.method = check_choice("BoxQP method", method, METHODS)
-        if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
-            raise ParameterError(f"BoxQP max_iter={max_iter!r} must be an integer >= 1")
-        self.max_iter = max_iter
+        self.max_iter = check_integer("BoxQP max_iter", max_iter)
         self._settings = {**OSQP_SETTINGS, **(osqp_settings or {})}
         self.stats = BoxStats()
         self.solver: osqp.OSQP | None = None

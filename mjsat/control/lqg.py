@@ -26,7 +26,6 @@ unmodelled modes feed the estimate through the measured outputs.
 from __future__ import annotations
 
 import dataclasses
-import math
 import operator
 from typing import ClassVar
 
@@ -35,7 +34,7 @@ import scipy.linalg
 
 from mjsat.control.base import Controller
 from mjsat.control.protocol import Context, controller_factory
-from mjsat.errors import ParameterError, choice_error
+from mjsat.errors import ParameterError, check_number, choice_error
 from mjsat.linearize import OUTPUTS, LinearModel
 from mjsat.plants.base import Measurement, check_torque_limit
 from mjsat.scenarios import SENSOR_NOISE
@@ -82,12 +81,8 @@ def _check_weights(owner: str, config: DesignConfig) -> None:
     """ParameterError unless ``config``'s design fields are valid; the weights are made
     floats and ``outputs`` a tuple (named ``owner`` in the messages)."""
     for name in ("q", "r", "process_noise", "model_noise"):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"{owner} {name}={value!r} must be a number")
-        if not (math.isfinite(value) and value > 0):
-            raise ParameterError(f"{owner} {name}={value!r} must be finite and > 0")
-        object.__setattr__(config, name, float(value))
+        value = check_number(f"{owner} {name}", getattr(config, name), positive=True)
+        object.__setattr__(config, name, value)
     modes = config.modes
     if isinstance(modes, bool) or not isinstance(modes, int) or not 0 <= modes <= 20:
         raise ParameterError(f"{owner} modes={modes!r} must be an integer in [0, 20]")

@@ -32,7 +32,7 @@ from mjsat.control.boxqp import METHODS, BoxQP
 from mjsat.control.lqg import Design, DesignConfig, Observer, _check_weights, design
 from mjsat.control.lqg import design_model as _design_model
 from mjsat.control.protocol import Context, controller_factory
-from mjsat.errors import ParameterError, check_choice
+from mjsat.errors import ParameterError, check_choice, check_pair
 from mjsat.plants.base import Measurement
 
 TERMINALS = ("lqr", "none")
@@ -73,11 +73,9 @@ class MPCConfig(DesignConfig):
         check_choice("MPC terminal", self.terminal, TERMINALS)
         check_choice("MPC solver", self.solver, SOLVERS)
         if self.torque_bounds is not None:
-            lo, hi = (float(v) for v in self.torque_bounds)
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < 0 < hi):
-                raise ParameterError(
-                    f"MPC torque_bounds={[lo, hi]!r} must be finite with lo < 0 < hi"
-                )
+            lo, hi = check_pair("MPC torque_bounds", self.torque_bounds)
+            if not lo < 0 < hi:
+                raise ParameterError(f"MPC torque_bounds={[lo, hi]!r} must have lo < 0 < hi")
             object.__setattr__(self, "torque_bounds", (lo, hi))
 
 

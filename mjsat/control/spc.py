@@ -30,7 +30,7 @@ from mjsat.control.boxqp import BoxQP
 from mjsat.control.deepc import DeePC
 from mjsat.control.hankel import Dataset, check_persistent_excitation, hankel, hold_steps
 from mjsat.control.protocol import Context, controller_factory
-from mjsat.errors import DataError, ParameterError, check_choice
+from mjsat.errors import DataError, check_choice, check_number, check_pair, check_whole
 from mjsat.spec import START_CHOICES
 
 
@@ -61,24 +61,17 @@ class SPCConfig:
     torque_bounds: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        set_ = object.__setattr__
         for name in ("t_ini", "horizon"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ParameterError(f"SPC {name}={v!r} must be an integer >= 1")
+            set_(self, name, check_whole(f"SPC {name}", getattr(self, name), 1))
         for name in ("q", "r"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-                raise ParameterError(f"SPC {name}={v!r} must be a number >= 0")
+            set_(self, name, check_number(f"SPC {name}", getattr(self, name), nonnegative=True))
         if self.sample_period != "auto":
-            v = self.sample_period
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-                raise ParameterError(f"SPC sample_period={v!r} must be > 0 [s] or 'auto'")
+            period = check_number("SPC sample_period", self.sample_period, positive=True)
+            set_(self, "sample_period", period)
         check_choice("SPC start", self.start, START_CHOICES)
         if self.torque_bounds is not None:
-            lo, hi = (float(v) for v in self.torque_bounds)
-            if not lo < hi:
-                raise ParameterError(f"SPC torque_bounds={[lo, hi]!r} must satisfy lo < hi")
-            object.__setattr__(self, "torque_bounds", (lo, hi))
+            set_(self, "torque_bounds", check_pair("SPC torque_bounds", self.torque_bounds, True))
 
     def to_dict(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
@@ -158,14 +151,6 @@ class SPC(DeePC):
     """SPC in closed loop, sequenced exactly as DeePC."""
 
     name = "spc"
-
-    def settings(self) -> dict:
-        return {
-            "controller": self.name,
-            **self.problem.config.to_dict(),
-            "sample_period": self.problem.data.sample_period,
-            "hold": self.hold,
-        }
 
 
 @controller_factory(SPCConfig, uses_data=True)

@@ -35,7 +35,7 @@ import tomllib
 from collections.abc import Mapping
 from typing import Any
 
-from mjsat.errors import ParameterError, check_choice, choice_error
+from mjsat.errors import ParameterError, check_choice, check_integer, choice_error
 from mjsat.spec import PLANTS, canonical_json
 from mjsat.sweep import specfile
 
@@ -142,18 +142,14 @@ def parse(text: str, stem: str) -> Track:
     name, version = head.get("name"), head.get("version")
     if name != stem:
         raise ParameterError(f"track {stem!r}: [track] name={name!r} must be the file's stem")
-    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-        raise ParameterError(f"track {stem!r}: [track] version={version!r} must be an integer >= 1")
+    version = check_integer(f"track {stem!r}: [track] version", version)
     plants = tuple(head.get("plants", PLANTS))
     for plant in plants:
         check_choice(f"track {stem!r}: plant", plant, PLANTS)
     samples = dict(head.get("samples", {}))
     for plant, count in samples.items():
         check_choice(f"track {stem!r}: samples plant", plant, plants)
-        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-            raise ParameterError(
-                f"track {stem!r}: samples.{plant}={count!r} must be an integer >= 1"
-            )
+        check_integer(f"track {stem!r}: samples.{plant}", count)
     score = head.get("score", "tracking")
     check_choice(f"track {stem!r}: score", score, SCORES)
     _check_reserved(stem, data)

@@ -78,7 +78,7 @@ from typing import Any
 import numpy as np
 
 from mjsat import metrics
-from mjsat.errors import ParameterError, check_choice
+from mjsat.errors import ParameterError, check_choice, check_number
 from mjsat.params import Params
 from mjsat.plants.base import Disturbance
 from mjsat.scenarios import (
@@ -254,10 +254,8 @@ class Slew:
         sensors: ScenarioSensors | None = None,
         scenario: Scenario | None = None,
     ) -> None:
-        for name, value in (("reference", reference), ("max_torque", max_torque)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ParameterError(f"{name}={value!r} must be a finite number")
-        if max_torque <= 0:
+        check_number("reference", reference)
+        if check_number("max_torque", max_torque) <= 0:
             raise ParameterError(f"max_torque={max_torque!r} must be > 0 (N·m)")
         self._random = _random_state(random)
         self._base_reference = float(reference)

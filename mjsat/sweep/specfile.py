@@ -33,7 +33,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from mjsat.errors import ParameterError, choice_error
+from mjsat.errors import ParameterError, check_integer, choice_error
 from mjsat.spec import PARAM_FIELDS, RunSpec, canonical_json, make_spec
 
 TABLES = ("sweep", "base", "grid", "random")
@@ -233,11 +233,8 @@ def _random(table: Mapping[str, Any]) -> tuple[dict[str, tuple[float, float]], i
         raise ParameterError("[random] has no ranges NAME = [lo, hi]")
     if "samples" not in settings:
         raise ParameterError("[random] samples (the number of random samples) is missing")
-    samples, seed = settings["samples"], settings.get("seed", 0)
-    for key, value, low in (("samples", samples, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ParameterError(f"[random] {key}={value!r} must be an integer >= {low}")
-    return ranges, samples, seed
+    samples = check_integer("[random] samples", settings["samples"])
+    return ranges, samples, check_integer("[random] seed", settings.get("seed", 0), 0)
 
 
 def _range(name: str, value: Any) -> tuple[float, float]:
