@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -80,10 +81,12 @@ from mjsat.plants.base import (
 #: this system are below 10).
 VELOCITY_LIMIT = 1e4
 
+#: The installed MuJoCo's (major, minor); a pre-release such as "4.2rc1" parses too.
+_RELEASE = tuple(int(n) for n in re.findall(r"\d+", mujoco.__version__)[:2])
 #: Whether MuJoCo's ``mj_energyPos`` counts a 1D flex's bending energy: from
 #: MuJoCo 4.2 it does (equal to :func:`flex_bending_energy` to 1e-17 J for the
 #: flexcomp rod at a 0.1 m tip deflection); before, it counted none of it.
-ENERGY_COUNTS_FLEX_BENDING = tuple(int(p) for p in mujoco.__version__.split(".")[:2]) >= (4, 2)
+ENERGY_COUNTS_FLEX_BENDING = _RELEASE >= (4, 2)
 
 #: MuJoCo warnings that mean the integration went bad.
 _BAD_WARNINGS = (
