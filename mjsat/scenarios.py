@@ -56,14 +56,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from mjsat.errors import ParameterError, check_choice, check_integer
 from mjsat.params import Params
-from mjsat.plants.base import Disturbance, Measurement, check_torque_limit
+from mjsat.plants.base import Measurement, check_torque_limit
 from mjsat.spec import DATA_SOURCES, SCENARIOS
 
 if TYPE_CHECKING:
@@ -320,12 +320,12 @@ def _episode_seed(random: np.random.RandomState) -> int:
 class ScenarioNoise:
     """Process noise of the ``noise`` scenario in an episode of the suite:
     the sequence :func:`process_noise` gives (white Gaussian hub torque and
-    uniform beam load, held per control period), one :class:`Disturbance`
-    per control step.
+    uniform beam load, held per control period), one row (hub torque [N·m],
+    beam load [N/m]) per control step.
 
     Each episode draws the realization's seed from the task's ``random``
-    (an integer in [0, 2³¹)), so the realization changes from episode to
-    episode and is fixed by the task's seed.
+    (an integer in [0, 2³¹)) at its first step, so the realization changes
+    from episode to episode and is fixed by the task's seed.
 
     Args:
         duration: Episode length [s] the sequence is generated for at once;
@@ -336,29 +336,17 @@ class ScenarioNoise:
     def __init__(self, duration: float = STRETCH_DURATION) -> None:
         self.duration = duration if math.isfinite(duration) else STRETCH_DURATION
 
-    def start(self, random: np.random.RandomState, params: Params) -> Iterator[Disturbance]:
-        """An endless iterator of Disturbances for one episode."""
-        for stretch in self.stretches(random, params):
-            for hub_torque, beam_load in stretch:
-                yield Disturbance(float(hub_torque), float(beam_load))
-
-    def stretches(self, random: np.random.RandomState, params: Params) -> Iterator[np.ndarray]:
-        """The same sequence as :meth:`start`, one (steps, 2) array (hub
-        torque [N·m], beam load [N/m]) per stretch.  Lazy, as ``start``: a
-        stretch's seed is drawn from ``random`` when it is first needed."""
-        steps = self.stretch_steps(params)
-        while True:
-            yield process_noise(steps, _episode_seed(random))
-
-    def stretch_steps(self, params: Params) -> int:
-        """Control steps of one stretch of noise (``duration`` long)."""
-        return _stretch_steps(self.duration, params)
+    def rows(self, params: Params, count: int = 1) -> Stretches:
+        """The noise of ``count`` episodes (rows) on a plant of ``params``:
+        row i's disturbance of step k is ``rows.at([i], [k])``."""
+        return Stretches(process_noise, _stretch_steps(self.duration, params), 2, count)
 
 
 class ScenarioSensors:
     """Measurement noise of the ``sensor_noise`` scenario in an episode of
     the suite: the errors :func:`sensor_noise` gives (white Gaussian, one
-    row per control step), added to the measured signals the task observes.
+    row per control step, columns :data:`SENSED`), added to the measured
+    signals the task observes.
 
     Each episode draws the realization's seed from the task's ``random``
     (an integer in [0, 2³¹)) when its first observation is made.
@@ -373,42 +361,63 @@ class ScenarioSensors:
     def __init__(self, duration: float = STRETCH_DURATION) -> None:
         self.duration = duration if math.isfinite(duration) else STRETCH_DURATION
 
-    def start(self, random: np.random.RandomState, params: Params) -> SensorErrors:
-        """The errors of one episode, by control step (drawn lazily)."""
-        return SensorErrors(self.stretches(random, params), self.stretch_rows(params))
-
-    def stretches(self, random: np.random.RandomState, params: Params) -> Iterator[np.ndarray]:
-        """The episode's errors, one (rows, 6) array per stretch (columns in
-        the order of :data:`SENSED`); a stretch's seed is drawn from
-        ``random`` when it is first needed."""
-        rows = self.stretch_rows(params)
-        while True:
-            yield sensor_noise(rows, _episode_seed(random))
-
-    def stretch_rows(self, params: Params) -> int:
-        """Observations one stretch covers: ``duration``'s control steps + 1."""
-        return _stretch_steps(self.duration, params) + 1
+    def rows(self, params: Params, count: int = 1) -> Stretches:
+        """The errors of ``count`` episodes (rows) on a plant of ``params``:
+        row i's errors at control step k are ``rows.at([i], [k])``."""
+        size = _stretch_steps(self.duration, params) + 1
+        return Stretches(sensor_noise, size, len(SENSED), count)
 
 
-class SensorErrors:
-    """One episode's measurement errors: ``errors[k]`` is the (6,) row of
-    control step k (stretch k // rows, row k % rows); a stretch is drawn
-    when a step of it is first asked for.  Steps go forward only (the
-    current stretch is kept, earlier ones are dropped)."""
+class Stretches:
+    """The lazily drawn noise of ``count`` episodes (rows), the one place
+    the suite's environments keep it: row i's value at its step k is row
+    k % size of the row's stretch k // size, drawn as ``draw(size, seed)``
+    with a seed from the row's random (:meth:`restart`) when a step of it is
+    first asked for.  Steps go forward only (each row keeps its current
+    stretch; earlier ones are dropped)."""
 
-    def __init__(self, stretches: Iterator[np.ndarray], rows: int) -> None:
-        self._stretches, self.rows = stretches, rows
-        self._index = -1
-        self._current: np.ndarray = np.empty((0, len(SENSED)))
+    def __init__(
+        self, draw: Callable[[int, int], np.ndarray], size: int, width: int, count: int
+    ) -> None:
+        self._draw, self.size = draw, size
+        self._values = np.zeros((count, size, width))
+        self._index = np.full(count, -1, dtype=np.int64)  # each row's stretch
+        self._randoms: list[np.random.RandomState | None] = [None] * count
 
-    def __getitem__(self, k: int) -> np.ndarray:
-        stretch = k // self.rows
-        if k < 0 or stretch < self._index:
+    def restart(self, row: int, random: np.random.RandomState) -> None:
+        """A new episode in ``row``, drawing its seeds from ``random`` (none
+        is drawn yet)."""
+        self._randoms[row] = random
+        self._index[row] = -1
+
+    def at(self, rows: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """(len(rows), width) values of ``rows`` (int array) at their
+        ``steps`` (int array of control steps, one per row)."""
+        stretch = steps // self.size
+        if not np.array_equal(stretch, self._index[rows]):
+            for i, k in zip(rows.tolist(), steps.tolist(), strict=True):
+                self._reach(i, k)
+        return self._values[rows, steps % self.size]
+
+    def value(self, row: int, step: int) -> np.ndarray:
+        """The (width,) values of ``row`` at control step ``step`` (one
+        row's :meth:`at`, without arrays)."""
+        if step // self.size != self._index[row]:
+            self._reach(row, step)
+        return self._values[row, step % self.size]
+
+    def _reach(self, row: int, step: int) -> None:
+        """Draw ``row``'s stretches up to the one of ``step``; a
+        ParameterError for a step whose stretch is gone."""
+        stretch = step // self.size
+        if step < 0 or stretch < self._index[row]:
             raise ParameterError(
-                f"sensor errors of step {k} are gone (the episode is at "
-                f"stretch {self._index} of {self.rows} steps)"
+                f"the noise of step {step} is gone (the episode is at "
+                f"stretch {int(self._index[row])} of {self.size} steps)"
             )
-        while self._index < stretch:
-            self._current = next(self._stretches)
-            self._index += 1
-        return self._current[k % self.rows]
+        random = self._randoms[row]
+        if random is None:
+            raise ParameterError(f"noise row {row} has no episode (restart it first)")
+        while self._index[row] < stretch:
+            self._values[row] = self._draw(self.size, _episode_seed(random))
+            self._index[row] += 1

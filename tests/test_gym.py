@@ -449,7 +449,7 @@ def test_vector_env_equals_single_envs_across_sensor_noise_stretches(monkeypatch
     duration), rows cross several stretches and autoresets: still equal."""
     monkeypatch.setattr(scenarios, "STRETCH_DURATION", 0.2)
     vector, sync = make_pair("slew_sensor_noise", 8, max_episode_steps=9, backend=backend)
-    assert vector.unwrapped._sensor_stretches.shape[1] == 5
+    assert vector.unwrapped._sensor_rows.size == 5
     actions = np.random.default_rng(8).uniform(-1, 1, (25, 8, 1))
     assert run_pair(vector, sync, actions, seed=3) == (0, 2 * 8, 2 * 8)
 

@@ -372,7 +372,7 @@ def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
     )[:11]
     np.testing.assert_allclose(_observed_errors(steps, true), expected, rtol=1e-9, atol=1e-15)
     with pytest.raises(ParameterError, match="step 0"):
-        env.task._sensor_errors[0]
+        env.task._rows[1].value(0, 0)
 
 
 @pytest.mark.parametrize("plant", PLANTS)

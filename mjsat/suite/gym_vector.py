@@ -71,7 +71,7 @@ from gymnasium.vector.utils import batch_space
 
 from mjsat.errors import ParameterError, check_choice, check_integer
 from mjsat.params import Params
-from mjsat.scenarios import SENSED, Scenario, sensed_columns
+from mjsat.scenarios import Scenario, sensed_columns
 from mjsat.suite import tasks
 from mjsat.suite.gym_env import (
     RENDER_POINTS,
@@ -229,20 +229,8 @@ class FlexSatVectorEnv(VectorEnv):
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)  # next_step: reset at the next step
         self._ended = np.ones(n, dtype=bool)  # no episode under way: step needs a reset
-        # Process noise: each row's current stretch (steps, 2) and position in it.
-        noise = self._tasks[0].noise
-        self._noisy = noise is not None
-        steps = 0 if noise is None else noise.stretch_steps(self.params)
-        self._stretch_iters: list = [None] * n
-        self._stretches = np.zeros((n, steps, 2))
-        self._cursor = np.full(n, steps, dtype=np.int64)
-        # Sensor noise: each row's current stretch (rows, 6) and its index.
-        sensors = self._tasks[0].sensor_noise
-        self._sensed = sensors is not None
-        rows = 0 if sensors is None else sensors.stretch_rows(self.params)
-        self._sensor_iters: list = [None] * n
-        self._sensor_stretches = np.zeros((n, rows, len(SENSED)))
-        self._sensor_index = np.full(n, -1, dtype=np.int64)
+        # Each row's process noise and sensor errors, by its step (_elapsed).
+        self._noise_rows, self._sensor_rows = self._tasks[0].noise_rows(self.params, n)
 
     @property
     def scenario(self) -> Scenario:
@@ -301,22 +289,15 @@ class FlexSatVectorEnv(VectorEnv):
             if seeds[i] is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(seeds[i])
                 task.set_random(self._rngs[i])
-            # Slew.initialize_episode's order: reference, state, noise.
-            self._reference[i] = task.episode_reference()
-            for name, value in task.initial_state().items():
+            start = task.start_episode(self._noise_rows, self._sensor_rows, int(i))
+            self._reference[i] = task.reference
+            for name, value in start.items():
                 states[name][j] = value
-            if self._noisy:
-                self._stretch_iters[i] = task.noise.stretches(task.random, self.params)
-            if self._sensed:
-                self._sensor_iters[i] = task.sensor_noise.stretches(task.random, self.params)
-        self._cursor[rows] = self._stretches.shape[1]  # drawn at the first step
-        self._sensor_index[rows] = -1  # drawn at the observation below
         self._batch.reset_episodes(rows, **states)
         self._elapsed[rows] = 0
         obs = self._observe(self._batch.measure())
         self._tip[rows] = obs[rows, 0]
-        if self._sensed:
-            self._sense(obs, rows)
+        self._sense(obs, rows)
         self._obs[rows] = obs[rows]
 
     # -- step -----------------------------------------------------------
@@ -330,12 +311,11 @@ class FlexSatVectorEnv(VectorEnv):
         rewards = tasks.rewards_from_costs(cost)
         if not everyone:
             cost, rewards = np.where(stepping, cost, 0.0), np.where(stepping, rewards, 0.0)
-        hub, load = self._noise(stepping) if self._noisy else (None, None)
+        hub, load = self._noise(stepping)
         obs = self._observe(self._batch.step(torque, hub, load))
         self._tip = obs[:, 0].copy()  # the true tip angle: the reward's
         self._elapsed += stepping
-        if self._sensed:
-            self._sense(obs, np.flatnonzero(stepping))
+        self._sense(obs, np.flatnonzero(stepping))
         terminated = stepping & diverged(obs, self._high)
         if terminated.any():
             obs[terminated] = np.clip(obs[terminated], -self._high, self._high)
@@ -410,33 +390,22 @@ class FlexSatVectorEnv(VectorEnv):
             )
         return np.clip(a, -1.0, 1.0) * self._max_torque
 
-    def _noise(self, stepping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """This step's (hub torque, beam load) per row, 0 where not stepping;
-        a row whose stretch is used up (or new) draws the next one, lazily,
-        as ScenarioNoise.start does."""
-        due = np.flatnonzero(stepping & (self._cursor >= self._stretches.shape[1]))
-        for i in due:
-            self._stretches[i] = next(self._stretch_iters[i])
-            self._cursor[i] = 0
+    def _noise(self, stepping: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """This step's (hub torque [N·m], beam load [N/m]) per row, 0 where
+        not stepping; (None, None) without process noise."""
+        if self._noise_rows is None:
+            return None, None
         rows = np.flatnonzero(stepping)
         d = np.zeros((self.num_envs, 2))
-        d[rows] = self._stretches[rows, self._cursor[rows]]
-        self._cursor[rows] += 1
+        d[rows] = self._noise_rows.at(rows, self._elapsed[rows])
         return d[:, 0], d[:, 1]
 
     def _sense(self, obs: np.ndarray, rows: np.ndarray) -> None:
         """Add to ``obs``'s measured signals in ``rows`` the sensor errors of
-        each row's step (its ``_elapsed``); a row entering a new stretch
-        draws it, lazily, as mjsat.scenarios.SensorErrors does."""
-        k = self._elapsed[rows]
-        size = self._sensor_stretches.shape[1]
-        due = self._sensor_index[rows] < k // size
-        for i, stretch in zip(rows[due], k[due] // size, strict=True):
-            while self._sensor_index[i] < stretch:
-                self._sensor_stretches[i] = next(self._sensor_iters[i])
-                self._sensor_index[i] += 1
-        errors = self._sensor_stretches[rows, k % size]
-        obs[rows] = sensed_columns(obs[rows], errors, tasks.OBSERVATIONS)
+        each row's step (its ``_elapsed``); nothing with exact sensors."""
+        if self._sensor_rows is not None:
+            errors = self._sensor_rows.at(rows, self._elapsed[rows])
+            obs[rows] = sensed_columns(obs[rows], errors, tasks.OBSERVATIONS)
 
     def _observe(self, m) -> np.ndarray:
         """(num_envs, 7) observations from the batch's measurement ``m``."""

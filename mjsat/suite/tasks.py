@@ -72,7 +72,6 @@ from __future__ import annotations
 
 import collections
 import math
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -86,9 +85,9 @@ from mjsat.scenarios import (
     Scenario,
     ScenarioNoise,
     ScenarioSensors,
-    SensorErrors,
+    Stretches,
     make_scenario,
-    sensed,
+    sensed_columns,
 )
 
 DOMAIN = "flexsat"
@@ -232,12 +231,12 @@ class Slew:
 
     Args:
         reference: Tip-angle reference [rad] (the paper's 0.1).
-        noise: Optional process noise with ``start(random, params)`` returning
-            an iterator of :class:`Disturbance`, one per control step (see
-            :class:`mjsat.scenarios.ScenarioNoise`); None for none.
-        sensors: Optional measurement noise with ``start(random, params)``
-            returning the episode's errors, indexed by control step (see
-            :class:`mjsat.scenarios.ScenarioSensors`); None for exact observations.
+        noise: Optional process noise, a
+            :class:`mjsat.scenarios.ScenarioNoise` (its ``rows`` hold a
+            disturbance per control step); None for none.
+        sensors: Optional measurement noise, a
+            :class:`mjsat.scenarios.ScenarioSensors` (its ``rows`` hold the
+            errors per control step); None for exact observations.
         max_torque: Torque at action ±1 [N·m].
         random: Seed, RandomState or Generator: the only source of randomness.
         scenario: The task's world (:func:`make_task` gives it; the
@@ -263,10 +262,11 @@ class Slew:
         self._max_torque = float(max_torque)
         self._noise = noise
         self._sensors = sensors
-        self._sensor_errors: SensorErrors | None = None
         #: The task's world: its plant's and its nominal parameters, its noise.
         self.scenario = scenario
-        self._disturbances: Iterator[Disturbance] | None = None
+        # The episode's noise (one row) and the steps it has taken.
+        self._rows: tuple[Stretches | None, Stretches | None] = (None, None)
+        self._step = 0
         self._last_cost: float | None = None
         self._torque = 0.0
 
@@ -305,16 +305,38 @@ class Slew:
         """Keyword arguments of ``reset_state`` for a new episode."""
         return {}
 
-    def initialize_episode(self, physics) -> None:
+    def noise_rows(
+        self, params: Params, count: int = 1
+    ) -> tuple[Stretches | None, Stretches | None]:
+        """(process noise, sensor errors) of ``count`` episodes of this task
+        on a plant of ``params`` (None for what the task lacks): the rows
+        :meth:`start_episode` restarts."""
+        return tuple(  # type: ignore[return-value]
+            None if noise is None else noise.rows(params, count)
+            for noise in (self._noise, self._sensors)
+        )
+
+    def start_episode(
+        self, noise: Stretches | None, sensors: Stretches | None, row: int = 0
+    ) -> dict[str, float]:
+        """Start an episode, drawing from :attr:`random` in the one order
+        every front end follows: the reference [rad] (then
+        :attr:`reference`), the initial state (returned: ``reset_state``'s
+        keyword arguments); ``row`` of the ``noise`` and ``sensors`` rows
+        (:meth:`noise_rows`) restarts, to draw its seeds later, when its
+        first step (process noise) or observation (sensors) needs them."""
         self._reference = self.episode_reference()
-        physics.reset_state(**self.initial_state())
+        state = self.initial_state()
+        for rows in (noise, sensors):
+            if rows is not None:
+                rows.restart(row, self.random)
+        return state
+
+    def initialize_episode(self, physics) -> None:
+        self._rows = self.noise_rows(physics.params)
+        physics.reset_state(**self.start_episode(*self._rows))
         physics.show_reference(self._reference)
-        self._disturbances = (
-            None if self._noise is None else self._noise.start(self.random, physics.params)
-        )
-        self._sensor_errors = (
-            None if self._sensors is None else self._sensors.start(self.random, physics.params)
-        )
+        self._step = 0
         self._last_cost = None
         self._torque = 0.0
 
@@ -322,7 +344,11 @@ class Slew:
         self._torque = _action_value(action) * self._max_torque
         error = physics.measurement().tip_angle - self._reference
         self._last_cost = stage_cost(error, self._torque)
-        disturbance = None if self._disturbances is None else next(self._disturbances)
+        noise, disturbance = self._rows[0], None
+        if noise is not None:
+            hub_torque, beam_load = noise.value(0, self._step)
+            disturbance = Disturbance(float(hub_torque), float(beam_load))
+        self._step += 1
         physics.apply(self._torque, disturbance)
 
     @property
@@ -364,20 +390,16 @@ class Slew:
         time gives the same values (before the first episode: no errors).
         """
         m = physics.measurement()
-        if self._sensor_errors is not None:
+        values = np.array(
+            [self._reference if name == "reference" else getattr(m, name) for name in OBSERVATIONS],
+            dtype=np.float64,
+        )
+        sensors = self._rows[1]
+        if sensors is not None:
             k = round(physics.time() / physics.params.control_dt)
-            m = sensed(m, self._sensor_errors[k])
-        values = {
-            "tip_angle": m.tip_angle,
-            "hub_angle": m.hub_angle,
-            "hub_rate": m.hub_rate,
-            "tip_deflection": m.tip_deflection,
-            "root_curvature": m.root_curvature,
-            "root_curvature_rate": m.root_curvature_rate,
-            "reference": self._reference,
-        }
+            values = sensed_columns(values, sensors.value(0, k), OBSERVATIONS)
         return collections.OrderedDict(
-            (name, np.array([values[name]], dtype=np.float64)) for name in OBSERVATIONS
+            (name, values[j : j + 1].copy()) for j, name in enumerate(OBSERVATIONS)
         )
 
     def get_reward(self, physics) -> float:
