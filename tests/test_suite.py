@@ -375,6 +375,35 @@ def test_sensor_errors_continue_in_freshly_seeded_stretches(plant):
         env.task._rows[1].value(0, 0)
 
 
+def test_noise_rows_draw_each_rows_stretches_from_its_own_random_lazily():
+    """Rows of process noise (stretches of 3 steps): row i at step k is row
+    k % 3 of process_noise(3, seed) with the (k // 3)-th seed drawn from row
+    i's random, drawn only when first asked for; the arrays of ``at`` equal
+    ``value`` one row at a time; a step of a dropped stretch is refused."""
+    params = Params()
+    rows = scenarios.ScenarioNoise(duration=3 * params.control_dt).rows(params, 3)
+    single = scenarios.ScenarioNoise(duration=3 * params.control_dt).rows(params, 1)
+    randoms = [np.random.RandomState(seed) for seed in (4, 5, 6)]
+    for i, random in enumerate(randoms):
+        rows.restart(i, random)
+    single.restart(0, np.random.RandomState(5))
+    before = [r.get_state()[2] for r in randoms]
+    rows.at(np.array([0]), np.array([0]))
+    assert [r.get_state()[2] for r in randoms][1:] == before[1:]  # rows 1, 2 drew nothing
+    seeds = np.random.RandomState(5)
+    expected = np.concatenate(
+        [scenarios.process_noise(3, int(seeds.randint(0, 2**31 - 1))) for _ in range(3)]
+    )
+    steps = np.array([0, 0, 0])
+    for k in range(8):
+        got = rows.at(np.array([2, 1]), steps[[2, 1]])
+        assert np.array_equal(got[1], expected[k])
+        assert np.array_equal(single.value(0, k), expected[k])
+        steps[[1, 2]] += 1
+    with pytest.raises(ParameterError, match="step 2 is gone"):
+        rows.at(np.array([1]), np.array([2]))
+
+
 @pytest.mark.parametrize("plant", PLANTS)
 def test_suite_spec_maps_each_task_to_its_scenario(plant):
     """The scenario the spec names is the one the task's own world shows: its process

@@ -124,11 +124,14 @@ def frequencies(params: Params, count: int = 4) -> np.ndarray:
 
 
 # ----------------------------------------------------------- geometry
-def _hub_frame(model, data, layout: Layout) -> tuple[float, np.ndarray, np.ndarray]:
-    """(θ, origin, R) of the hub: its angle [rad], position and rotation."""
+def _hub_and_tip(data, layout: Layout) -> tuple[float, np.ndarray]:
+    """(θ [rad], tip [m]): the hub angle and the tip site's (3,) position in
+    the hub frame.  Assumes current kinematics."""
     hub = layout.hub_body
-    theta = float(data.qpos[layout.hub_qpos])
-    return theta, data.xpos[hub], data.xmat[hub].reshape(3, 3)
+    R = data.xmat[hub].reshape(3, 3)
+    return float(data.qpos[layout.hub_qpos]), R.T @ (
+        data.site_xpos[layout.tip_site] - data.xpos[hub]
+    )
 
 
 def _root_curvature(model, data, params: Params, layout: Layout) -> tuple[float, float]:
@@ -161,8 +164,7 @@ def measurement(
     model, data = raw(model), raw(data)
     layout = layout or Layout(model, params)
     mujoco.mj_kinematics(model, data)
-    theta, origin, R = _hub_frame(model, data, layout)
-    tip = R.T @ (data.site_xpos[layout.tip_site] - origin)
+    theta, tip = _hub_and_tip(data, layout)
     kappa, kappa_rate = _root_curvature(model, data, params, layout)
     return Measurement(
         time=float(data.time if time is None else time),
@@ -275,11 +277,9 @@ class MujocoPlant(Plant):
         self._check()
 
     def hub_and_tip(self) -> tuple[float, float, float]:
-        m, d = self.model, self.data
-        mujoco.mj_kinematics(m, d)
-        theta, origin, R = _hub_frame(m, d, self.layout)
-        tip = R.T @ (d.site_xpos[self.layout.tip_site] - origin)
-        return theta, float(d.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
+        mujoco.mj_kinematics(self.model, self.data)
+        theta, tip = _hub_and_tip(self.data, self.layout)
+        return theta, float(self.data.qvel[self._hub_dof]), theta + math.atan2(tip[1], tip[0])
 
     def _rollout(self, tau: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
         """:meth:`Plant.rollout`: without noise through ``mujoco.rollout``
