@@ -311,10 +311,9 @@ class Slew:
         """(process noise, sensor errors) of ``count`` episodes of this task
         on a plant of ``params`` (None for what the task lacks): the rows
         :meth:`start_episode` restarts."""
-        return tuple(  # type: ignore[return-value]
-            None if noise is None else noise.rows(params, count)
-            for noise in (self._noise, self._sensors)
-        )
+        noise = None if self._noise is None else self._noise.rows(params, count)
+        sensors = None if self._sensors is None else self._sensors.rows(params, count)
+        return noise, sensors
 
     def start_episode(
         self, noise: Stretches | None, sensors: Stretches | None, row: int = 0
