@@ -90,16 +90,18 @@ def shown(value: Any) -> str:
 
 
 def check_number(
-    name: str, value: Any, *, positive: bool = False, nonnegative: bool = False
+    name: str, value: Any, *, positive: bool = False, nonnegative: bool = False, unit: str = ""
 ) -> float:
     """``value`` as a finite float (0.0 for −0.0), > 0 if ``positive``, >= 0
-    if ``nonnegative``; else a ParameterError naming ``name``."""
+    if ``nonnegative``; else a ParameterError naming ``name`` (and the
+    ``unit`` it is in, if given)."""
+    unit = f" ({unit})" if unit else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{name}={shown(value)} must be a finite number")
+        raise ParameterError(f"{name}={shown(value)} must be a finite number{unit}")
     if positive and not value > 0:
-        raise ParameterError(f"{name}={value!r} must be > 0")
+        raise ParameterError(f"{name}={value!r} must be > 0{unit}")
     if nonnegative and not value >= 0:
-        raise ParameterError(f"{name}={value!r} must be >= 0")
+        raise ParameterError(f"{name}={value!r} must be >= 0{unit}")
     return float(value) + 0.0
 
 

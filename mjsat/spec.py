@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -478,13 +477,7 @@ class RunSpec(_Config):
 def steps_for(duration: float, control_dt: float) -> int:
     """Number of control steps in ``duration`` [s] (>= 1); a ParameterError
     unless ``duration`` is finite, positive and at most MAX_STEPS steps."""
-    if (
-        isinstance(duration, bool)
-        or not isinstance(duration, (int, float))
-        or not math.isfinite(duration)
-        or duration <= 0
-    ):
-        raise ParameterError(f"duration={shown(duration)} must be a finite number > 0 (seconds)")
+    check_number("duration", duration, positive=True, unit="seconds")
     steps = max(1, int(round(duration / control_dt)))
     if steps > MAX_STEPS:
         raise ParameterError(

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -22,7 +21,7 @@ import numpy as np
 
 from mjsat import loop, suite
 from mjsat.control.base import Controller
-from mjsat.errors import MjsatError, ParameterError
+from mjsat.errors import MjsatError, ParameterError, check_number
 from mjsat.experiment import build_for
 from mjsat.plants.base import Measurement
 from mjsat.scenarios import Scenario
@@ -69,9 +68,8 @@ class ControllerPolicy:
     def __init__(
         self, controller: Controller, max_torque: float = MAX_TORQUE, control_dt: float = 0.05
     ) -> None:
-        for name, value in (("max_torque", max_torque), ("control_dt", control_dt)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"{name}={value!r} must be a finite number > 0")
+        check_number("max_torque", max_torque, positive=True, unit="N·m")
+        check_number("control_dt", control_dt, positive=True, unit="s")
         self.controller = controller
         self.max_torque = float(max_torque)
         self.control_dt = float(control_dt)

@@ -33,7 +33,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from mjsat.errors import ParameterError, check_integer, choice_error
+from mjsat.errors import ParameterError, check_integer, check_number, choice_error
 from mjsat.spec import PARAM_FIELDS, RunSpec, canonical_json, make_spec
 
 TABLES = ("sweep", "base", "grid", "random")
@@ -177,14 +177,7 @@ def _sweep_table(table: Mapping[str, Any], default: str) -> tuple[str, float | N
 def check_timeout(where: str, value: Any) -> float:
     """``value`` as a timeout in seconds (a finite number > 0), else a
     ParameterError naming it."""
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float))
-        or not math.isfinite(value)
-        or not value > 0
-    ):
-        raise ParameterError(f"{where}={value!r} must be a number of seconds > 0")
-    return float(value)
+    return check_number(where, value, positive=True, unit="seconds")
 
 
 def _flatten(table: Mapping[str, Any], where: str, prefix: str = "") -> dict[str, Any]:
