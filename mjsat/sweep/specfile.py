@@ -33,7 +33,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from mjsat.errors import ParameterError, check_integer, check_number, choice_error
+from mjsat.errors import ParameterError, check_integer, check_number, check_pair, choice_error
 from mjsat.spec import PARAM_FIELDS, RunSpec, canonical_json, make_spec
 
 TABLES = ("sweep", "base", "grid", "random")
@@ -219,7 +219,9 @@ def _random(table: Mapping[str, Any]) -> tuple[dict[str, tuple[float, float]], i
     """(ranges by flat name, number of samples, seed) of [random]."""
     settings = {k: table[k] for k in RANDOM_SETTINGS if k in table}
     flat = _flatten({k: v for k, v in table.items() if k not in RANDOM_SETTINGS}, "random")
-    ranges = {name: _range(name, value) for name, value in flat.items()}
+    ranges = {
+        name: check_pair(f"[random] {name}", value, strict=True) for name, value in flat.items()
+    }
     if not table:
         return {}, 1, 0
     if not ranges:
@@ -228,18 +230,6 @@ def _random(table: Mapping[str, Any]) -> tuple[dict[str, tuple[float, float]], i
         raise ParameterError("[random] samples (the number of random samples) is missing")
     samples = check_integer("[random] samples", settings["samples"])
     return ranges, samples, check_integer("[random] seed", settings.get("seed", 0), 0)
-
-
-def _range(name: str, value: Any) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise ParameterError(f"[random] {name}={value!r} must be a range [lo, hi]")
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ParameterError(f"[random] {name}={value!r}: {v!r} is not a finite number")
-    lo, hi = float(value[0]), float(value[1])
-    if not lo < hi:
-        raise ParameterError(f"[random] {name}={value!r} must have lo < hi")
-    return lo, hi
 
 
 def _check_disjoint(
