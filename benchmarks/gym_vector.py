@@ -32,7 +32,6 @@ threads it counts work, not waiting).
 from __future__ import annotations
 
 import os
-import statistics
 import sys
 import time
 
@@ -119,12 +118,14 @@ def main(argv: list[str] | None = None) -> int:
             rate, cpu_rate = steps_per_second(env, actions)
             rates[mode].append(rate)
             cpu_rates[mode].append(cpu_rate)
-    vector, sync = (max(rates[m]) for m in ("vector_entry_point", "sync"))
     vector_cpu, sync_cpu = (max(cpu_rates[m]) for m in ("vector_entry_point", "sync"))
-    median = {m: statistics.median(r) for m, r in rates.items()}
     target = TARGETS[args.backend]
+    times = harness.compared(
+        rates, {"vector_entry_point": "vector", "sync": "sync"}, "gym_vector_speedup"
+    )
+    speedup = times.pop("gym_vector_speedup")
     speedups = {key: None for key in SPEEDUP_KEYS.values()}
-    speedups[SPEEDUP_KEYS[args.backend]] = vector / sync
+    speedups[SPEEDUP_KEYS[args.backend]] = speedup
     result = {
         "benchmark": "gym_vector",
         "backend": args.backend,
@@ -132,14 +133,10 @@ def main(argv: list[str] | None = None) -> int:
         "num_envs": args.num_envs,
         "steps": args.steps,
         "repeats": args.repeats,
-        "vector_steps_per_s": vector,
-        "sync_steps_per_s": sync,
         **speedups,
-        "gym_vector_speedup_median": median["vector_entry_point"] / median["sync"],
-        "vector_steps_per_s_all": rates["vector_entry_point"],
-        "sync_steps_per_s_all": rates["sync"],
+        **times,
         "target": target,
-        "pass": vector / sync >= target,
+        "pass": speedup >= target,
         "load_average": os.getloadavg()[0],
         "smoke": args.smoke,
         "vector_cpu_steps_per_s": vector_cpu,

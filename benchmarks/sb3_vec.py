@@ -17,21 +17,21 @@ steps.  The two are timed in turn, ``repeats`` times each.  Reported:
 repeat of each (other jobs on a shared machine only ever slow a repeat
 down), and the same ratio of the medians; target ≥ 10.  ``--smoke``: 8
 envs, 20 steps, 1 repeat (a few seconds; the same keys).  Set
-OPENBLAS_NUM_THREADS=1 on a shared machine (done here unless already set).
+OPENBLAS_NUM_THREADS=1 on a shared machine (benchmarks/harness.py does, unless
+it is already set).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import statistics
 import sys
 import time
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import harness  # first: one BLAS thread, this checkout's mjsat
 
-import numpy as np  # after the BLAS setting
+# isort: split
+import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
 
 from mjsat.registration import GYM_IDS
@@ -71,8 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeats):
         for name, env in envs.items():
             rates[name].append(steps_per_second(env, actions))
-    adapter, dummy = (max(rates[name]) for name in ("adapter", "make_vec_env"))
-    median = {name: statistics.median(r) for name, r in rates.items()}
+    times = harness.compared(
+        rates, {"adapter": "adapter", "make_vec_env": "make_vec_env"}, "sb3_vec_speedup"
+    )
     result = {
         "benchmark": "sb3_vec",
         "id": env_id,
@@ -80,18 +81,12 @@ def main(argv: list[str] | None = None) -> int:
         "steps": args.steps,
         "repeats": args.repeats,
         "smoke": args.smoke,
-        "adapter_steps_per_s": adapter,
-        "make_vec_env_steps_per_s": dummy,
-        "sb3_vec_speedup": adapter / dummy,
-        "sb3_vec_speedup_median": median["adapter"] / median["make_vec_env"],
-        "adapter_steps_per_s_all": rates["adapter"],
-        "make_vec_env_steps_per_s_all": rates["make_vec_env"],
+        **times,
         "target": TARGET,
-        "pass": adapter / dummy >= TARGET,
+        "pass": times["sb3_vec_speedup"] >= TARGET,
         "load_average": os.getloadavg()[0],
     }
-    json.dump(result, sys.stdout)
-    sys.stdout.write("\n")
+    print(harness.to_json(result))
     return 0
 
 
