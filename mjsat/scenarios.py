@@ -380,6 +380,7 @@ class Stretches:
         self, draw: Callable[[int, int], np.ndarray], size: int, width: int, count: int
     ) -> None:
         self._draw, self.size = draw, size
+        count = check_integer("count", count, 1, "episodes")
         self._values = np.zeros((count, size, width))
         self._index = np.full(count, -1, dtype=np.int64)  # each row's stretch
         self._randoms: list[np.random.RandomState | None] = [None] * count
