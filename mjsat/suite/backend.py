@@ -1,7 +1,10 @@
 """The backend interface of the flexsat tasks: what a task needs of a physics.
 
-Both physics classes (``flexsat.Physics`` on MuJoCo, ``fe_env.FEPhysics`` on
-the FE plant) implement it, so the task logic is written once:
+The dm_control suite's physics (``flexsat.Physics`` on MuJoCo,
+``flexsat.FEPhysics`` on the FE plant) and the Gymnasium environment's
+backends (``mujoco_env.MujocoBackend``, ``fe_env.FEBackend``) implement it,
+the MuJoCo pair through one ``mujoco_access.MujocoAccessors``, so the task
+logic is written once:
 
 - ``params``: the :class:`~mjsat.params.Params` the physics was built from;
 - ``measurement() -> Measurement``: what the sensors give now;

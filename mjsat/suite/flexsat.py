@@ -17,7 +17,6 @@ rendering) are described in :mod:`mjsat.suite.tasks`.
 from __future__ import annotations
 
 import copy
-import math
 import warnings
 from typing import Any
 
@@ -36,14 +35,14 @@ with warnings.catch_warnings():
     from dm_control.suite import base
     from dm_control.utils import containers
 
-from mjsat import mjcf
 from mjsat.errors import ParameterError, choice_error
 from mjsat.params import Params
-from mjsat.plants.base import Disturbance, Measurement, check_torque
-from mjsat.plants.mujoco import MujocoPlant, beam_points, measurement
+from mjsat.plants.base import check_torque
+from mjsat.plants.mujoco import MujocoPlant
 from mjsat.suite import tasks
-from mjsat.suite.backend import Accessors, gl_error
+from mjsat.suite.backend import gl_error
 from mjsat.suite.fe_env import FEBackend
+from mjsat.suite.mujoco_access import MujocoAccessors
 
 # The task core's names, so that the domain module offers them as before.
 from mjsat.suite.tasks import (  # noqa: F401  (re-exported)
@@ -69,21 +68,19 @@ SUITE = containers.TaggedTasks()
 
 
 # -- the physics --------------------------------------------------------------
-class Physics(Accessors, mujoco.Physics):
+class Physics(MujocoAccessors, mujoco.Physics):
     """The generated MuJoCo model with the flexsat accessors.
 
     Build it with :meth:`from_params`.  It runs on the ``MjData`` of a
     :class:`~mjsat.plants.mujoco.MujocoPlant` (shared, not copied), and takes
     from that plant its initial states (``MujocoPlant.reset``), its loads
     (how a torque and a :class:`Disturbance` are applied) and its measurement
-    and beam points (the pure helpers ``measurement``/``beam_points`` on
-    ``model.ptr``/``data.ptr``), so the suite and the plant agree by
-    construction.  Stepping is dm_control's (``mj_step`` with the model's
-    ``timestep``, the plant's resolved ``mujoco_timestep``, and
-    ``control_dt / timestep`` sub-steps per action).
+    and beam points (:class:`~mjsat.suite.mujoco_access.MujocoAccessors`, which
+    the Gymnasium environment's MuJoCo backend shares), so the suite and the
+    plant agree by construction.  Stepping is dm_control's (``mj_step``
+    with the model's ``timestep``, the plant's resolved ``mujoco_timestep``,
+    and ``control_dt / timestep`` sub-steps per action).
     """
-
-    _plant: MujocoPlant | None = None
 
     @classmethod
     def from_params(cls, params: Params | None = None) -> Physics:
@@ -97,21 +94,6 @@ class Physics(Accessors, mujoco.Physics):
         physics._plant = plant
         return physics
 
-    @property
-    def plant(self):
-        """The MujocoPlant whose MjData this physics runs on."""
-        if self._plant is None:
-            raise ParameterError(
-                "flexsat Physics has no plant; build it with Physics.from_params(params)"
-            )
-        return self._plant
-
-    @property
-    def params(self) -> Params:
-        """The parameters the model was generated from (``mujoco_timestep``
-        the step used, ``"auto"`` resolved)."""
-        return self.plant.params
-
     def copy(self, share_model: bool = False) -> Physics:
         """An independent physics in the same state: its own MjData and
         MujocoPlant, on the same MjModel with ``share_model`` (as
@@ -123,26 +105,6 @@ class Physics(Accessors, mujoco.Physics):
             plant = MujocoPlant(self.params)
         mj.mj_copyData(plant.data, plant.model, self.plant.data)
         return type(self)._on(plant)
-
-    def measurement(self) -> Measurement:
-        """The plant's measurement of the current state."""
-        return measurement(self.model.ptr, self.data.ptr, self.params)
-
-    def beam_points(self, n: int = 21) -> np.ndarray:
-        """(n, 3) inertial positions [m] along the appendage, root first."""
-        return beam_points(self.model.ptr, self.data.ptr, self.params, n)
-
-    def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
-        """Hold ``torque`` [N·m] and ``disturbance`` over the next period,
-        applied as the MuJoCo plant applies them."""
-        self.plant.apply(check_torque(torque), disturbance)
-
-    def show_reference(self, angle: float) -> None:
-        """Draw the reference direction at tip angle ``angle`` [rad]: turn
-        the mocap body ``mjcf.REFERENCE_BODY`` about z (visual only; kept by
-        ``copy``, reset to 0 by ``reset_state``)."""
-        mocap = self.model.body_mocapid[self.model.name2id(mjcf.REFERENCE_BODY, "body")]
-        self.data.mocap_quat[mocap] = [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
 
     def render(self, *args, **kwargs) -> np.ndarray:
         """dm_control's ``Physics.render``; a SimulationError naming

@@ -11,33 +11,25 @@ only when a frame is rendered (:meth:`MujocoBackend.render`, through a
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from mjsat import mjcf
 from mjsat.errors import SimulationError
 from mjsat.params import Params
-from mjsat.plants.base import Disturbance, Measurement, check_torque
-from mjsat.plants.mujoco import MujocoPlant, beam_points, measurement
-from mjsat.suite.backend import Accessors, gl_error
+from mjsat.plants.mujoco import MujocoPlant
+from mjsat.suite.backend import gl_error
+from mjsat.suite.mujoco_access import MujocoAccessors
 
 
-class MujocoBackend(Accessors):
+class MujocoBackend(MujocoAccessors):
     """The generated MuJoCo model behind the flexsat backend interface."""
 
     def __init__(self, params: Params | None = None) -> None:
-        self.plant = MujocoPlant(params or Params())
-        self.model, self.data = self.plant.model, self.plant.data
-        self._mocap = self.model.body_mocapid[self.model.body(mjcf.REFERENCE_BODY).id]
+        self._plant = MujocoPlant(params or Params())
+        self.model, self.data = self._plant.model, self._plant.data
         self._physics: Any = None  # a dm_control Physics, built by the first render
-
-    @property
-    def params(self) -> Params:
-        """The parameters as simulated (``mujoco_timestep`` resolved)."""
-        return self.plant.params
 
     def reset(self) -> None:
         """dm_control's ``Physics.reset``: reset data, forward without actuation."""
@@ -79,23 +71,6 @@ class MujocoBackend(Accessors):
     def time(self) -> float:
         """Simulation time [s]."""
         return float(self.data.time)
-
-    def measurement(self) -> Measurement:
-        """The plant's measurement of the current state."""
-        return measurement(self.model, self.data, self.params, layout=self.plant.layout)
-
-    def beam_points(self, n: int = 21) -> np.ndarray:
-        """(n, 3) inertial positions [m] along the appendage, root first."""
-        return beam_points(self.model, self.data, self.params, n)
-
-    def apply(self, torque: float, disturbance: Disturbance | None = None) -> None:
-        """Hold ``torque`` [N·m] and ``disturbance`` over the next period,
-        applied as the MuJoCo plant applies them."""
-        self.plant.apply(check_torque(torque), disturbance)
-
-    def show_reference(self, angle: float) -> None:
-        """Turn the reference marker to tip angle ``angle`` [rad] (visual only)."""
-        self.data.mocap_quat[self._mocap] = [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
 
     def render(self, height: int, width: int, camera: str) -> np.ndarray:
         """An RGB frame from ``camera``: the first call imports dm_control
