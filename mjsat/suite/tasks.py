@@ -72,6 +72,7 @@ from __future__ import annotations
 
 import collections
 import math
+import operator
 from typing import Any
 
 import numpy as np
@@ -153,6 +154,10 @@ OBSERVATIONS = (
     "root_curvature_rate",
     "reference",
 )
+
+#: The observations a measurement gives (all but the last, the reference),
+#: read in one call.
+_measured = operator.attrgetter(*OBSERVATIONS[:-1])
 
 
 # -- the reward ---------------------------------------------------------------
@@ -389,16 +394,14 @@ class Slew:
         time gives the same values (before the first episode: no errors).
         """
         m = physics.measurement()
-        values = np.array(
-            [self._reference if name == "reference" else getattr(m, name) for name in OBSERVATIONS],
-            dtype=np.float64,
-        )
+        values = [*_measured(m), self._reference]
         sensors = self._rows[1]
         if sensors is not None:
             k = round(physics.time() / physics.params.control_dt)
-            values = sensed_columns(values, sensors.value(0, k), OBSERVATIONS)
+            values = sensed_columns(np.array(values), sensors.value(0, k), OBSERVATIONS).tolist()
         return collections.OrderedDict(
-            (name, values[j : j + 1].copy()) for j, name in enumerate(OBSERVATIONS)
+            (name, np.array([value], dtype=np.float64))
+            for name, value in zip(OBSERVATIONS, values, strict=True)
         )
 
     def get_reward(self, physics) -> float:
