@@ -338,7 +338,7 @@ class ScenarioNoise:
 
     def rows(self, params: Params, count: int = 1) -> Stretches:
         """The noise of ``count`` episodes (rows) on a plant of ``params``:
-        row i's disturbance of step k is ``rows.at([i], [k])``."""
+        row i's (hub torque, beam load) at step k is ``rows.value(i, k)``."""
         return Stretches(process_noise, _stretch_steps(self.duration, params), 2, count)
 
 
@@ -363,7 +363,7 @@ class ScenarioSensors:
 
     def rows(self, params: Params, count: int = 1) -> Stretches:
         """The errors of ``count`` episodes (rows) on a plant of ``params``:
-        row i's errors at control step k are ``rows.at([i], [k])``."""
+        row i's errors at control step k are ``rows.value(i, k)``."""
         size = _stretch_steps(self.duration, params) + 1
         return Stretches(sensor_noise, size, len(SENSED), count)
 
