@@ -95,13 +95,13 @@ def check_number(
     """``value`` as a finite float (0.0 for −0.0), > 0 if ``positive``, >= 0
     if ``nonnegative``; else a ParameterError naming ``name`` (and the
     ``unit`` it is in, if given)."""
-    unit = f" ({unit})" if unit else ""
+    in_unit = f" ({unit})" if unit else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{name}={shown(value)} must be a finite number{unit}")
+        raise ParameterError(f"{name}={shown(value)} must be a finite number{in_unit}")
     if positive and not value > 0:
-        raise ParameterError(f"{name}={value!r} must be > 0{unit}")
+        raise ParameterError(f"{name}={value!r} must be > 0{in_unit}")
     if nonnegative and not value >= 0:
-        raise ParameterError(f"{name}={value!r} must be >= 0{unit}")
+        raise ParameterError(f"{name}={value!r} must be >= 0{in_unit}")
     return float(value) + 0.0
 
 

@@ -129,9 +129,8 @@ def _hub_and_tip(data, layout: Layout) -> tuple[float, np.ndarray]:
     the hub frame.  Assumes current kinematics."""
     hub = layout.hub_body
     R = data.xmat[hub].reshape(3, 3)
-    return float(data.qpos[layout.hub_qpos]), R.T @ (
-        data.site_xpos[layout.tip_site] - data.xpos[hub]
-    )
+    tip = R.T @ (data.site_xpos[layout.tip_site] - data.xpos[hub])
+    return float(data.qpos[layout.hub_qpos]), tip
 
 
 def _root_curvature(model, data, params: Params, layout: Layout) -> tuple[float, float]:
