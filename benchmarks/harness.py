@@ -148,7 +148,8 @@ def spread(timing: dict) -> dict:
 
 def compared(rates: dict[str, list[float]], labels: dict[str, str], speedup: str) -> dict:
     """Two contenders timed in turn: ``rates`` holds each one's steps/s,
-    one per repeat, under the names of ``labels`` (the faster first).  For
+    one per repeat, under the names of ``labels`` (the ratio's numerator
+    first, then its denominator).  For
     each, ``LABEL_steps_per_s`` (its best repeat: other jobs on a shared
     machine only ever slow a repeat down) and ``LABEL_steps_per_s_all``;
     ``SPEEDUP`` (``speedup``), the ratio of the bests, and
