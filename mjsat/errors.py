@@ -74,7 +74,7 @@ def check_integer(name: str, value: object, low: int = 1, unit: str | None = Non
     it counts, if given)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
         counted = f" ({unit})" if unit else ""
-        raise ParameterError(f"{name}={value!r} must be an integer >= {low}{counted}")
+        raise ParameterError(f"{name}={shown(value)} must be an integer >= {low}{counted}")
     return int(value)
 
 
@@ -106,13 +106,11 @@ def check_number(
 
 
 def check_whole(name: str, value: Any, minimum: int) -> int:
-    """``value`` as an int >= ``minimum``; an integral float (20.0, as JSON
-    and TOML files may give it) counts as its integer."""
+    """:func:`check_integer` of a value read from a file: an integral float
+    (20.0, as JSON and TOML files may give it) counts as its integer."""
     if isinstance(value, float) and value.is_integer():
         value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ParameterError(f"{name}={shown(value)} must be an integer >= {minimum}")
-    return int(value)
+    return check_integer(name, value, minimum)
 
 
 def check_pair(name: str, value: Any, strict: bool = False) -> tuple[float, float]:
