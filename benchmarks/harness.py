@@ -149,16 +149,17 @@ def spread(timing: dict) -> dict:
 def compared(rates: dict[str, list[float]], labels: dict[str, str], speedup: str) -> dict:
     """Two contenders timed in turn: ``rates`` holds each one's steps/s,
     one per repeat, under the names of ``labels`` (the ratio's numerator
-    first, then its denominator).  For
-    each, ``LABEL_steps_per_s`` (its best repeat: other jobs on a shared
-    machine only ever slow a repeat down) and ``LABEL_steps_per_s_all``;
-    ``SPEEDUP`` (``speedup``), the ratio of the bests, and
-    ``SPEEDUP_median``, that of the medians."""
-    (fast, slow), out = labels, {}
+    first, then its denominator).  For each, ``LABEL_steps_per_s`` (its
+    best repeat: other jobs on a shared machine only ever slow a repeat
+    down) and ``LABEL_steps_per_s_all``; ``SPEEDUP`` (``speedup``), the
+    ratio of the bests, and ``SPEEDUP_median``, that of the medians."""
+    (numerator, denominator), out = labels, {}
     for name, label in labels.items():
         out[f"{label}_steps_per_s"] = max(rates[name])
-    out[speedup] = out[f"{labels[fast]}_steps_per_s"] / out[f"{labels[slow]}_steps_per_s"]
-    out[f"{speedup}_median"] = statistics.median(rates[fast]) / statistics.median(rates[slow])
+    top, bottom = (out[f"{labels[name]}_steps_per_s"] for name in (numerator, denominator))
+    out[speedup] = top / bottom
+    top, bottom = (statistics.median(rates[name]) for name in (numerator, denominator))
+    out[f"{speedup}_median"] = top / bottom
     for name, label in labels.items():
         out[f"{label}_steps_per_s_all"] = rates[name]
     return out
