@@ -42,8 +42,9 @@ random stream of the run's seed (:meth:`Scenario.disturbances`,
 :meth:`Scenario.sensor_errors`); :meth:`Scenario.for_data` is the world the
 data come from, and :meth:`Scenario.episode_noise` and
 :meth:`Scenario.episode_sensors` are the lazy per-episode noise of the
-suite's tasks.  :func:`sensed` is the one place where a measurement meets
-its sensor errors.
+suite's tasks.  Sensor errors are added by one rule, for a
+:class:`Measurement` (:func:`sensed`) and for rows of named signals
+(:func:`sensed_columns`, the suite's observations).
 
 The paper gives no noise model or size.  The sizes here are our choice: the
 hub torque's std is about 4 % of the Lyapunov law's peak torque (1.28 N·m)
